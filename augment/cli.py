@@ -1,0 +1,134 @@
+"""Command line: argument parsing only. Each command calls one function named by a ``module:function``
+string, imported when the command runs (so ``augment --help`` stays fast and imports no torch/mitsuba).
+
+Handlers take the parsed options as keyword arguments and return an exit code. ``AugmentError``
+becomes a one-line message and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Callable
+
+from .errors import AugmentError
+
+Adder = Callable[[argparse.ArgumentParser], None]
+
+
+def _cmd(sub: argparse._SubParsersAction, name: str, handler: str, help_: str, add: Adder | None = None
+         ) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help=help_, description=help_)
+    if add is not None:
+        add(p)
+    p.set_defaults(_handler=handler)
+    return p
+
+
+def _json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON instead of a table")
+
+
+# ---- rig ---------------------------------------------------------------------------------------
+def _add_rig(sub: argparse._SubParsersAction) -> None:
+    rig = sub.add_parser("rig", help="import and inspect face rigs").add_subparsers(dest="rig_cmd", required=True)
+    imp = rig.add_parser("import", help="import a face rig into the native format").add_subparsers(dest="kind", required=True)
+
+    def ict(p: argparse.ArgumentParser) -> None:
+        p.add_argument("source", nargs="?", default=None,
+                       help="ICT-FaceKit folder or .tar.xz; default: $AUGMENT_ICT_PATH, the user cache, then a download")
+        p.add_argument("--out", required=True, help="native rig file to write (.npz)")
+        p.add_argument("--url", default=None, help="download URL used when no local copy is found")
+        p.add_argument("--identities", type=int, default=None, help="keep only the first N identity modes")
+
+    def objdir(p: argparse.ArgumentParser) -> None:
+        p.add_argument("source", help="folder with neutral.obj and one OBJ per blend shape (identity_*.obj optional)")
+        p.add_argument("--out", required=True, help="native rig file to write (.npz)")
+        p.add_argument("--neutral", default="neutral.obj", help="file name of the neutral mesh in the folder")
+        p.add_argument("--units", default="m", choices=["m", "cm", "mm"], help="units of the OBJ coordinates")
+        p.add_argument("--landmarks", default=None, help="JSON file with 68 landmark vertex indices")
+        p.add_argument("--name", default=None, help="rig name (default: the folder name)")
+
+    _cmd(imp, "ict", "augment.rig.commands:import_ict", "import the ICT Face Model Light", ict)
+    _cmd(imp, "objdir", "augment.rig.commands:import_objdir", "import a neutral OBJ plus blend-shape OBJs", objdir)
+
+    def info(p: argparse.ArgumentParser) -> None:
+        p.add_argument("rig", help="'builtin' or a native rig file (.npz)")
+        _json(p)
+
+    _cmd(rig, "info", "augment.rig.commands:info", "counts, parts, expression names, landmarks, units", info)
+
+
+# ---- performances ------------------------------------------------------------------------------
+def _add_perf(sub: argparse._SubParsersAction) -> None:
+    perf = sub.add_parser("perf", help="import and inspect performances").add_subparsers(dest="perf_cmd", required=True)
+
+    def imp(p: argparse.ArgumentParser) -> None:
+        p.add_argument("csv", nargs="+", help="Live Link Face CSV files (one take each)")
+        p.add_argument("--rig", default="builtin", help="rig whose expression names the weights are mapped onto")
+        p.add_argument("--fps", type=float, default=30.0, help="resample every take to this rate by time stamp")
+        p.add_argument("--out", required=True, help="performance file to write (.npz, several takes allowed)")
+
+    def info(p: argparse.ArgumentParser) -> None:
+        p.add_argument("file", help="performance file (.npz) or a Live Link CSV")
+        p.add_argument("--rig", default=None, help="map a CSV onto this rig first")
+        _json(p)
+
+    _cmd(perf, "import", "augment.perf.commands:import_csv", "read Live Link Face CSVs into a performance file", imp)
+    _cmd(perf, "info", "augment.perf.commands:info", "frames, duration, per-channel range, blink count", info)
+
+
+def _add_fit(sub: argparse._SubParsersAction) -> None:
+    def fit(p: argparse.ArgumentParser) -> None:
+        p.add_argument("meshes", help="folder of per-frame meshes (OBJ/PLY, sorted by name) or an .npz with 'vertices' (T, V, 3)")
+        p.add_argument("--rig", default=None, help="rig to fit; without it, blend shapes are built from --extremes")
+        p.add_argument("--out", required=True, help="performance file to write (.npz)")
+        p.add_argument("--fps", type=float, default=30.0, help="frame rate of the sequence")
+        p.add_argument("--smooth", type=float, default=0.0, help="temporal smoothing weight (0 = per frame)")
+        p.add_argument("--units", default="m", choices=["m", "cm", "mm"], help="units of the mesh coordinates")
+        p.add_argument("--extremes", default=None,
+                       help="JSON {shape name: frame index} to build per-actor blend shapes (frame 0 is neutral)")
+        p.add_argument("--rig-out", default=None, help="with --extremes: write the built rig here (.npz)")
+        _json(p)
+
+    _cmd(sub, "fit", "augment.perf.commands:fit", "mesh sequence → blend weights (bounded least squares)", fit)
+
+
+# ---- assembly ----------------------------------------------------------------------------------
+_GROUPS = [_add_rig, _add_perf, _add_fit]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="augment", description="Synthetic 4D face data for training face trackers.")
+    parser.add_argument("--version", action="version", version=f"augment {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in _GROUPS:
+        add(sub)
+    return parser
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    module_name, func_name = args._handler.split(":")
+    options = {k: v for k, v in vars(args).items() if not k.startswith("_") and k not in ("command",)}
+    options = {k: v for k, v in options.items() if not k.endswith("_cmd") and k != "kind"}
+    try:
+        handler = getattr(importlib.import_module(module_name), func_name)
+        return int(handler(**options) or 0)
+    except AugmentError as exc:
+        print(f"augment: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("augment: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,18 @@
+"""Exceptions the CLI turns into clean messages (exit code 2) instead of tracebacks."""
+
+from __future__ import annotations
+
+
+class AugmentError(Exception):
+    """Base class for every error the package raises on purpose."""
+
+
+class InputError(AugmentError):
+    """Bad user input: a file, field or value that is not what was expected.
+
+    The message names the file or field and what was expected.
+    """
+
+
+class RigMismatchError(AugmentError):
+    """Data made for one rig (a checkpoint, a performance) used with another."""

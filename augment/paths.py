@@ -1,0 +1,48 @@
+"""Where the package keeps caches, and path helpers shared by every stage."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from .errors import InputError
+
+
+def cache_dir() -> Path:
+    """The user cache folder: ``$AUGMENT_CACHE`` or ``$XDG_CACHE_HOME/augment`` (``~/.cache/augment``)."""
+    if os.environ.get("AUGMENT_CACHE"):
+        return Path(os.environ["AUGMENT_CACHE"]).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "augment"
+
+
+@contextmanager
+def atomic_path(final: Path | str, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside ``final``; rename it onto ``final`` only if the block succeeds.
+
+    Readers never see a half-written file, and a failed write leaves nothing behind.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    sfx = final.suffix if suffix is None else suffix
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=f".tmp{sfx}", dir=final.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, final)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+def inside(root: Path | str, relative: str | Path) -> Path:
+    """``root / relative`` resolved, refusing anything that escapes ``root`` (``..``, absolute paths)."""
+    root_r = Path(root).resolve()
+    out = (root_r / relative).resolve()
+    if out != root_r and root_r not in out.parents:
+        raise InputError(f"path {str(relative)!r} escapes the output folder {str(root_r)!r}")
+    return out

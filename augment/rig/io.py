@@ -1,0 +1,97 @@
+"""Native rig format: one compressed ``.npz`` of plain arrays (no pickle) plus a content fingerprint."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..paths import atomic_path
+from .model import FaceRig
+
+FORMAT_VERSION = 1
+_ARRAYS = ("canonical", "identity_basis", "expression_basis", "triangles", "triangle_uvs", "triangle_parts",
+           "vertex_parts", "landmarks", "polygon_offsets", "polygon_vertices")
+
+
+def fingerprint(rig: FaceRig) -> str:
+    """sha256 (first 16 hex digits) over topology, geometry and expression names.
+
+    Two rigs with the same fingerprint give the same vertices for the same weights, so checkpoints
+    and fitted performances record it and refuse to load against another rig.
+    """
+    h = hashlib.sha256()
+    for name in ("canonical", "identity_basis", "expression_basis", "triangles", "landmarks"):
+        arr = np.ascontiguousarray(getattr(rig, name))
+        h.update(name.encode())
+        h.update(str(arr.dtype).encode() + str(arr.shape).encode())
+        h.update(arr.tobytes())
+    h.update("\0".join(rig.expression_names).encode())
+    return h.hexdigest()[:16]
+
+
+def save_rig(rig: FaceRig, path: Path | str) -> Path:
+    """Write ``rig`` to ``path`` (``.npz``) atomically; returns the path."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise InputError(f"rig file {str(path)!r}: expected a .npz path")
+    header = {
+        "format": "augment-rig",
+        "version": FORMAT_VERSION,
+        "name": rig.name,
+        "expression_names": list(rig.expression_names),
+        "source_units": rig.source_units,
+        "metadata": rig.metadata,
+        "fingerprint": fingerprint(rig),
+    }
+    arrays = {k: getattr(rig, k) for k in _ARRAYS}
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    return path
+
+
+def load_rig(path: Path | str) -> FaceRig:
+    """Read a rig written by ``save_rig``; errors name the file and what is wrong."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"rig file {str(path)!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+        raise InputError(f"rig file {str(path)!r} is not a readable .npz ({exc})") from exc
+    missing = [k for k in (*_ARRAYS, "header") if k not in data]
+    if missing:
+        raise InputError(f"rig file {str(path)!r} lacks arrays {missing}")
+    try:
+        header = json.loads(bytes(data.pop("header")).decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"rig file {str(path)!r}: header is not JSON ({exc})") from exc
+    if header.get("format") != "augment-rig" or header.get("version") != FORMAT_VERSION:
+        raise InputError(f"rig file {str(path)!r}: expected augment-rig version {FORMAT_VERSION}, "
+                         f"got {header.get('format')!r} version {header.get('version')!r}")
+    rig = FaceRig(
+        name=header["name"],
+        expression_names=tuple(header["expression_names"]),
+        source_units=header.get("source_units", "m"),
+        metadata=header.get("metadata", {}),
+        **{k: data[k] for k in _ARRAYS},
+    )
+    if fingerprint(rig) != header.get("fingerprint"):
+        raise InputError(f"rig file {str(path)!r}: content does not match its fingerprint (corrupt or edited)")
+    return rig
+
+
+def resolve_rig(spec: str | Path) -> FaceRig:
+    """A rig from a recipe/CLI value: ``builtin`` (made by code) or a path to a native ``.npz``."""
+    if str(spec) == "builtin":
+        from .builtin import builtin_rig
+
+        return builtin_rig()
+    return load_rig(spec)
