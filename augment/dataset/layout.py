@@ -1,0 +1,126 @@
+"""Dataset folder layout, atomic per-sequence commit, manifest and resume.
+
+```
+datasets_out/<name>/
+  recipe.yaml          the recipe exactly as given
+  resolved.yaml        the validated recipe with every default filled in (what actually ran)
+  versions.json        package and dependency versions, machine, render variant
+  seed.txt             the run's root seed
+  manifest.jsonl       one JSON row per committed sequence (rebuilt from the sequence folders)
+  seq_000000/          one folder per sequence, complete or absent
+    meta.json          id, seed, length, identity/performance source, scene parameters
+    ...                frames, labels, geometry written by dataset.writers
+```
+A sequence is written into a hidden ``.tmp-seq_XXXXXX-*`` folder and renamed into place only when
+complete, so an interrupted run never leaves a partial sequence visible; ``--resume`` deletes the
+leftovers and renders only the missing indices.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+from ..errors import InputError
+from ..paths import atomic_path
+
+SEQ_PREFIX = "seq_"
+TMP_PREFIX = ".tmp-"
+
+
+def sequence_name(index: int) -> str:
+    return f"{SEQ_PREFIX}{index:06d}"
+
+
+def write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_json(path: Path, obj: Any) -> None:
+    write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+@dataclass(frozen=True)
+class DatasetLayout:
+    """Paths of one dataset folder."""
+
+    root: Path
+    """The dataset folder, ``<out>/<recipe name>``."""
+
+    @property
+    def manifest(self) -> Path:
+        return self.root / "manifest.jsonl"
+
+    def sequence_dir(self, index: int) -> Path:
+        return self.root / sequence_name(index)
+
+    def committed(self) -> list[int]:
+        """Indices of the sequences that are complete (their folder exists under its final name)."""
+        if not self.root.is_dir():
+            return []
+        out = []
+        for p in self.root.iterdir():
+            if p.is_dir() and p.name.startswith(SEQ_PREFIX) and (p / "meta.json").is_file():
+                try:
+                    out.append(int(p.name[len(SEQ_PREFIX):]))
+                except ValueError:
+                    continue
+        return sorted(out)
+
+    def remove_partial(self) -> int:
+        """Delete leftovers of interrupted sequence writes; returns how many were removed."""
+        if not self.root.is_dir():
+            return 0
+        stale = [p for p in self.root.iterdir() if p.name.startswith(TMP_PREFIX)]
+        for p in stale:
+            shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+        return len(stale)
+
+    @contextmanager
+    def sequence_writer(self, index: int) -> Iterator[Path]:
+        """Yield an empty hidden folder; on success it is renamed to ``seq_XXXXXX`` in one step."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        final = self.sequence_dir(index)
+        if final.exists():
+            raise InputError(f"sequence folder {str(final)!r} exists already (use --resume to keep it)")
+        tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}-", dir=self.root))
+        try:
+            yield tmp
+            if not (tmp / "meta.json").is_file():
+                raise RuntimeError(f"sequence {index} was written without meta.json")
+            os.replace(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
+    def rebuild_manifest(self) -> int:
+        """Rewrite ``manifest.jsonl`` from the committed sequences' ``meta.json``; returns the row count."""
+        rows = []
+        for i in self.committed():
+            rows.append(json.loads((self.sequence_dir(i) / "meta.json").read_text()))
+        write_text(self.manifest, "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+        return len(rows)
+
+    def read_manifest(self) -> list[dict[str, Any]]:
+        if not self.manifest.is_file():
+            raise InputError(f"{str(self.root)!r} is not a dataset folder (no manifest.jsonl)")
+        return [json.loads(line) for line in self.manifest.read_text().splitlines() if line.strip()]
