@@ -1,0 +1,154 @@
+"""Writers for images (PNG, EXR via OpenImageIO), geometry (NPZ, PLY) and JSON labels. All atomic.
+
+Images are (H, W) or (H, W, C) numpy arrays. PNG takes uint8 or uint16; EXR takes float32 (or
+float16) with named channels, so one multi-channel EXR can hold rgb, depth, normals and ids.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..paths import atomic_path
+
+_PNG_TYPES = {np.dtype(np.uint8): "UINT8", np.dtype(np.uint16): "UINT16"}
+
+
+def _as_hwc(image: np.ndarray) -> np.ndarray:
+    if image.ndim == 2:
+        return image[..., None]
+    if image.ndim != 3:
+        raise InputError(f"image must be (H, W) or (H, W, C), got shape {image.shape}")
+    return image
+
+
+def write_png(path: Path | str, image: np.ndarray) -> Path:
+    """uint8 or uint16 (H, W[, C]) → PNG, atomically."""
+    import OpenImageIO as oiio
+
+    img = np.ascontiguousarray(_as_hwc(np.asarray(image)))
+    if img.dtype not in _PNG_TYPES:
+        raise InputError(f"PNG {str(path)!r}: expected uint8 or uint16 pixels, got {img.dtype}")
+    spec = oiio.ImageSpec(img.shape[1], img.shape[0], img.shape[2], getattr(oiio, _PNG_TYPES[img.dtype]))
+    return _write(Path(path), spec, img)
+
+
+def write_exr(path: Path | str, channels: Mapping[str, np.ndarray], half: bool = False) -> Path:
+    """Named float arrays of one size → one multi-channel EXR (zip compressed), atomically.
+
+    ``{"rgb": (H, W, 3), "depth": (H, W)}`` becomes channels ``R, G, B, depth``; other multi-channel
+    arrays become ``name.x``/``name.y``/``name.z`` (``normal.x`` …) or ``name.0`` … .
+    """
+    import OpenImageIO as oiio
+
+    names: list[str] = []
+    planes: list[np.ndarray] = []
+    shape: tuple[int, int] | None = None
+    for key, arr in channels.items():
+        a = _as_hwc(np.asarray(arr, dtype=np.float32))
+        if shape is None:
+            shape = a.shape[:2]
+        elif a.shape[:2] != shape:
+            raise InputError(f"EXR {str(path)!r}: channel {key!r} is {a.shape[:2]}, expected {shape}")
+        names.extend(_channel_names(key, a.shape[2]))
+        planes.append(a)
+    if shape is None:
+        raise InputError(f"EXR {str(path)!r}: no channels given")
+    img = np.ascontiguousarray(np.concatenate(planes, axis=2))
+    spec = oiio.ImageSpec(shape[1], shape[0], img.shape[2], oiio.HALF if half else oiio.FLOAT)
+    spec.channelnames = tuple(names)
+    spec.attribute("compression", "zip")
+    return _write(Path(path), spec, img)
+
+
+def _channel_names(key: str, n: int) -> list[str]:
+    if key == "rgb" and n == 3:
+        return ["R", "G", "B"]
+    if key == "rgba" and n == 4:
+        return ["R", "G", "B", "A"]
+    if n == 1:
+        return [key]
+    suffix = "xyzw" if n <= 4 else [str(i) for i in range(n)]
+    return [f"{key}.{suffix[i]}" for i in range(n)]
+
+
+def _write(path: Path, spec: Any, pixels: np.ndarray) -> Path:
+    import OpenImageIO as oiio
+
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec) or not out.write_image(pixels):
+            msg = oiio.geterror() if out is None else out.geterror()
+            raise OSError(f"could not write {str(path)!r}: {msg}")
+        out.close()
+    return path
+
+
+def read_image(path: Path | str) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Any image OpenImageIO reads → ((H, W, C) array in its stored type, channel names)."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise InputError(f"could not read image {str(path)!r}: {oiio.geterror()}")
+    try:
+        spec = inp.spec()
+        pixels = inp.read_image(format=spec.format)
+        if pixels is None:
+            raise InputError(f"could not read image {str(path)!r}: {inp.geterror()}")
+        return np.asarray(pixels), tuple(spec.channelnames)
+    finally:
+        inp.close()
+
+
+def write_npz(path: Path | str, **arrays: np.ndarray) -> Path:
+    """Compressed NPZ of plain arrays (no object arrays, so it loads with allow_pickle=False)."""
+    for k, v in arrays.items():
+        if np.asarray(v).dtype == object:
+            raise InputError(f"NPZ {str(path)!r}: array {k!r} has dtype object, which would need pickle")
+    with atomic_path(Path(path)) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    return Path(path)
+
+
+def write_ply(path: Path | str, vertices: np.ndarray, triangles: np.ndarray) -> Path:
+    """Binary little-endian PLY of one mesh (float32 vertices (V, 3), int32 triangles (F, 3))."""
+    v = np.ascontiguousarray(vertices, dtype="<f4")
+    f = np.ascontiguousarray(triangles, dtype="<i4")
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(v)}\n"
+              "property float x\nproperty float y\nproperty float z\n"
+              f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n").encode()
+    faces = np.empty(len(f), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
+    faces["n"] = 3
+    faces["idx"] = f
+    with atomic_path(Path(path)) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(header)
+            fh.write(v.tobytes())
+            fh.write(faces.tobytes())
+    return Path(path)
+
+
+def write_json(path: Path | str, obj: Any) -> Path:
+    """JSON with numpy values converted (arrays → lists), atomically."""
+    from .layout import write_json as _write_json
+
+    _write_json(Path(path), obj)
+    return Path(path)
+
+
+def stack_frames(frames: Sequence[Mapping[str, np.ndarray]], key: str) -> np.ndarray:
+    """(T, ...) array of ``key`` from a list of per-frame dicts; an error names a missing key."""
+    try:
+        return np.stack([np.asarray(f[key]) for f in frames])
+    except KeyError:
+        raise InputError(f"frame outputs have no {key!r}; they have {sorted(frames[0])}") from None
+
+
+def read_json(path: Path | str) -> Any:
+    return json.loads(Path(path).read_text())
