@@ -1,0 +1,164 @@
+"""The recipe schema: one pydantic model per YAML section, a docstring per field, unknown keys are errors.
+
+A recipe maps 1:1 onto ``Recipe``. Values marked *Distribution* take a plain value or a tagged
+distribution (see ``augment.sampling.distributions``) and are drawn once per sequence from that
+sequence's own generator.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ..sampling.distributions import Distribution, as_distribution
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+def _dist(value: object) -> object:
+    return as_distribution(value)
+
+
+def _check_range(name: str, dist: object, low: float, high: float) -> None:
+    lo, hi = dist.bounds()  # type: ignore[attr-defined]
+    if lo != lo or hi != hi:  # NaN: non-numeric values
+        raise ValueError(f"{name} must be numeric")
+    if lo < low or hi > high:
+        raise ValueError(f"{name} must lie in [{low}, {high}], its distribution spans [{lo}, {hi}]")
+
+
+class IdentitySpec(_Section):
+    """How each sequence's face identity is drawn."""
+
+    source: Literal["prior", "gaussian"] = "prior"
+    """prior: identity weights from the rig's N(0, I) prior, encoded by the identity encoder;
+    gaussian: z_id drawn from the Gaussian fitted to identity codes in the checkpoint."""
+    temperature: float = Field(1.0, ge=0.0, le=3.0)
+    """Scale of the standard deviation (0 = the mean face, 1 = the prior)."""
+
+
+class PerformanceSpec(_Section):
+    """How each sequence's motion is made."""
+
+    source: Distribution = Field(default="sample")  # type: ignore[assignment]
+    """*Distribution* over ``sample`` (z_perf from the checkpoint's Gaussian), ``take`` (a window of a
+    real take, retargeted onto the sequence's identity) or ``interpolate`` (codes of two take
+    windows blended with a random α)."""
+    temperature: float = Field(1.0, ge=0.0, le=3.0)
+    """Scale of the z_perf Gaussian's standard deviation for ``sample``."""
+    takes: list[str] = Field(default_factory=list)
+    """Live Link CSVs or performance .npz files (globs allowed) for ``take`` and ``interpolate``."""
+
+    _validate_source = field_validator("source", mode="before")(_dist)
+
+    @model_validator(mode="after")
+    def _sources(self) -> "PerformanceSpec":
+        values = getattr(self.source, "values", None) or [getattr(self.source, "value", None)]
+        bad = [v for v in values if v not in ("sample", "take", "interpolate")]
+        if bad:
+            raise ValueError(f"source values must be sample, take or interpolate; got {bad}")
+        if any(v in ("take", "interpolate") for v in values) and not self.takes:
+            raise ValueError("source 'take'/'interpolate' needs performance.takes (CSV or .npz files)")
+        return self
+
+
+class TimingSpec(_Section):
+    """Sequence length and frame rate."""
+
+    duration_s: Distribution = Field(default={"dist": "uniform", "low": 1.0, "high": 2.0})  # type: ignore[assignment]
+    """*Distribution* of the sequence duration in seconds (0.1 to 120)."""
+    fps: Distribution = Field(default=30)  # type: ignore[assignment]
+    """*Distribution* of the frame rate in frames per second (1 to 240)."""
+
+    _validate = field_validator("duration_s", "fps", mode="before")(_dist)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "TimingSpec":
+        _check_range("timing.duration_s", self.duration_s, 0.1, 120.0)
+        _check_range("timing.fps", self.fps, 1.0, 240.0)
+        return self
+
+
+class HeadPoseSpec(_Section):
+    """Rigid head motion: a smooth random process (see ``sampling.head_pose.HeadPoseProcess``)."""
+
+    rotation_std_deg: tuple[float, float, float] = (10.0, 6.0, 3.0)
+    """Standard deviation of yaw, pitch, roll in degrees (each 0 to 90)."""
+    translation_std_m: tuple[float, float, float] = (0.005, 0.005, 0.005)
+    """Standard deviation of the head translation in metres (each 0 to 0.2)."""
+    timescale_s: float = Field(0.8, gt=0.01, le=60.0)
+    """Correlation time of the motion in seconds (larger is slower)."""
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "HeadPoseSpec":
+        if not all(0 <= v <= 90 for v in self.rotation_std_deg):
+            raise ValueError(f"rotation_std_deg values must be in [0, 90], got {self.rotation_std_deg}")
+        if not all(0 <= v <= 0.2 for v in self.translation_std_m):
+            raise ValueError(f"translation_std_m values must be in [0, 0.2], got {self.translation_std_m}")
+        return self
+
+
+class RenderSpec(_Section):
+    """Image size and quality."""
+
+    width: int = Field(256, ge=16, le=4096)
+    """Image width in pixels."""
+    height: int = Field(256, ge=16, le=4096)
+    """Image height in pixels."""
+    spp: int = Field(16, ge=1, le=4096)
+    """Path-tracing samples per pixel for RGB (labels are exact pixel-centre ray casts)."""
+    denoise: bool = False
+    """Denoise RGB with OIDN (needs the optional ``pyoidn`` package); labels are never denoised."""
+
+
+class OutputSpec(_Section):
+    """What each sequence folder holds."""
+
+    images: list[Literal["png", "exr"]] = Field(default_factory=lambda: ["png"], min_length=1)
+    """png: 8-bit sRGB RGB plus 16-bit depth (mm) and 8-bit segmentation; exr: one float EXR per frame
+    with linear RGB, depth, normals and segmentation channels."""
+    geometry: list[Literal["npz", "ply"]] = Field(default_factory=lambda: ["npz"])
+    """npz: one (T, V, 3) vertex array with times, head pose and weights; ply: one mesh per frame."""
+    labels: list[Literal["landmarks", "camera", "head_pose", "bbox", "codes"]] = Field(
+        default_factory=lambda: ["landmarks", "camera", "head_pose", "bbox", "codes"])
+    """Label groups written to labels.json / labels.npz."""
+
+
+class Recipe(_Section):
+    """A dataset recipe."""
+
+    name: str
+    """Dataset name: the folder under the output directory (letters, digits, ``_ . -``)."""
+    seed: int = Field(0, ge=0, le=2**63 - 1)
+    """Root seed; sequence i uses generators derived from (seed, i) only."""
+    sequences: int = Field(4, ge=1, le=1_000_000)
+    """Number of sequences."""
+    rig: str = "builtin"
+    """``builtin``, ``ict`` (the cached ICT import) or a native rig file (.npz)."""
+    checkpoint: str | None = None
+    """Motion model checkpoint folder; default: the one shipped for the rig."""
+    identity: IdentitySpec = Field(default_factory=IdentitySpec)
+    """Identity sampling."""
+    performance: PerformanceSpec = Field(default_factory=PerformanceSpec)
+    """Performance sampling."""
+    timing: TimingSpec = Field(default_factory=TimingSpec)
+    """Length and frame rate."""
+    head_pose: HeadPoseSpec = Field(default_factory=HeadPoseSpec)
+    """Rigid head motion."""
+    render: RenderSpec = Field(default_factory=RenderSpec)
+    """Render settings."""
+    output: OutputSpec = Field(default_factory=OutputSpec)
+    """Output contents."""
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, v: str) -> str:
+        if not _NAME.match(v) or v in (".", ".."):
+            raise ValueError("must be 1-64 letters, digits, '_', '.' or '-', starting with a letter or digit")
+        return v
