@@ -28,7 +28,7 @@ def test_invalid_recipes_name_the_field(data, field):
     with pytest.raises(InputError) as info:
         validate(Recipe, data, "bad.yaml")
     assert "bad.yaml" in str(info.value)
-    assert f"  {field}:" in str(info.value)
+    assert f"\n  {field}" in str(info.value)
 
 
 def test_overrides_parse_yaml_values():
