@@ -89,9 +89,14 @@ def load_rig(path: Path | str) -> FaceRig:
 
 
 def resolve_rig(spec: str | Path) -> FaceRig:
-    """A rig from a recipe/CLI value: ``builtin`` (made by code) or a path to a native ``.npz``."""
+    """A rig from a recipe/CLI value: ``builtin`` (made by code), ``ict`` (the ICT-FaceKit, found by
+    ``rig.ict.resolve_ict_source`` and cached natively) or a path to a native ``.npz``."""
     if str(spec) == "builtin":
         from .builtin import builtin_rig
 
         return builtin_rig()
+    if str(spec) == "ict":
+        from .ict import ict_rig
+
+        return ict_rig()
     return load_rig(spec)

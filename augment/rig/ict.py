@@ -1,0 +1,282 @@
+"""ICT-FaceKit importer: the ICT Face Model Light (USC ICT, MIT licence) → ``FaceRig`` in metres.
+
+Reads a ``FaceXModel`` folder, or an archive (``.tar.xz``/``.tar.gz``/``.zip``, e.g. the public repository's
+GitHub archive) streamed member by member without unpacking. ``resolve_ict_source`` finds the data
+(explicit path, ``$AUGMENT_ICT_PATH``, the user cache, then a download); ``ict_rig`` caches the
+imported rig as a native ``.npz`` in ``cache_dir()/rigs``.
+
+Decisions
+---------
+- Expressions: the 53 shapes of ``vertex_indices.json["expressions"]`` in that order. ``cheekRaiser_L/R``
+  (not in that list) and ``PupilDilate_L/R`` (not a facial expression) are not imported as shapes;
+  ``PupilDilate`` is read only to find the pupil (see ``ict_parts``).
+- Identity k = identity_k − neutral with prior N(0, 1); expression j = expr_j − neutral (cm → m).
+- Polygons are fan-split keeping the OBJ winding, which is counter-clockwise seen from outside.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tarfile
+import time
+import urllib.request
+import zipfile
+from pathlib import Path, PurePosixPath
+from typing import Iterator
+
+import numpy as np
+
+from ..errors import InputError
+from ..paths import atomic_path, cache_dir
+from . import obj as objio
+from .ict_parts import label_parts
+from .model import FaceRig
+
+IMPORTER_VERSION = 1
+NEUTRAL = "generic_neutral_mesh.obj"
+INDICES = "vertex_indices.json"
+N_IDENTITY = 100
+CM_TO_M = 0.01
+DEFAULT_URL = ("https://github.com/USC-ICT/ICT-FaceKit/archive/"
+               "da5f95a607f5e6b37755b38d3385d7f2853732e5.tar.gz")
+"""Public repository archive at the commit the shared copy was packed from (the ``FaceXModel`` folder)."""
+LICENCE = "MIT, Copyright (c) 2020 USC Institute for Creative Technologies (ICT-FaceKit)"
+NARROW_FACE = (0, 6706)  # README "Narrow face area" vertex range [0:6705], used for error metrics
+PUPIL_SHAPES = ("PupilDilate_L.obj", "PupilDilate_R.obj")
+
+
+# ---- reading members from a folder or an archive ---------------------------------------------------
+def _wanted(name: str) -> bool:
+    """An OBJ or the index JSON of the FaceXModel folder (at the archive root or in a ``FaceXModel`` folder)."""
+    p = PurePosixPath(name)
+    return (p.suffix == ".obj" or p.name == INDICES) and (len(p.parts) == 1 or p.parent.name == "FaceXModel")
+
+
+def _folder_of(source: Path) -> Path:
+    return source / "FaceXModel" if (source / "FaceXModel" / NEUTRAL).is_file() else source
+
+
+def _iter_members(source: Path) -> Iterator[tuple[str, str, bytes]]:
+    """(basename, name for errors, bytes) of every OBJ and the JSON, in the order the source stores them."""
+    if source.is_dir():
+        folder = _folder_of(source)
+        for path in sorted(folder.iterdir()):
+            if path.is_file() and _wanted(path.name):
+                yield path.name, str(path), path.read_bytes()
+        return
+    if not source.is_file():
+        raise InputError(f"ICT source {str(source)!r} does not exist")
+    if zipfile.is_zipfile(source):
+        with zipfile.ZipFile(source) as zf:
+            for info in zf.infolist():
+                if _wanted(info.filename):
+                    yield PurePosixPath(info.filename).name, f"{source}:{info.filename}", zf.read(info)
+        return
+    try:
+        with tarfile.open(source, mode="r|*") as tf:
+            for member in tf:
+                if member.isfile() and _wanted(member.name):
+                    fh = tf.extractfile(member)
+                    assert fh is not None
+                    yield PurePosixPath(member.name).name, f"{source}:{member.name}", fh.read()
+    except (tarfile.TarError, EOFError, OSError) as exc:
+        raise InputError(f"ICT archive {str(source)!r} is not a readable tar/zip archive ({exc})") from exc
+
+
+def _read_indices(data: bytes, name: str) -> tuple[list[str], np.ndarray]:
+    try:
+        info = json.loads(data)
+        expressions = [str(e) for e in info["expressions"]]
+        landmarks = np.asarray(info["idx_to_landmark_verts"], dtype=np.int32)
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected JSON with 'expressions' (names) and 'idx_to_landmark_verts' "
+                         f"(68 ints) ({exc})") from exc
+    if landmarks.shape != (68,):
+        raise InputError(f"{name}: 'idx_to_landmark_verts' has {landmarks.size} entries, expected 68")
+    return expressions, landmarks
+
+
+def _expected_files(expressions: list[str]) -> list[str]:
+    return [NEUTRAL, *[f"identity{k:03d}.obj" for k in range(N_IDENTITY)], *[f"{e}.obj" for e in expressions]]
+
+
+# ---- the importer ----------------------------------------------------------------------------------
+def import_ict(source: Path | str, n_identity: int | None = None) -> FaceRig:
+    """Import the ICT Face Model Light from a ``FaceXModel`` folder or an archive holding one.
+
+    n_identity: keep only the first N of the 100 identity modes (None keeps all).
+    Raises ``InputError`` naming the file for a missing, truncated or mismatched OBJ.
+    """
+    source = Path(source).expanduser()
+    t0 = time.perf_counter()
+    # The expression list lives in vertex_indices.json, which an archive may store after the OBJs, so
+    # every OBJ that may be needed is read as it streams by (only its vertices are kept).
+    label = str(source)
+    positions: dict[str, np.ndarray] = {}
+    face_digests: dict[str, bytes] = {}
+    neutral_mesh: objio.ObjMesh | None = None
+    indices: tuple[list[str], np.ndarray] | None = None
+    where_of: dict[str, str] = {}
+    for name, where, data in _iter_members(source):
+        where_of[name] = where
+        if name == INDICES:
+            indices = _read_indices(data, where)
+        elif name == NEUTRAL:
+            neutral_mesh = objio.parse_obj(data, where)
+            face_digests[name] = objio.face_section(data)
+        else:
+            positions[name] = objio.read_vertices(data, where)
+            face_digests[name] = objio.face_section(data)
+    if indices is None:
+        raise InputError(f"ICT source {label!r}: no {INDICES} found (expected the FaceXModel folder)")
+    if neutral_mesh is None:
+        raise InputError(f"ICT source {label!r}: no {NEUTRAL} found (expected the FaceXModel folder)")
+    expressions, landmarks = indices
+    missing = [f for f in _expected_files(expressions) if f not in positions and f != NEUTRAL]
+    if missing:
+        raise InputError(f"ICT source {label!r}: missing {len(missing)} files, e.g. {missing[:3]}")
+    nv = neutral_mesh.vertices.shape[0]
+    for name, verts in positions.items():
+        where = where_of[name]
+        if verts.shape[0] != nv:
+            raise InputError(f"{where}: has {verts.shape[0]} vertices, expected {nv} like {NEUTRAL} "
+                             f"(truncated or a different mesh)")
+        if face_digests[name] and face_digests[name] != face_digests[NEUTRAL]:
+            raise InputError(f"{where}: its polygons differ from {NEUTRAL} (truncated or a different topology)")
+    rig = _build_rig(neutral_mesh, positions, expressions, landmarks, n_identity, label)
+    rig.metadata["import_seconds"] = round(time.perf_counter() - t0, 3)
+    return rig
+
+
+def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expressions: list[str],
+               landmarks: np.ndarray, n_identity: int | None, label: str) -> FaceRig:
+    neutral = mesh.vertices  # (V, 3) cm, float64
+    k = N_IDENTITY if n_identity is None else int(n_identity)
+    if not 0 <= k <= N_IDENTITY:
+        raise InputError(f"identities: expected 0..{N_IDENTITY}, got {n_identity}")
+    identity = np.stack([positions[f"identity{i:03d}.obj"] - neutral for i in range(k)]) if k else np.zeros((0, *neutral.shape))
+    expression = np.stack([positions[f"{e}.obj"] - neutral for e in expressions])
+    pupil = [positions[p] - neutral for p in PUPIL_SHAPES if p in positions]
+    tri_corners, tri_poly = objio.fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
+    triangles = mesh.polygon_vertices[tri_corners].astype(np.int32)
+    if (mesh.polygon_uvs < 0).any():
+        raise InputError(f"{label}:{NEUTRAL}: every face corner needs a texture coordinate (f v/vt)")
+    triangle_uvs = mesh.uvs[mesh.polygon_uvs[tri_corners]].astype(np.float32)  # (F, 3, 2)
+    groups = [mesh.groups[g] for g in mesh.polygon_groups[tri_poly]]
+    triangle_parts, vertex_parts, part_notes = label_parts(
+        neutral * CM_TO_M, triangles, triangle_uvs, groups, landmarks, pupil)
+    metadata = {
+        "source": label,
+        "source_name": "ICT Face Model Light (ICT-FaceKit FaceXModel)",
+        "licence": LICENCE,
+        "importer": f"augment.rig.ict v{IMPORTER_VERSION}",
+        "face_region": list(range(*NARROW_FACE)),
+        "face_region_note": "README 'Narrow face area' vertices [0:6705]",
+        "skipped_shapes": [n[:-4] for n in sorted(positions) if _is_extra_shape(n, expressions)],
+        "parts_note": part_notes,
+    }
+    return FaceRig(
+        name="ict",
+        canonical=(neutral * CM_TO_M).astype(np.float32),
+        identity_basis=(identity * CM_TO_M).astype(np.float32),
+        expression_basis=(expression * CM_TO_M).astype(np.float32),
+        expression_names=tuple(expressions),
+        triangles=triangles,
+        triangle_uvs=triangle_uvs,
+        triangle_parts=triangle_parts,
+        vertex_parts=vertex_parts,
+        landmarks=landmarks.astype(np.int32),
+        polygon_offsets=mesh.polygon_offsets.astype(np.int32),
+        polygon_vertices=mesh.polygon_vertices.astype(np.int32),
+        source_units="cm",
+        metadata=metadata,
+    )
+
+
+def _is_extra_shape(name: str, expressions: list[str]) -> bool:
+    return not name.startswith("identity") and name[:-4] not in expressions
+
+
+# ---- finding the data: explicit, environment, cache, download ----------------------------------------
+def _looks_like_ict(path: Path) -> bool:
+    if path.is_dir():
+        return (path / NEUTRAL).is_file() or (path / "FaceXModel" / NEUTRAL).is_file()
+    return path.is_file() and path.name.endswith((".tar.xz", ".tar.gz", ".tgz", ".tar", ".zip"))
+
+
+def resolve_ict_source(explicit: Path | str | None = None, url: str | None = None) -> Path:
+    """Where the ICT data is: ``explicit``, then ``$AUGMENT_ICT_PATH``, then ``cache_dir()/ict``, then a download.
+
+    The download URL is ``url``, else ``$AUGMENT_ICT_URL``, else ``DEFAULT_URL`` (the public GitHub
+    archive); it is saved atomically into ``cache_dir()/ict/`` and that archive is returned.
+    """
+    for value, what in ((explicit, "ICT source"), (os.environ.get("AUGMENT_ICT_PATH"), "$AUGMENT_ICT_PATH")):
+        if value:
+            path = Path(value).expanduser()
+            if not _looks_like_ict(path):
+                raise InputError(f"{what} {str(path)!r}: expected a FaceXModel folder (with {NEUTRAL}) "
+                                 f"or a .tar.xz/.tar.gz/.zip archive of one")
+            return path
+    cached = _cached_source(cache_dir() / "ict")
+    if cached is not None:
+        return cached
+    return download_ict(url or os.environ.get("AUGMENT_ICT_URL") or DEFAULT_URL)
+
+
+def _cached_source(folder: Path) -> Path | None:
+    if _looks_like_ict(folder) and folder.is_dir() and ((folder / NEUTRAL).is_file() or (folder / "FaceXModel" / INDICES).is_file()):
+        return folder
+    if folder.is_dir():
+        archives = sorted(p for p in folder.iterdir() if not p.name.startswith(".") and _looks_like_ict(p))
+        if archives:
+            return archives[0]
+    return None
+
+
+def download_ict(url: str, folder: Path | None = None) -> Path:
+    """Download ``url`` into ``folder`` (default ``cache_dir()/ict``) atomically; returns the file."""
+    folder = cache_dir() / "ict" if folder is None else folder
+    name = PurePosixPath(urllib.request.url2pathname(url.split("?")[0])).name or "ict-facekit.tar.gz"
+    if not name.endswith((".tar.xz", ".tar.gz", ".tgz", ".tar", ".zip")):
+        name += ".tar.gz"
+    target = folder / name
+    try:
+        with urllib.request.urlopen(url, timeout=60) as response, atomic_path(target) as tmp:
+            with open(tmp, "wb") as out:
+                while chunk := response.read(1 << 20):
+                    out.write(chunk)
+    except OSError as exc:  # URLError is an OSError
+        raise InputError(f"could not download the ICT-FaceKit from {url!r} ({exc}); pass a local folder or "
+                         f"archive, set $AUGMENT_ICT_PATH, or choose another --url / $AUGMENT_ICT_URL") from exc
+    return target
+
+
+def _source_key(source: Path) -> str:
+    """Cache key: size and mtime of the archive, or of every file in the folder, plus the importer version."""
+    import hashlib
+
+    if source.is_dir():
+        folder = _folder_of(source)
+        stats = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(folder.iterdir()) if p.is_file()]
+    else:
+        st = source.stat()
+        stats = [(source.name, st.st_size, st.st_mtime_ns)]
+    text = json.dumps([IMPORTER_VERSION, str(source.resolve()), stats])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def ict_rig(source: Path | str | None = None, url: str | None = None) -> FaceRig:
+    """The ICT rig, imported once and then loaded from ``cache_dir()/rigs/ict-<key>.npz`` (well under a second)."""
+    from .io import load_rig, save_rig
+
+    src = resolve_ict_source(source, url)
+    cached = cache_dir() / "rigs" / f"ict-{_source_key(src)}.npz"
+    if cached.is_file():
+        try:
+            return load_rig(cached)
+        except InputError:
+            cached.unlink(missing_ok=True)  # corrupt cache entry: import again
+    rig = import_ict(src)
+    save_rig(rig, cached)
+    return rig

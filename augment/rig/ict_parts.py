@@ -1,0 +1,91 @@
+"""Part labels for the ICT Face Model Light: ``usemtl`` groups, README vertex ranges, and the lips.
+
+Pure functions over arrays; ``ict.py`` calls :func:`label_parts` once per import.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import PART_ID
+
+# usemtl material → part (README "Geometry" tables). M_BackHead holds head/neck, the mouth socket and
+# the eye sockets; the mouth socket is split off by its vertex range below.
+MATERIAL_PART: dict[str, str] = {
+    "M_Face": "skin",
+    "M_BackHead": "skin",
+    "M_GumsTongue": "gums_tongue",
+    "M_Teeth": "teeth",
+    "M_ScleraLeft": "sclera",
+    "M_ScleraRight": "sclera",
+    "M_IrisLeft": "iris",
+    "M_IrisRight": "iris",
+    "M_LacrimalFluid": "eye_overlay",
+    "M_EyeBlend": "eye_overlay",
+    "M_EyeOcclusion": "eye_overlay",
+    "M_EyeLashes": "eyelashes",
+}
+MOUTH_SOCKET = (11248, 13294)  # README "Mouth socket" vertex range [11248:13293]
+FACE_MESH = (0, 9409)          # README "Face" vertex range [0:9408]
+OUTER_LIP = tuple(range(48, 60))  # iBUG outer lip contour, mouth corner 48 → 54 → back
+
+
+def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(N,) bool: even-odd test of (N, 2) points against a closed (M, 2) polygon."""
+    x, y = points[:, 0:1], points[:, 1:2]            # (N, 1)
+    xa, ya = polygon[:, 0], polygon[:, 1]            # (M,)
+    xb, yb = np.roll(xa, -1), np.roll(ya, -1)
+    crosses = (ya > y) != (yb > y)                   # (N, M) the edge spans the point's y
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_at = xa + (y - ya) * (xb - xa) / (yb - ya)
+    return ((crosses & (x < x_at)).sum(axis=1) % 2) == 1
+
+
+def lip_triangles(vertices: np.ndarray, triangles: np.ndarray, candidate: np.ndarray,
+                  landmarks: np.ndarray) -> np.ndarray:
+    """(F,) bool: candidate triangles whose centroid, seen from the front (x, y), lies inside the outer
+    lip contour (landmarks 48–59). Inner lip surfaces that roll into the mouth project inside it too,
+    which is what we want (they are the red of the lips); the socket behind is not a candidate.
+    """
+    contour = vertices[landmarks[list(OUTER_LIP)], :2]  # (12, 2)
+    centroids = vertices[triangles].mean(axis=1)[:, :2]  # (F, 2)
+    inside = np.zeros(triangles.shape[0], dtype=bool)
+    idx = np.flatnonzero(candidate)
+    inside[idx] = points_in_polygon(centroids[idx], contour)
+    return inside
+
+
+def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_uvs: np.ndarray, materials: list[str],
+                landmarks: np.ndarray, pupil_deltas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, str]:
+    """Per-triangle and per-vertex part ids and a note on how they were made.
+
+    vertices: (V, 3) metres; triangles: (F, 3); triangle_uvs: (F, 3, 2); materials: (F,) usemtl names;
+    landmarks: (68,); pupil_deltas: PupilDilate deltas (V, 3), used only to report the pupil zone.
+    """
+    del triangle_uvs  # kept in the signature: a UV-space lip mask is the documented alternative
+    names = np.array([MATERIAL_PART.get(m, "other") for m in materials])
+    tri_part = np.array([PART_ID[n] for n in names], dtype=np.uint8) if names.size else np.zeros(0, np.uint8)
+    # A triangle is lips/mouth interior when all three corners are in the range (no mixed triangles exist).
+    lo, hi = MOUTH_SOCKET
+    in_socket = ((triangles >= lo) & (triangles < hi)).all(axis=1)
+    tri_part[in_socket & (tri_part == PART_ID["skin"])] = PART_ID["mouth_interior"]
+    on_face = ((triangles >= FACE_MESH[0]) & (triangles < FACE_MESH[1])).all(axis=1) & (tri_part == PART_ID["skin"])
+    lips = lip_triangles(vertices, triangles, on_face, landmarks)
+    tri_part[lips] = PART_ID["lips"]
+    vertex_part = vertex_parts_from_triangles(vertices.shape[0], triangles, tri_part)
+    moved = sorted({int(i) for d in pupil_deltas for i in np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-4)})
+    note = (f"materials → parts {MATERIAL_PART}; mouth socket vertices [{lo}:{hi - 1}] → mouth_interior; "
+            f"lips = face triangles inside the frontal projection of landmarks 48-59 ({int(lips.sum())} triangles); "
+            f"no pupil geometry: the pupil is painted in the iris texture and PupilDilate_L/R move "
+            f"{len(moved)} iris vertices, so iris and pupil share the 'iris' part")
+    return tri_part, vertex_part, note
+
+
+def vertex_parts_from_triangles(n_vertices: int, triangles: np.ndarray, tri_part: np.ndarray) -> np.ndarray:
+    """(V,) uint8: the part of the triangles around each vertex; on a border the lower part id wins
+    (skin before lips), so lip vertices are those strictly inside the lips. Unused vertices → other.
+    """
+    out = np.full(n_vertices, 255, dtype=np.uint8)
+    np.minimum.at(out, triangles.reshape(-1), np.repeat(tri_part, 3))
+    out[out == 255] = PART_ID["other"]
+    return out

@@ -1,0 +1,262 @@
+"""A fast Wavefront OBJ reader and writer in plain numpy (no trimesh): vertices, UVs, polygons, materials.
+
+Only what face rigs need: ``v`` (extra columns such as vertex colours are ignored), ``vt``, ``f`` with
+``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn`` corners (negative indices allowed), and ``usemtl`` groups.
+Normals, smoothing groups and object names are skipped. Errors are ``InputError`` naming the file and
+the line.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import InputError
+from ..paths import atomic_path
+
+if TYPE_CHECKING:
+    from .model import FaceRig
+
+_NOT_VERTEX_LINE = re.compile(rb"\n(?!v )")
+
+
+@dataclass(frozen=True, eq=False)
+class ObjMesh:
+    """A parsed OBJ. Indices are 0-based int32."""
+
+    vertices: np.ndarray
+    """(V, 3) float64 positions in the file's units."""
+    uvs: np.ndarray
+    """(U, 2) float64 texture coordinates (``vt``), possibly empty."""
+    polygon_offsets: np.ndarray
+    """(P + 1,) polygon p has corners ``[offsets[p]:offsets[p + 1]]`` of the corner arrays."""
+    polygon_vertices: np.ndarray
+    """(N,) vertex index per polygon corner."""
+    polygon_uvs: np.ndarray
+    """(N,) uv index per corner, -1 where the corner has none."""
+    polygon_groups: np.ndarray
+    """(P,) int32 index into ``groups`` (the ``usemtl`` active for each polygon)."""
+    groups: tuple[str, ...]
+    """Material names in order of first use; ``""`` for polygons before any ``usemtl``."""
+
+    @property
+    def n_polygons(self) -> int:
+        return int(self.polygon_offsets.shape[0] - 1)
+
+
+def _line_of(data: bytes, pos: int) -> int:
+    return data.count(b"\n", 0, pos) + 1
+
+
+def _parse_numbers(block: bytes) -> np.ndarray | None:
+    """Whitespace-separated floats of ``block`` or None if something in it is not a number."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            return np.fromstring(block, dtype=np.float64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+
+
+def _records_slow(data: bytes, tag: bytes, width: int, name: str) -> np.ndarray:
+    """Line-by-line parse of every ``tag`` record; first ``width`` numbers each. Names the bad line."""
+    rows = []
+    pos = 0
+    prefix = tag + b" "
+    for lineno, line in enumerate(data.split(b"\n"), start=1):
+        if not line.startswith(prefix):
+            pos += len(line) + 1
+            continue
+        fields = line.split()[1:]
+        try:
+            values = [float(x) for x in fields[:width]]
+        except ValueError:
+            raise InputError(f"{name}: line {lineno}: cannot parse {line[:80].decode(errors='replace')!r} "
+                             f"as '{tag.decode()}' with {width} numbers") from None
+        if len(values) < width or not np.isfinite(values).all():
+            raise InputError(f"{name}: line {lineno}: expected {width} finite numbers after '{tag.decode()}', "
+                             f"got {line[:80].decode(errors='replace')!r} (truncated file?)")
+        rows.append(values)
+    return np.asarray(rows, dtype=np.float64).reshape(-1, width)
+
+
+def _records(data: bytes, tag: bytes, width: int, name: str) -> np.ndarray:
+    """(n, width) float64 of the ``tag`` lines. Fast path: one contiguous block of exactly ``width`` columns."""
+    head = tag + b" "
+    start = 0 if data.startswith(head) else data.find(b"\n" + head) + 1
+    if start == 0 and not data.startswith(head):
+        return np.zeros((0, width))
+    not_tag = re.compile(rb"\n(?!" + re.escape(head) + rb")") if tag != b"v" else _NOT_VERTEX_LINE
+    m = not_tag.search(data, start)
+    end = len(data) if m is None else m.start() + 1
+    if data.find(b"\n" + head, end - 1) >= 0:  # records are not contiguous: take the careful path
+        return _records_slow(data, tag, width, name)
+    block = data[start:end]
+    n_lines = block.count(b"\n") + (0 if block.endswith(b"\n") else 1)
+    numbers = _parse_numbers(block.replace(head, b" "))
+    if numbers is None or numbers.shape[0] != n_lines * width or not np.isfinite(numbers).all():
+        return _records_slow(data, tag, width, name)
+    return numbers.reshape(n_lines, width)
+
+
+def read_vertices(data: bytes, name: str, expected: int | None = None) -> np.ndarray:
+    """(V, 3) float64 ``v`` positions of OBJ text ``data``; ``name`` is used in errors.
+
+    ``expected`` checks the count so a truncated or foreign mesh is refused.
+    """
+    verts = _records(data, b"v", 3, name)
+    if expected is not None and verts.shape[0] != expected:
+        raise InputError(f"{name}: has {verts.shape[0]} vertices, expected {expected} (truncated or a different mesh)")
+    return verts
+
+
+def _face_section(data: bytes) -> bytes:
+    """The bytes from the first ``usemtl`` or ``f`` line to the end (to compare topology cheaply)."""
+    cut = [p for p in (data.find(b"\nusemtl "), data.find(b"\nf ")) if p >= 0]
+    return data[min(cut):] if cut else b""
+
+
+def parse_obj(data: bytes, name: str) -> ObjMesh:
+    """Parse OBJ text (bytes). ``name`` (the file) is used in every error message."""
+    verts = read_vertices(data, name)
+    uvs = _records(data, b"vt", 2, name) if b"\nvt " in data or data.startswith(b"vt ") else np.zeros((0, 2))
+    nv, nt = verts.shape[0], uvs.shape[0]
+    offsets, corner_v, corner_t, poly_group = [0], [], [], []
+    groups: dict[str, int] = {}
+    current = -1
+    section = _face_section(data)
+    first_line = _line_of(data, len(data) - len(section)) if section else 0
+    for lineno, line in enumerate(section.split(b"\n"), start=first_line):
+        if line.startswith(b"usemtl"):
+            mat = line[6:].strip().decode(errors="replace")
+            current = groups.setdefault(mat, len(groups))
+            continue
+        if not line.startswith(b"f "):
+            continue
+        corners = line.split()[1:]
+        if len(corners) < 3:
+            raise InputError(f"{name}: line {lineno}: a face needs at least 3 corners, got {line[:80]!r} (truncated file?)")
+        try:
+            for c in corners:
+                parts = c.split(b"/")
+                vi = int(parts[0])
+                ti = int(parts[1]) if len(parts) > 1 and parts[1] else 0
+                corner_v.append(vi - 1 if vi > 0 else nv + vi)
+                corner_t.append(ti - 1 if ti > 0 else (nt + ti if ti < 0 else -1))
+        except ValueError:
+            raise InputError(f"{name}: line {lineno}: cannot parse face {line[:80].decode(errors='replace')!r}") from None
+        offsets.append(len(corner_v))
+        if current < 0:
+            current = groups.setdefault("", len(groups))
+        poly_group.append(current)
+    pv = np.asarray(corner_v, dtype=np.int64)
+    pt = np.asarray(corner_t, dtype=np.int64)
+    if pv.size and (pv.min() < 0 or pv.max() >= nv):
+        raise InputError(f"{name}: a face refers to vertex {int(pv.max() + 1 if pv.max() >= nv else pv.min() + 1)}, "
+                         f"the file has {nv} vertices (truncated file?)")
+    if pt.size and (pt.min() < -1 or pt.max() >= nt):
+        raise InputError(f"{name}: a face refers to a texture coordinate outside the {nt} 'vt' lines")
+    return ObjMesh(vertices=verts, uvs=uvs, polygon_offsets=np.asarray(offsets, dtype=np.int32),
+                   polygon_vertices=pv.astype(np.int32), polygon_uvs=pt.astype(np.int32),
+                   polygon_groups=np.asarray(poly_group, dtype=np.int32), groups=tuple(groups))
+
+
+def read_obj(path: Path | str) -> ObjMesh:
+    """Read and parse an OBJ file."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{str(path)!r}: cannot read OBJ ({exc.strerror})") from exc
+    return parse_obj(data, str(path))
+
+
+def check_same_topology(data: bytes, name: str, reference: ObjMesh, reference_faces: bytes | None = None) -> np.ndarray:
+    """(V, 3) vertices of OBJ text ``data`` after checking it has ``reference``'s vertex count and polygons.
+
+    A file without faces (positions only) is accepted; one with faces must have the same polygons.
+    ``reference_faces`` is the reference file's face section: equal bytes skip parsing the faces.
+    """
+    verts = read_vertices(data, name, expected=reference.vertices.shape[0])
+    if b"\nf " not in data:
+        return verts
+    if reference_faces is not None and _face_section(data) == reference_faces:
+        return verts
+    other = parse_obj(data, name)
+    if not (np.array_equal(other.polygon_offsets, reference.polygon_offsets)
+            and np.array_equal(other.polygon_vertices, reference.polygon_vertices)):
+        raise InputError(f"{name}: its {other.n_polygons} polygons differ from the neutral mesh's "
+                         f"{reference.n_polygons} (a different topology or a truncated file)")
+    return verts
+
+
+def face_section(data: bytes) -> bytes:
+    """Public alias of the face-section slice used by :func:`check_same_topology`."""
+    return _face_section(data)
+
+
+def fan_triangulate(offsets: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fan-split polygons: corner ``(0, i, i + 1)`` for i in 1..n-2, keeping each polygon's winding.
+
+    offsets: (P + 1,), corners: (N,) of any per-corner array. Returns (F, 3) corner positions (indices
+    into ``corners``' axis, not values) and (F,) source polygon index per triangle.
+    """
+    sizes = np.diff(offsets).astype(np.int64)
+    if sizes.size and sizes.min() < 3:
+        raise InputError(f"polygon with {int(sizes.min())} corners cannot be triangulated")
+    n_tris = sizes - 2
+    poly = np.repeat(np.arange(sizes.size), n_tris)
+    first_tri = np.concatenate([[0], np.cumsum(n_tris)[:-1]]) if sizes.size else np.zeros(0, np.int64)
+    i = np.arange(poly.size) - first_tri[poly] + 1  # fan step within the polygon, 1..n-2
+    base = offsets[:-1].astype(np.int64)[poly]
+    tri_corners = np.stack([base, base + i, base + i + 1], axis=1)
+    return tri_corners, poly
+
+
+def write_obj(path: Path | str, vertices: np.ndarray, rig: FaceRig, scale: float = 1.0) -> Path:
+    """Write ``vertices`` (V, 3, metres) with ``rig``'s original polygons and UVs as an OBJ, atomically.
+
+    ``scale`` multiplies positions (100 for centimetres). UVs are written per polygon corner from
+    the rig's triangle UVs (fan triangles share the polygon's corners), de-duplicated.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    if vertices.shape != rig.canonical.shape:
+        raise InputError(f"write_obj {str(path)!r}: vertices must be {rig.canonical.shape}, got {vertices.shape}")
+    corner_uv = polygon_corner_uvs(rig)  # (N, 2)
+    uv_unique, uv_index = np.unique(corner_uv, axis=0, return_inverse=True)
+    uv_index = uv_index.reshape(-1)
+    lines = [b"# written by augment (rig %s)\n" % rig.name.encode()]
+    lines.append(_format_rows(b"v", vertices * scale, b"%.9g"))
+    lines.append(_format_rows(b"vt", uv_unique, b"%.9g"))
+    off = rig.polygon_offsets
+    pv = rig.polygon_vertices.astype(np.int64) + 1
+    pt = uv_index.astype(np.int64) + 1
+    tokens = np.char.add(np.char.add(pv.astype(bytes), b"/"), pt.astype(bytes))
+    face_lines = [b"f " + b" ".join(tokens[off[p]:off[p + 1]].tolist()) for p in range(off.shape[0] - 1)]
+    lines.append(b"\n".join(face_lines) + b"\n")
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(b"".join(lines))
+    return path
+
+
+def _format_rows(tag: bytes, rows: np.ndarray, fmt: bytes) -> bytes:
+    if rows.shape[0] == 0:
+        return b""
+    line_fmt = tag + b" " + b" ".join([fmt] * rows.shape[1]) + b"\n"
+    return b"".join(line_fmt % tuple(r) for r in rows.tolist())
+
+
+def polygon_corner_uvs(rig: FaceRig) -> np.ndarray:
+    """(N, 2) UV per original polygon corner, recovered from the fan-split ``triangle_uvs``."""
+    tri_corners, _ = fan_triangulate(rig.polygon_offsets, rig.polygon_vertices)
+    if tri_corners.shape[0] != rig.triangles.shape[0]:
+        raise InputError(f"rig {rig.name!r}: its triangles are not the fan split of its polygons")
+    out = np.zeros((rig.polygon_vertices.shape[0], 2), dtype=np.float64)
+    out[tri_corners.reshape(-1)] = rig.triangle_uvs.reshape(-1, 2)
+    return out
