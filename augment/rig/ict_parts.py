@@ -41,28 +41,44 @@ def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return ((crosses & (x < x_at)).sum(axis=1) % 2) == 1
 
 
-def lip_triangles(vertices: np.ndarray, triangles: np.ndarray, candidate: np.ndarray,
-                  landmarks: np.ndarray) -> np.ndarray:
-    """(F,) bool: candidate triangles whose centroid, seen from the front (x, y), lies inside the outer
-    lip contour (landmarks 48–59). Inner lip surfaces that roll into the mouth project inside it too,
-    which is what we want (they are the red of the lips); the socket behind is not a candidate.
+def closed_catmull_rom(points: np.ndarray, samples_per_segment: int = 12) -> np.ndarray:
+    """(M * s, D) points of the closed uniform Catmull-Rom curve through (M, D) points.
+
+    The 12 lip landmarks joined by straight lines cut the Cupid's bow and the lip corners; the
+    smooth curve through them follows the vermilion border much more closely.
     """
-    contour = vertices[landmarks[list(OUTER_LIP)], :2]  # (12, 2)
-    centroids = vertices[triangles].mean(axis=1)[:, :2]  # (F, 2)
-    inside = np.zeros(triangles.shape[0], dtype=bool)
+    p0, p1, p2, p3 = (np.roll(points, k, axis=0) for k in (1, 0, -1, -2))
+    t = np.linspace(0.0, 1.0, samples_per_segment, endpoint=False)[None, :, None]  # (1, s, 1)
+    a, b, c, d = (x[:, None, :] for x in (p0, p1, p2, p3))
+    curve = 0.5 * (2 * b + (c - a) * t + (2 * a - 5 * b + 4 * c - d) * t**2 + (3 * b - a - 3 * c + d) * t**3)
+    return curve.reshape(-1, points.shape[1])
+
+
+def lip_polygons(vertices: np.ndarray, polygon_offsets: np.ndarray, polygon_vertices: np.ndarray,
+                 candidate: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+    """(P,) bool: candidate polygons whose centroid, seen from the front (x, y), lies inside the outer lip
+    contour (a smooth curve through landmarks 48–59). Whole polygons, not triangles, so the two halves
+    of a quad never disagree (a saw-tooth border). Inner lip surfaces that roll into the mouth project
+    inside the contour too, which is what we want (they are the red of the lips).
+    """
+    contour = closed_catmull_rom(vertices[landmarks[list(OUTER_LIP)], :2])  # (12 * s, 2)
+    sizes = np.diff(polygon_offsets)
+    centroids = np.add.reduceat(vertices[polygon_vertices, :2], polygon_offsets[:-1], axis=0) / sizes[:, None]
+    inside = np.zeros(sizes.shape[0], dtype=bool)
     idx = np.flatnonzero(candidate)
     inside[idx] = points_in_polygon(centroids[idx], contour)
     return inside
 
 
-def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_uvs: np.ndarray, materials: list[str],
+def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: np.ndarray,
+                polygon_offsets: np.ndarray, polygon_vertices: np.ndarray, materials: list[str],
                 landmarks: np.ndarray, pupil_deltas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, str]:
     """Per-triangle and per-vertex part ids and a note on how they were made.
 
-    vertices: (V, 3) metres; triangles: (F, 3); triangle_uvs: (F, 3, 2); materials: (F,) usemtl names;
-    landmarks: (68,); pupil_deltas: PupilDilate deltas (V, 3), used only to report the pupil zone.
+    vertices: (V, 3) metres; triangles: (F, 3); triangle_polygon: (F,) source polygon of each triangle;
+    polygon_offsets/vertices: the OBJ polygons; materials: (F,) usemtl names; landmarks: (68,);
+    pupil_deltas: PupilDilate deltas (V, 3), used only to report the pupil zone.
     """
-    del triangle_uvs  # kept in the signature: a UV-space lip mask is the documented alternative
     names = np.array([MATERIAL_PART.get(m, "other") for m in materials])
     tri_part = np.array([PART_ID[n] for n in names], dtype=np.uint8) if names.size else np.zeros(0, np.uint8)
     # A triangle is lips/mouth interior when all three corners are in the range (no mixed triangles exist).
@@ -70,12 +86,14 @@ def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_uvs: np.nd
     in_socket = ((triangles >= lo) & (triangles < hi)).all(axis=1)
     tri_part[in_socket & (tri_part == PART_ID["skin"])] = PART_ID["mouth_interior"]
     on_face = ((triangles >= FACE_MESH[0]) & (triangles < FACE_MESH[1])).all(axis=1) & (tri_part == PART_ID["skin"])
-    lips = lip_triangles(vertices, triangles, on_face, landmarks)
+    face_polygons = np.zeros(polygon_offsets.shape[0] - 1, dtype=bool)
+    face_polygons[triangle_polygon[on_face]] = True
+    lips = lip_polygons(vertices, polygon_offsets, polygon_vertices, face_polygons, landmarks)[triangle_polygon]
     tri_part[lips] = PART_ID["lips"]
     vertex_part = vertex_parts_from_triangles(vertices.shape[0], triangles, tri_part)
     moved = sorted({int(i) for d in pupil_deltas for i in np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-4)})
     note = (f"materials → parts {MATERIAL_PART}; mouth socket vertices [{lo}:{hi - 1}] → mouth_interior; "
-            f"lips = face triangles inside the frontal projection of landmarks 48-59 ({int(lips.sum())} triangles); "
+            f"lips = face triangles inside the frontal projection of a smooth closed curve through landmarks 48-59 ({int(lips.sum())} triangles); "
             f"no pupil geometry: the pupil is painted in the iris texture and PupilDilate_L/R move "
             f"{len(moved)} iris vertices, so iris and pupil share the 'iris' part")
     return tri_part, vertex_part, note
