@@ -1,0 +1,128 @@
+"""Motion checkpoints: the only model I/O. A folder holding
+
+- ``config.json``: format/version, the ``MotionConfig``, the training config, the rig's name and
+  fingerprint, the step and parameter count;
+- ``weights.safetensors``: the trainable state (no rig geometry: the output basis and canonical
+  face are recomputed from the rig at load time);
+- ``latents.safetensors`` (after training): mean and full covariance of z_perf and z_id.
+
+Loading against a rig with another fingerprint raises ``RigMismatchError``. Never pickle.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from pydantic import ValidationError
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from ..errors import InputError, RigMismatchError
+from ..paths import atomic_path
+from ..rig.model import FaceRig
+from .latents import Gaussian
+from .model import MotionBase, MotionConfig, count_parameters
+from .simple import build_model
+
+FORMAT = "augment-motion"
+FORMAT_VERSION = 1
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+
+
+@dataclass
+class Checkpoint:
+    """A loaded checkpoint: the model (eval mode) and what was stored beside it."""
+
+    model: MotionBase
+    config: MotionConfig
+    train_config: dict[str, Any]
+    latents: dict[str, Gaussian] | None
+    step: int
+    folder: Path
+
+
+def write_json(path: Path, data: Any) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def save_checkpoint(folder: Path | str, model: MotionBase, rig: FaceRig, step: int,
+                    train_config: dict[str, Any] | None = None, latents: dict[str, Gaussian] | None = None) -> Path:
+    """Write weights, latents (if given) and then config.json, each atomically; returns the folder."""
+    folder = Path(folder)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    with atomic_path(folder / "weights.safetensors") as tmp:
+        save_file(state, str(tmp), metadata={"format": FORMAT, "step": str(step), "rig": rig.fingerprint()})
+    if latents is not None:
+        tensors: dict[str, torch.Tensor] = {}
+        for name, g in latents.items():
+            tensors.update(g.to_tensors(name))
+        with atomic_path(folder / "latents.safetensors") as tmp:
+            save_file(tensors, str(tmp), metadata={"format": FORMAT, "step": str(step)})
+    write_json(folder / "config.json", {
+        "format": FORMAT, "version": FORMAT_VERSION, "step": step,
+        "model": model.config.model_dump(mode="json"),
+        "train": train_config or {},
+        "rig": {"name": rig.name, "fingerprint": rig.fingerprint(), "n_vertices": rig.n_vertices,
+                "n_identity": rig.n_identity, "n_expressions": rig.n_expressions},
+        "parameters": count_parameters(model),
+        "latents": sorted(latents) if latents is not None else None,
+    })
+    return folder
+
+
+def read_config(folder: Path | str) -> dict[str, Any]:
+    """The checkpoint's config.json, validated for format and version."""
+    path = Path(folder) / "config.json"
+    if not path.is_file():
+        raise InputError(f"motion checkpoint {str(folder)!r}: no config.json (not a checkpoint folder)")
+    try:
+        meta = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(f"motion checkpoint {str(path)!r}: not JSON ({exc})") from exc
+    if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
+        raise InputError(f"motion checkpoint {str(path)!r}: expected {FORMAT} version {FORMAT_VERSION}, "
+                         f"got {meta.get('format')!r} version {meta.get('version')!r}")
+    return meta
+
+
+def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str = "cpu") -> Checkpoint:
+    """Rebuild the model for ``rig`` (which must be the training rig) and load its weights and latents."""
+    folder = Path(folder)
+    meta = read_config(folder)
+    want = meta["rig"]["fingerprint"]
+    if rig.fingerprint() != want:
+        raise RigMismatchError(f"motion checkpoint {str(folder)!r} was trained on rig {meta['rig']['name']!r} "
+                               f"({want}); got rig {rig.name!r} ({rig.fingerprint()})")
+    try:
+        cfg = MotionConfig.model_validate(meta["model"])
+    except ValidationError as exc:
+        raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc
+    model = build_model(cfg, rig)
+    try:
+        state = load_file(str(folder / "weights.safetensors"))
+    except (SafetensorError, OSError) as exc:
+        raise InputError(f"motion checkpoint {str(folder)!r}: weights.safetensors unreadable ({exc})") from exc
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    if missing or unexpected:
+        raise InputError(f"motion checkpoint {str(folder)!r}: weights do not fit the config "
+                         f"(missing {missing[:5]}, unexpected {unexpected[:5]})")
+    latents = None
+    if meta.get("latents"):
+        tensors = load_file(str(folder / "latents.safetensors"))
+        latents = {name: Gaussian.from_tensors(tensors, name) for name in meta["latents"]}
+    model.to(device).eval()
+    return Checkpoint(model, cfg, meta.get("train", {}), latents, int(meta["step"]), folder)
+
+
+def shipped_checkpoint(name: str = "builtin_motion") -> Path:
+    """Folder of a checkpoint shipped in ``augment/assets`` (e.g. ``builtin_motion``)."""
+    folder = ASSETS / name
+    if not (folder / "config.json").is_file():
+        available = sorted(p.name for p in ASSETS.iterdir() if (p / "config.json").is_file()) if ASSETS.is_dir() else []
+        raise InputError(f"no shipped motion checkpoint {name!r} in {str(ASSETS)!r}; available: {available}")
+    return folder

@@ -1,0 +1,306 @@
+"""The paper's network (Chandran et al., SCA 2022): identity and performance codes → mesh sequences.
+
+Time convention
+---------------
+``t_i`` is the time of output frame i in **seconds from the window start** (continuous; frame 0 at
+``t = 0``). The network sees ``t / time_scale_s`` with a *fixed* ``time_scale_s`` (default 4 s, the
+longest training window), never a per-sequence normalisation. So:
+
+- retiming = the same duration with more (or fewer, or unevenly spaced) frames: ``t = linspace(0, D, n)``;
+- extrapolation = times beyond the trained window: ``t = arange(0, 4 * D, 1 / fps)``.
+
+Normalising each window to [0, 1] was rejected: a 2 s and an 8 s request would then map to the
+same inputs, so extrapolation could not be expressed and playback speed would depend on length.
+
+ALiBi positions of the performance encoder are the input frames' times × ``alibi_fps`` (frame units
+at a reference rate), so takes of different frame rates see the same distances for the same motion.
+The learned query token P sits at distance 0 from every frame (zero bias row and column): it
+pools the whole sequence with no preference for its end, and it means the same thing for every
+sequence length and padding.
+
+Output space
+------------
+``OutputSpace`` maps per-vertex offsets from the canonical face to the network's coefficients.
+``direct``: all V×3 coordinates. ``basis``: coefficients of an orthonormal basis of
+span(identity_basis ∪ expression_basis), computed by SVD from the rig when the model is built
+(float64, sign-fixed, so it is the same on every load); exact for any rig-generated mesh, and it
+keeps the identity encoder's input layer and the shape decoder's last layer small for ICT
+(26,719 vertices). The basis lives in non-persistent buffers: checkpoints hold no rig geometry.
+Coefficients are scaled so that ``sum(Δc²) = offset_scale² · mean_v |Δx_v|²`` in both modes.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import Literal
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+from torch import nn
+
+from ..rig.model import FaceRig
+from .layers import ResidualMLP, SirenMLP, StyledBlock, TransformerBlock, alibi_bias, alibi_slopes, attention_mask
+
+
+class MotionConfig(BaseModel):
+    """Network sizes and conventions (paper sizes by default). Stored as JSON in every checkpoint."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
+
+    kind: Literal["styled", "simple"] = "styled"
+    """``styled``: the paper's style-modulated decoder; ``simple``: the ACTOR-like ablation baseline."""
+    dim: int = Field(128, ge=8)
+    """Token width; also the size of z_id and z_perf."""
+    n_heads: int = Field(4, ge=1)
+    """Attention heads in every transformer layer."""
+    encoder_layers: int = Field(4, ge=1)
+    """Transformer blocks of the performance encoder."""
+    decoder_layers: int = Field(4, ge=1)
+    """Style-modulated (or plain, for ``simple``) decoder layers."""
+    ffn_hidden: int = Field(256, ge=8)
+    """Hidden width of the transformer feed-forward blocks."""
+    mlp_hidden: int = Field(256, ge=8)
+    """Hidden width of the identity encoder and the shape decoder."""
+    mlp_layers: int = Field(4, ge=1)
+    """Residual layers of the identity encoder and of the shape decoder."""
+    time_hidden: int = Field(128, ge=8)
+    """Hidden width of the SiRen time encoder."""
+    time_layers: int = Field(3, ge=1)
+    """Sine layers of the SiRen time encoder."""
+    siren_w0: float = Field(30.0, gt=0)
+    """SiRen frequency factor of the first sine layer (Sitzmann et al.: 30)."""
+    siren_w0_hidden: float = Field(1.0, gt=0)
+    """SiRen frequency factor of the later sine layers."""
+    time_scale_s: float = Field(4.0, gt=0)
+    """Fixed time unit in seconds: the network sees t / time_scale_s (see the module docstring)."""
+    alibi_fps: float = Field(30.0, gt=0)
+    """Reference rate turning input frame times into ALiBi positions (frame units)."""
+    output: Literal["basis", "direct"] = "basis"
+    """Shape decoder output and identity encoder input: rig-span basis coefficients or all V×3 offsets."""
+    offset_scale: float = Field(100.0, gt=0)
+    """Network units per metre of offset (100: centimetres), so coefficients are O(1)."""
+    simple_kl_weight: float = Field(1e-4, ge=0)
+    """``simple`` only: weight of the KL term of the variational encoder."""
+    simple_ffn_hidden: int | None = None
+    """``simple`` only: feed-forward width; None picks the width matching the styled model's size."""
+
+
+class OutputSpace(nn.Module):
+    """Offsets (..., V, 3) in metres ↔ coefficients (..., C) in network units; rig data as buffers."""
+
+    def __init__(self, rig: FaceRig, mode: str, offset_scale: float) -> None:
+        super().__init__()
+        self.mode = mode
+        self.n_vertices = rig.n_vertices
+        self.offset_scale = float(offset_scale)
+        self.register_buffer("canonical", torch.from_numpy(rig.canonical.astype(np.float32)), persistent=False)
+        ident = rig.identity_basis.reshape(rig.n_identity, -1).astype(np.float64)  # (K, V*3)
+        expr = rig.expression_basis.reshape(rig.n_expressions, -1).astype(np.float64)  # (E, V*3)
+        if mode == "basis":
+            basis = rig_span_basis(rig)  # (R, V*3) orthonormal rows
+            self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices)
+            self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)), persistent=False)
+            ident_c, expr_c = ident @ basis.T * self.coeff_gain, expr @ basis.T * self.coeff_gain
+        elif mode == "direct":
+            self.coeff_gain = self.offset_scale
+            self.register_buffer("basis", torch.zeros(0), persistent=False)
+            ident_c, expr_c = ident * self.coeff_gain, expr * self.coeff_gain
+        else:
+            raise ValueError(f"unknown output mode {mode!r}")
+        # (K, C) and (E, C): rig weights straight to coefficients, so training never builds meshes.
+        self.register_buffer("identity_coeffs", torch.from_numpy(ident_c.astype(np.float32)), persistent=False)
+        self.register_buffer("expression_coeffs", torch.from_numpy(expr_c.astype(np.float32)), persistent=False)
+
+    @property
+    def n_coeffs(self) -> int:
+        return int(self.identity_coeffs.shape[1])
+
+    def encode(self, offsets: torch.Tensor) -> torch.Tensor:
+        """(..., V, 3) metres → (..., C); the orthogonal projection onto the basis in ``basis`` mode."""
+        flat = offsets.flatten(-2)
+        if self.mode == "basis":
+            flat = flat @ self.basis.T
+        return flat * self.coeff_gain
+
+    def decode(self, coeffs: torch.Tensor) -> torch.Tensor:
+        """(..., C) → (..., V, 3) offsets in metres."""
+        flat = coeffs.float() / self.coeff_gain
+        if self.mode == "basis":
+            flat = flat @ self.basis
+        return flat.unflatten(-1, (self.n_vertices, 3))
+
+    def sq_error(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """(..., C) pair → (...) mean over vertices of the squared per-vertex distance, network units²."""
+        sq = (pred.float() - target.float()).square().sum(-1)
+        return sq if self.mode == "basis" else sq / self.n_vertices
+
+
+def rig_span_basis(rig: FaceRig, rel_tol: float = 1e-6) -> np.ndarray:
+    """(R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis).
+
+    Deterministic: singular vectors below ``rel_tol`` × the largest are dropped, and each vector's
+    sign is fixed so that its largest-magnitude entry is positive.
+    """
+    stacked = np.concatenate([rig.identity_basis.reshape(rig.n_identity, -1),
+                              rig.expression_basis.reshape(rig.n_expressions, -1)]).astype(np.float64)
+    _, s, vt = np.linalg.svd(stacked, full_matrices=False)
+    vt = vt[s > rel_tol * s[0]]
+    pivot = np.abs(vt).argmax(axis=1)
+    return vt * np.sign(vt[np.arange(len(vt)), pivot])[:, None]
+
+
+class IdentityEncoder(nn.Module):
+    """Residual MLP (GeLU) on the neutral-minus-canonical offsets (as coefficients) → z_id (B, D)."""
+
+    def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
+        super().__init__()
+        self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers)
+
+    def forward(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
+        return self.mlp(neutral_coeffs)
+
+
+class PerformanceEncoder(nn.Module):
+    """Blend weights (B, T, E) → z_perf (B, D): linear embedding, ALiBi transformer, query token P."""
+
+    def __init__(self, n_expressions: int, cfg: MotionConfig) -> None:
+        super().__init__()
+        self.alibi_fps = cfg.alibi_fps
+        self.n_heads = cfg.n_heads
+        self.embed = nn.Linear(n_expressions, cfg.dim)
+        self.query = nn.Parameter(torch.randn(cfg.dim) * 0.02)  # P, appended after the last frame
+        self.blocks = nn.ModuleList(TransformerBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden) for _ in range(cfg.encoder_layers))
+        self.norm = nn.LayerNorm(cfg.dim)
+        self.out = nn.Linear(cfg.dim, cfg.dim)
+        self.register_buffer("slopes", alibi_slopes(cfg.n_heads), persistent=False)
+
+    def forward(self, weights: torch.Tensor, times: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        """weights: (B, T, E); times: (B, T) seconds; padding: (B, T) bool, True at padded frames."""
+        b, t, _ = weights.shape
+        tokens = torch.cat([self.embed(weights), self.query.expand(b, 1, -1)], dim=1)  # (B, T+1, D)
+        positions = torch.cat([times * self.alibi_fps, times.new_zeros(b, 1)], dim=1)  # P's value is unused
+        is_global = torch.zeros(b, t + 1, dtype=torch.bool, device=weights.device)
+        is_global[:, -1] = True
+        key_pad = torch.cat([padding, padding.new_zeros(b, 1)], dim=1)
+        mask = attention_mask(alibi_bias(positions.float(), self.slopes, is_global), key_pad, self.n_heads)
+        h = tokens
+        for block in self.blocks:
+            h = block(h, mask)
+        return self.out(self.norm(h[:, -1]))
+
+
+class TimeEncoder(nn.Module):
+    """γ(t): SiRen MLP of t / time_scale_s (t in seconds from the window start) → (..., D)."""
+
+    def __init__(self, cfg: MotionConfig) -> None:
+        super().__init__()
+        self.time_scale_s = cfg.time_scale_s
+        self.siren = SirenMLP(cfg.dim, cfg.time_hidden, cfg.time_layers, cfg.siren_w0, cfg.siren_w0_hidden)
+
+    def forward(self, times: torch.Tensor) -> torch.Tensor:
+        return self.siren(times.float() / self.time_scale_s)
+
+
+class StyledDecoder(nn.Module):
+    """Identity tokens z_id + γ(t) modulated per layer by performance tokens z_perf + γ(t) → (B, T, D)."""
+
+    def __init__(self, cfg: MotionConfig) -> None:
+        super().__init__()
+        self.n_heads = cfg.n_heads
+        self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden) for _ in range(cfg.decoder_layers))
+        self.norm = nn.LayerNorm(cfg.dim)
+
+    def forward(self, id_tokens: torch.Tensor, perf_tokens: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        mask = attention_mask(None, padding, self.n_heads)
+        h = id_tokens
+        for block in self.blocks:
+            h = block(h, perf_tokens, mask)
+        return self.norm(h)
+
+
+class ShapeDecoder(nn.Module):
+    """Residual MLP per frame (B, T, D) → offset coefficients (B, T, C); starts at the canonical face."""
+
+    def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
+        super().__init__()
+        self.mlp = ResidualMLP(cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers)
+        nn.init.zeros_(self.mlp.out.weight)
+        nn.init.zeros_(self.mlp.out.bias)
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        return self.mlp(h)
+
+
+class MotionBase(nn.Module, abc.ABC):
+    """What every motion model offers: encode identity/performance, decode codes at times → meshes."""
+
+    config: MotionConfig
+    space: OutputSpace
+
+    def encode_identity(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
+        """(B, C) neutral offsets as coefficients (``space.encode``) → z_id (B, D)."""
+        return self.identity_encoder(neutral_coeffs)
+
+    @abc.abstractmethod
+    def encode_performance(self, weights: torch.Tensor, times: torch.Tensor, padding: torch.Tensor | None = None
+                           ) -> torch.Tensor:
+        """(B, T, E) weights at (B, T) times (seconds) → z_perf (B, D) (the mean code for ``simple``)."""
+
+    @abc.abstractmethod
+    def decode_coeffs(self, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor,
+                      padding: torch.Tensor | None = None) -> torch.Tensor:
+        """Codes (B, D), (B, D) and output times (B, T) in seconds → coefficients (B, T, C)."""
+
+    def decode(self, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor,
+               padding: torch.Tensor | None = None) -> torch.Tensor:
+        """Codes and times (B, T) → vertices (B, T, V, 3) in metres."""
+        return self.space.canonical + self.space.decode(self.decode_coeffs(z_id, z_perf, times, padding))
+
+    def reconstruct(self, neutral_coeffs: torch.Tensor, weights: torch.Tensor, times: torch.Tensor,
+                    padding: torch.Tensor, generator: torch.Generator | None = None
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Training forward: (B, T, C) coefficients and a (scalar) regulariser (0 for ``styled``).
+
+        ``generator`` feeds the variational sampling of ``simple``; the styled model draws nothing.
+        """
+        z_id = self.encode_identity(neutral_coeffs)
+        z_perf = self.encode_performance(weights, times, padding)
+        return self.decode_coeffs(z_id, z_perf, times, padding), z_perf.new_zeros(())
+
+
+def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> dict[str, nn.Module]:
+    """The trainable parts of ``MotionModel`` (built on the meta device to count parameters cheaply)."""
+    return {"identity_encoder": IdentityEncoder(n_coeffs, cfg),
+            "performance_encoder": PerformanceEncoder(n_expressions, cfg),
+            "time_encoder": TimeEncoder(cfg),
+            "decoder": StyledDecoder(cfg),
+            "shape_decoder": ShapeDecoder(n_coeffs, cfg)}
+
+
+class MotionModel(MotionBase):
+    """The paper's model: identity encoder, ALiBi performance encoder, SiRen time, styled decoder."""
+
+    def __init__(self, cfg: MotionConfig, rig: FaceRig) -> None:
+        super().__init__()
+        self.config = cfg
+        self.space = OutputSpace(rig, cfg.output, cfg.offset_scale)
+        for name, part in styled_parts(cfg, self.space.n_coeffs, rig.n_expressions).items():
+            self.add_module(name, part)
+
+    def encode_performance(self, weights, times, padding=None):
+        if padding is None:
+            padding = torch.zeros(weights.shape[:2], dtype=torch.bool, device=weights.device)
+        return self.performance_encoder(weights, times, padding)
+
+    def decode_coeffs(self, z_id, z_perf, times, padding=None):
+        if padding is None:
+            padding = torch.zeros(times.shape, dtype=torch.bool, device=times.device)
+        gamma = self.time_encoder(times)  # (B, T, D)
+        h = self.decoder(z_id[:, None] + gamma, z_perf[:, None] + gamma, padding)
+        return self.shape_decoder(h)
+
+
+def count_parameters(*modules: nn.Module) -> int:
+    return sum(p.numel() for m in modules for p in m.parameters())

@@ -1,0 +1,175 @@
+"""Training loop of the motion model: reconstruction of real-take windows on rig-prior identities.
+
+A run folder holds a checkpoint (``checkpoint.py``) plus ``train_state.safetensors`` / ``train_state.json``
+(optimizer moments, step, numpy generator state) so a run resumes exactly where it stopped, and
+``val_curve.json`` / ``val_curve.png`` (validation error in mm against step).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Sequence
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..errors import InputError
+from ..rig.model import FaceRig
+from ..rig.torch_rig import RigLayer
+from .data import Batch, load_takes, sample_batch, split_takes, validation_set
+from .model import MotionBase, MotionConfig
+
+_REPO_SHARED = Path(__file__).resolve().parents[3] / "shared" / "performances"
+
+
+def default_performances() -> list[str]:
+    """``$AUGMENT_SHARED/performances`` or the ``shared/performances`` folder beside the repository."""
+    shared = os.environ.get("AUGMENT_SHARED")
+    return [str(Path(shared) / "performances")] if shared else [str(_REPO_SHARED)]
+
+
+class TrainConfig(BaseModel):
+    """Everything a training run depends on (the YAML config maps 1:1 onto it; unknown keys are errors)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
+
+    rig: str = "builtin"
+    """``builtin``, ``ict`` (imported and cached by ``rig.ict``) or a native rig ``.npz``."""
+    performances: list[str] = Field(default_factory=default_performances)
+    """Folders of Live Link CSVs and/or performance ``.npz`` files (``augment perf import`` / ``augment fit``)."""
+    validation_takes: list[str] = ["facial", "MySlate_3_Jason_Millers_iPhone"]
+    """Takes held out for validation (matched on the take name); never trained on."""
+    fps: float = Field(30.0, gt=0)
+    """Every take is resampled to this rate."""
+    min_frames: int = Field(30, ge=2)
+    """Shortest training window, frames."""
+    max_frames: int = Field(120, ge=2)
+    """Longest training window, frames."""
+    batch_size: int = Field(16, ge=1)
+    """Windows per step, each with its own prior identity."""
+    steps: int = Field(2000, ge=1)
+    """Optimiser steps in total (a resumed run continues up to this number)."""
+    lr: float = Field(5e-4, gt=0)
+    """Peak AdamW learning rate (linear warm-up, cosine decay to 5 %)."""
+    warmup_steps: int = Field(100, ge=0)
+    """Linear warm-up length."""
+    weight_decay: float = Field(0.0, ge=0)
+    """AdamW weight decay."""
+    grad_clip: float = Field(1.0, gt=0)
+    """Gradient-norm clip."""
+    seed: int = 0
+    """Seeds the weights, the batches and the validation set."""
+    val_every: int = Field(100, ge=1)
+    """Validate and write the last checkpoint every this many steps."""
+    val_windows: int = Field(8, ge=1)
+    """Held-out windows (spread over the validation takes)."""
+    val_identities: int = Field(4, ge=1)
+    """Held-out prior identities; the metric covers every window × identity pair."""
+    val_frames: int = Field(120, ge=2)
+    """Length of each validation window, frames."""
+    latent_windows: int = Field(512, ge=2)
+    """Training windows whose z_perf the final Gaussian is fitted to."""
+    latent_identities: int = Field(512, ge=2)
+    """Prior identities whose z_id the final Gaussian is fitted to."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """``auto``: CUDA when available."""
+    threads: int | None = Field(None, ge=1)
+    """CPU threads for torch (``torch.set_num_threads``); None leaves torch's default."""
+    bf16: bool = True
+    """bf16 autocast on CUDA (ignored on CPU, where it is slower)."""
+    model: MotionConfig = MotionConfig()
+    """The network (``kind: simple`` for the ablation baseline)."""
+
+
+def resolve_training_rig(spec: str) -> FaceRig:
+    from ..rig.io import resolve_rig
+
+    return resolve_rig(spec)
+
+
+def pick_device(choice: str) -> torch.device:
+    if choice == "cuda" and not torch.cuda.is_available():
+        raise InputError("device: 'cuda' requested but torch sees no CUDA device")
+    return torch.device("cuda" if choice == "cuda" or (choice == "auto" and torch.cuda.is_available()) else "cpu")
+
+
+def lr_factor(step: int, cfg: TrainConfig) -> float:
+    """Linear warm-up to 1, then cosine decay to 0.05 at ``cfg.steps``."""
+    if step < cfg.warmup_steps:
+        return (step + 1) / cfg.warmup_steps
+    progress = min(1.0, (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps))
+    return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress))
+
+
+def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], generator: torch.Generator | None = None
+                        ) -> torch.Tensor:
+    """Mean over real frames of the mean squared per-vertex distance (network units², cm² by default)."""
+    space = model.space
+    neutral = tensors["identity"] @ space.identity_coeffs  # (B, C)
+    target = neutral[:, None] + tensors["weights"] @ space.expression_coeffs  # (B, T, C)
+    pred, reg = model.reconstruct(neutral, tensors["weights"], tensors["times"], tensors["padding"], generator)
+    real = (~tensors["padding"]).float()
+    return (space.sq_error(pred, target) * real).sum() / real.sum() + reg
+
+
+@torch.no_grad()
+def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray,
+                device: torch.device) -> dict[str, float]:
+    """Mean per-vertex Euclidean error in mm against the rig's own meshes, face region and whole mesh."""
+    was_training = model.training
+    model.eval()
+    face_idx = torch.as_tensor(face, device=device)
+    sums = {"face_mm": 0.0, "all_mm": 0.0}
+    frames = 0
+    for batch in batches:
+        t = batch.to_torch(device)
+        for i in range(t["weights"].shape[0]):  # one sequence at a time: ICT meshes are 320 kB per frame
+            n = int(batch.lengths[i])
+            w, times, ident = t["weights"][i:i + 1, :n], t["times"][i:i + 1, :n], t["identity"][i:i + 1]
+            z_id = model.encode_identity(ident @ model.space.identity_coeffs)
+            pred = model.decode(z_id, model.encode_performance(w, times), times)[0]  # (n, V, 3)
+            truth = rig_layer(ident[:, None], w)[0]
+            dist = (pred - truth).norm(dim=-1) * 1000.0  # (n, V) mm
+            sums["all_mm"] += float(dist.mean(1).sum())
+            sums["face_mm"] += float(dist[:, face_idx].mean(1).sum())
+            frames += n
+    model.train(was_training)
+    return {k: v / frames for k, v in sums.items()}
+
+
+@dataclass
+class RunData:
+    """What a run trains and validates on."""
+
+    rig: FaceRig
+    train: list
+    validation: list[Batch]
+
+
+def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | None = None) -> RunData:
+    """Load the rig and takes, split by take, and draw the fixed validation set (seeded by ``cfg.seed``)."""
+    if cfg.max_frames < cfg.min_frames:
+        raise InputError(f"max_frames ({cfg.max_frames}) is below min_frames ({cfg.min_frames})")
+    rig = rig if rig is not None else resolve_training_rig(cfg.rig)
+    takes = takes if takes is not None else load_takes(cfg.performances, rig, cfg.fps)
+    train, val = split_takes(takes, cfg.validation_takes, cfg.min_frames)
+    val_rng = np.random.default_rng([cfg.seed, 1])
+    batches = validation_set(val, val_rng, cfg.val_windows, cfg.val_identities, cfg.val_frames, rig.n_identity)
+    return RunData(rig, train, batches)
+
+
+def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Batch:
+    return sample_batch(data.train, rng, cfg.batch_size, cfg.min_frames, cfg.max_frames, data.rig.n_identity)
+
+
+def config_to_json(cfg: TrainConfig) -> dict[str, Any]:
+    return cfg.model_dump(mode="json")
+
+
+def elapsed_since(start: float) -> float:
+    return time.perf_counter() - start
