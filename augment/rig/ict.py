@@ -165,7 +165,8 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
     triangle_uvs = mesh.uvs[mesh.polygon_uvs[tri_corners]].astype(np.float32)  # (F, 3, 2)
     groups = [mesh.groups[g] for g in mesh.polygon_groups[tri_poly]]
     triangle_parts, vertex_parts, part_notes = label_parts(
-        neutral * CM_TO_M, triangles, tri_poly, mesh.polygon_offsets, mesh.polygon_vertices, groups, landmarks, pupil)
+        neutral * CM_TO_M, triangles, tri_poly, mesh.polygon_offsets, mesh.polygon_vertices, triangle_uvs, groups,
+        landmarks, pupil)
     metadata = {
         "source": label,
         "source_name": "ICT Face Model Light (ICT-FaceKit FaceXModel)",

@@ -70,13 +70,47 @@ def lip_polygons(vertices: np.ndarray, polygon_offsets: np.ndarray, polygon_vert
     return inside
 
 
+def uv_islands(triangles: np.ndarray, triangle_uvs: np.ndarray) -> np.ndarray:
+    """(F,) island id: triangles joined through corners that share both the vertex and the UV."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    uv_key = np.round(triangle_uvs.reshape(-1, 2).astype(np.float64) * 1e6).astype(np.int64)
+    corners = np.concatenate([triangles.reshape(-1, 1).astype(np.int64), uv_key], axis=1)  # (3F, 3)
+    _, corner_id = np.unique(corners, axis=0, return_inverse=True)
+    corner_id = corner_id.reshape(-1, 3)
+    n = int(corner_id.max()) + 1 if corner_id.size else 0
+    graph = coo_matrix((np.ones(corner_id.size), (corner_id.ravel(), np.roll(corner_id, 1, axis=1).ravel())), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    return label[corner_id[:, 0]]
+
+
+def pupil_triangles(triangles: np.ndarray, triangle_uvs: np.ndarray, iris_groups: list[np.ndarray]) -> np.ndarray:
+    """(F,) bool: the pupil, i.e. the iris-material geometry behind the iris ring.
+
+    ICT's iris material per eye is several UV islands: the largest is the visible iris ring (an annulus
+    in UV and in space with a hole of about 1.2 mm radius); the others (a disc and inner walls) sit behind
+    it inside the eyeball and are only seen through the hole. PupilDilate_L/R widen the hole.
+    """
+    pupil = np.zeros(triangles.shape[0], dtype=bool)
+    for group in iris_groups:  # (n,) triangle indices of one eye's iris material
+        if group.size == 0:
+            continue
+        island = uv_islands(triangles[group], triangle_uvs[group])
+        ring = np.bincount(island).argmax()
+        pupil[group[island != ring]] = True
+    return pupil
+
+
 def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: np.ndarray,
-                polygon_offsets: np.ndarray, polygon_vertices: np.ndarray, materials: list[str],
-                landmarks: np.ndarray, pupil_deltas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, str]:
+                polygon_offsets: np.ndarray, polygon_vertices: np.ndarray, triangle_uvs: np.ndarray,
+                materials: list[str], landmarks: np.ndarray, pupil_deltas: list[np.ndarray]
+                ) -> tuple[np.ndarray, np.ndarray, str]:
     """Per-triangle and per-vertex part ids and a note on how they were made.
 
     vertices: (V, 3) metres; triangles: (F, 3); triangle_polygon: (F,) source polygon of each triangle;
-    polygon_offsets/vertices: the OBJ polygons; materials: (F,) usemtl names; landmarks: (68,);
+    polygon_offsets/vertices: the OBJ polygons; triangle_uvs: (F, 3, 2); materials: (F,) usemtl names;
+    landmarks: (68,);
     pupil_deltas: PupilDilate deltas (V, 3), used only to report the pupil zone.
     """
     names = np.array([MATERIAL_PART.get(m, "other") for m in materials])
@@ -90,12 +124,16 @@ def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: n
     face_polygons[triangle_polygon[on_face]] = True
     lips = lip_polygons(vertices, polygon_offsets, polygon_vertices, face_polygons, landmarks)[triangle_polygon]
     tri_part[lips] = PART_ID["lips"]
+    mat = np.asarray(materials)
+    pupil = pupil_triangles(triangles, triangle_uvs, [np.flatnonzero(mat == m) for m in ("M_IrisLeft", "M_IrisRight")])
+    tri_part[pupil] = PART_ID["pupil"]
     vertex_part = vertex_parts_from_triangles(vertices.shape[0], triangles, tri_part)
     moved = sorted({int(i) for d in pupil_deltas for i in np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-4)})
     note = (f"materials → parts {MATERIAL_PART}; mouth socket vertices [{lo}:{hi - 1}] → mouth_interior; "
             f"lips = face triangles inside the frontal projection of a smooth closed curve through landmarks 48-59 ({int(lips.sum())} triangles); "
-            f"no pupil geometry: the pupil is painted in the iris texture and PupilDilate_L/R move "
-            f"{len(moved)} iris vertices, so iris and pupil share the 'iris' part")
+            f"pupil = iris-material UV islands other than the largest (the iris ring): a disc and walls "
+            f"behind the ring's hole ({int(pupil.sum())} triangles); PupilDilate_L/R (not imported) move "
+            f"{len(moved)} vertices to widen the hole")
     return tri_part, vertex_part, note
 
 
