@@ -95,8 +95,32 @@ def _add_fit(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "fit", "augment.perf.commands:fit", "mesh sequence → blend weights (bounded least squares)", fit)
 
 
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    def train(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--out", required=True, help="run folder (checkpoint, curves); an existing run there is resumed")
+        p.add_argument("--config", default=None, help="YAML file mapped 1:1 onto the training config (unknown keys are errors)")
+        p.add_argument("--set", dest="set_values", action="append", default=None, metavar="KEY=VALUE",
+                       help="override one config field, dotted for the network (e.g. model.dim=64); repeatable")
+        p.add_argument("--rig", default=None, help="'builtin', 'ict' or a native rig file (.npz)")
+        p.add_argument("--performances", nargs="+", default=None, help="Live Link CSV folders and/or performance .npz files")
+        p.add_argument("--kind", dest="model_kind", default=None, choices=["styled", "simple"], help="network: the paper's styled decoder or the Simple baseline")
+        p.add_argument("--output", default=None, choices=["basis", "direct"], help="rig-span basis coefficients or direct V×3 offsets")
+        p.add_argument("--steps", type=int, default=None, help="total optimiser steps")
+        p.add_argument("--batch-size", type=int, default=None, help="windows per step")
+        p.add_argument("--lr", type=float, default=None, help="peak learning rate")
+        p.add_argument("--seed", type=int, default=None, help="seed of weights, batches and validation set")
+        p.add_argument("--device", default=None, choices=["auto", "cpu", "cuda"], help="where to train")
+        p.add_argument("--threads", type=int, default=None, help="CPU threads for torch")
+        p.add_argument("--val-every", type=int, default=None, help="validate and checkpoint every N steps")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        p.add_argument("--show-config", action="store_true", help="print the resolved config as JSON and exit")
+        _json(p)
+
+    _cmd(sub, "train", "augment.motion.commands:train", "train the 4D motion model on real performances", train)
+
+
 # ---- assembly ----------------------------------------------------------------------------------
-_GROUPS = [_add_rig, _add_perf, _add_fit]
+_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train]
 
 
 def build_parser() -> argparse.ArgumentParser:
