@@ -1,0 +1,420 @@
+"""The only module that imports mitsuba/drjit: build a scene once per sequence, update it per frame,
+render RGB by path tracing and the labels by exact pixel-centre ray casts.
+
+Per frame only vertex positions/normals, camera poses and the environment rotation change, through
+``mi.traverse`` → ``params.update()`` with opaque values, so the kernels compiled for frame 1 are
+reused (``kernel_counts`` reports it). One Mitsuba mesh per rig part, each with its own BSDF;
+``eye_overlay`` parts are left out (transparent shells, see render.labels).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AugmentError
+from ..rig.model import PART_ID, PART_NAMES, FaceRig
+from ..scene.model import Camera, Light, Scene
+from . import labels as L
+from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
+from .materials import vertex_appearance, vertex_normals
+from .variant import load_mitsuba
+
+mi, dr = load_mitsuba()
+
+SUNSKY_CALIBRATION = 0.35  # sunsky radiance scale giving a white sun-lit surface ~1 at ev 0 (measured)
+OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
+
+
+@dataclass
+class PartMesh:
+    """Index buffers of one part's Mitsuba mesh (vertices split where UVs differ)."""
+
+    part: int
+    key: str
+    source: np.ndarray        # (n,) rig vertex index of each mesh vertex
+    faces: np.ndarray         # (f, 3) local vertex indices
+    triangles: np.ndarray     # (f,) rig triangle index of each face
+    uvs: np.ndarray           # (n, 2)
+
+
+def split_parts(rig: FaceRig) -> list[PartMesh]:
+    """One PartMesh per rendered part present in the rig."""
+    out = []
+    for part, name in enumerate(PART_NAMES):
+        if name in L.NOT_RENDERED_PARTS:
+            continue
+        tris = np.flatnonzero(rig.triangle_parts == part)
+        if len(tris) == 0:
+            continue
+        corners = rig.triangles[tris].reshape(-1)
+        uv = rig.triangle_uvs[tris].reshape(-1, 2)
+        keys = np.stack([corners, np.round(uv[:, 0] * 2**20), np.round(uv[:, 1] * 2**20)], 1).astype(np.int64)
+        uniq, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        out.append(PartMesh(part, f"part_{name}", uniq[:, 0].astype(np.int64), inverse.reshape(-1, 3).astype(np.uint32),
+                            tris, uv[first].astype(np.float32)))
+    return out
+
+
+def _floats(a: np.ndarray) -> "mi.Float":
+    """A flat float32 drjit array from numpy, always 64-byte aligned: drjit may wrap numpy memory, and the
+    alignment it sees is part of the kernel, so unaligned inputs would compile a second kernel variant."""
+    flat = np.ascontiguousarray(a, dtype=np.float32).ravel()
+    buf = np.empty(flat.size + 16, np.float32)
+    off = (-buf.ctypes.data % 64) // 4
+    out = buf[off:off + flat.size]
+    out[:] = flat
+    return mi.Float(out)
+
+
+def _mi_to_world(position, target, up) -> "mi.ScalarTransform4f":
+    """Mitsuba look_at (camera x left, y up, z forward)."""
+    return mi.ScalarTransform4f().look_at(origin=[float(x) for x in position], target=[float(x) for x in target],
+                                          up=[float(x) for x in up])
+
+
+def _opaque_transform(position, target, up) -> "mi.Transform4f":
+    m = np.array(_mi_to_world(position, target, up).matrix, dtype=np.float64).reshape(4, 4)
+    t = mi.Transform4f(mi.Matrix4f(m))
+    dr.make_opaque(t)
+    return t
+
+
+def _rotation_y(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([[math.cos(a), 0, math.sin(a), 0], [0, 1, 0, 0], [-math.sin(a), 0, math.cos(a), 0], [0, 0, 0, 1]])
+
+
+def _bsdf(part: str, scene: Scene, rough_eye: float) -> dict:
+    mat = scene.material
+    color = {"type": "mesh_attribute", "name": "vertex_color"}
+    if part in ("skin", "lips", "other"):
+        return {"type": "principled", "base_color": color, "roughness": mat.skin_roughness if part != "lips" else 0.3,
+                "specular": mat.skin_specular, "sheen": 0.1}
+    if part == "sclera":
+        wet = {"type": "principled", "base_color": color, "roughness": rough_eye, "specular": 0.6}
+        return {"type": "blendbsdf", "weight": {"type": "mesh_attribute", "name": "vertex_cornea"},
+                "bsdf_0": wet, "bsdf_1": {"type": "thindielectric", "int_ior": 1.376}}
+    if part in ("iris", "pupil"):
+        return {"type": "principled", "base_color": color, "roughness": 0.5, "specular": 0.2}
+    if part in ("teeth", "gums_tongue"):
+        return {"type": "principled", "base_color": color, "roughness": 0.35, "specular": 0.5}
+    return {"type": "diffuse", "reflectance": color}
+
+
+def _light_dict(light: Light, index: int) -> tuple[str, dict]:
+    """(key, plugin dict) with radiometry calibrated so a white surface facing the light reads 2**ev."""
+    gain = 2.0 ** light.ev
+    tint = np.asarray(light.color if light.color is not None else L.kelvin_to_rgb(light.kelvin), dtype=np.float64)
+    if light.kind == "envmap":
+        env = read_image(resolve_image(light.filename, "envmap"), "envmap")
+        scale = gain / max(env_mean_radiance(env), 1e-6)
+        return "env", {"type": "envmap", "bitmap": mi.Bitmap(env), "scale": scale,
+                       "to_world": mi.ScalarTransform4f(_rotation_y(light.rotation_deg).tolist())}
+    if light.kind == "sunsky":
+        el, az = math.radians(light.sun_elevation_deg), math.radians(light.sun_azimuth_deg + light.rotation_deg)
+        d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
+        return "env", {"type": "sunsky", "sun_direction": d, "turbidity": light.turbidity,
+                       "sun_scale": SUNSKY_CALIBRATION * gain, "sky_scale": SUNSKY_CALIBRATION * gain}
+    if light.kind == "constant":
+        return "env", {"type": "constant", "radiance": {"type": "rgb", "value": (tint * gain).tolist()}}
+    dist = float(np.linalg.norm(np.subtract(light.position, light.target)))
+    key = f"light_{index}"
+    if light.kind == "area":
+        radiance = tint * gain * math.pi * dist**2 / light.size**2
+        to_world = _mi_to_world(light.position, light.target, (0, 1, 0) if abs(
+            np.subtract(light.target, light.position)[1]) < 0.99 * dist else (0, 0, 1)) @ mi.ScalarTransform4f().scale(
+            [light.size / 2, light.size / 2, 1])
+        return key, {"type": "rectangle", "to_world": to_world,
+                     "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance.tolist()}}}
+    intensity = {"type": "rgb", "value": (tint * gain * math.pi * dist**2).tolist()}
+    if light.kind == "point":
+        return key, {"type": "point", "position": list(light.position), "intensity": intensity}
+    return key, {"type": "spot", "cutoff_angle": light.cutoff_deg, "intensity": intensity,
+                 "to_world": _mi_to_world(light.position, light.target, (0, 1, 0))}
+
+
+def _sensor_dict(cam: Camera, scene: Scene) -> dict:
+    return {"type": "perspective", "fov": cam.fov_deg, "fov_axis": "x", "near_clip": 0.01, "far_clip": 100.0,
+            "principal_point_offset_x": cam.principal_offset[0] / cam.width,
+            "principal_point_offset_y": cam.principal_offset[1] / cam.height,
+            "to_world": _mi_to_world(cam.position, cam.target, cam.up),
+            "sampler": {"type": "independent", "sample_count": scene.spp},
+            "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
+                     "rfilter": {"type": "gaussian"}}}
+
+
+def kernel_counts(history: list[dict]) -> dict[str, int]:
+    """Kernels launched, and how many were compiled (not found in drjit's in-memory cache)."""
+    jit = [h for h in history if "cache_hit" in h]
+    return {"launched": len(jit), "compiled": sum(1 for h in jit if not h["cache_hit"] and not h.get("cache_disk"))}
+
+
+def enable_kernel_history(on: bool = True) -> None:
+    dr.set_flag(dr.JitFlag.KernelHistory, on)
+
+
+def take_kernel_history() -> list[dict]:
+    """drjit's kernel history since the last call (and clears it)."""
+    return list(dr.kernel_history())
+
+
+def _denoise(rgb: np.ndarray) -> np.ndarray:
+    """OIDN (``pyoidn``) on linear RGB; raises AugmentError when the package is missing."""
+    try:
+        import pyoidn
+    except ImportError as exc:
+        raise AugmentError("scene.denoise needs the optional package pyoidn (pip install pyoidn)") from exc
+    out = pyoidn.denoise(np.ascontiguousarray(rgb, dtype=np.float32), hdr=True)
+    return np.asarray(out, dtype=np.float32).reshape(rgb.shape)
+
+
+class FaceRenderer:
+    """One sequence's Mitsuba scene; ``render_frame`` updates it and returns named arrays per camera."""
+
+    def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], anchor: np.ndarray,
+                 backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray):
+        self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
+        self.anchor = anchor                  # (3,) rig-space face centre = world origin
+        self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
+        self.triangle_class = triangle_class  # (F,) uint8 segmentation class per rig triangle
+        self.triangle_cornea = triangle_cornea  # (F,) bool: sclera triangle inside the cornea disc
+        self.params = mi.traverse(mi_scene)
+        self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in self._shapes()])
+        self.mesh_of_shape = {sid: i for i, sid in enumerate(self.shape_ids)}
+        self.timings: dict[str, float] = {}
+        self._env_key = "env.to_world" if "env.to_world" in self.params.keys() else None
+
+    def _shapes(self) -> list:
+        by_id = {s.id(): s for s in self.mi_scene.shapes()}
+        return [by_id[m.key] for m in self.meshes]
+
+    # ---- per-frame updates ---------------------------------------------------------------------
+    def world_vertices(self, vertices: np.ndarray, head_pose: np.ndarray | None) -> np.ndarray:
+        """(V, 3) rig-space vertices → world: centred on the face anchor, then the rigid head pose."""
+        v = np.asarray(vertices, dtype=np.float64) - self.anchor
+        if head_pose is not None:
+            v = v @ np.asarray(head_pose)[:3, :3].T + np.asarray(head_pose)[:3, 3]
+        return v
+
+    def _upload(self, world: np.ndarray) -> None:
+        normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
+        for m in self.meshes:
+            self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
+            self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
+        self.params.update()
+
+    def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
+        for i, cam in enumerate(cameras):
+            self.params[f"{self.scene.cameras[i].name}.to_world"] = _opaque_transform(cam.position, cam.target, cam.up)
+        if self._env_key is not None and self.env_rotation_deg is not None:
+            t = mi.Transform4f(mi.Matrix4f(_rotation_y(self.env_rotation_deg)))
+            dr.make_opaque(t)
+            self.params[self._env_key] = t
+        self.params.update()
+
+    env_rotation_deg: float | None = None
+
+    # ---- passes --------------------------------------------------------------------------------
+    def _render_rgb(self, index: int, spp: int, seed: int) -> np.ndarray:
+        img = mi.render(self.mi_scene, sensor=index, spp=spp, seed=dr.opaque(mi.UInt32, seed))
+        return np.array(img, dtype=np.float32)
+
+    def _cast(self, origins: np.ndarray, dirs: np.ndarray) -> dict[str, np.ndarray]:
+        """Cast (N, 3) rays; returns numpy hit records (t is inf on a miss)."""
+        ray = mi.Ray3f(mi.Point3f(*[_floats(origins[:, k]) for k in range(3)]),
+                       mi.Vector3f(*[_floats(dirs[:, k]) for k in range(3)]))
+        si = self.mi_scene.ray_intersect(ray)
+        fields = (si.is_valid(), dr.reinterpret_array(mi.UInt32, si.shape), si.prim_index, si.t, si.p,
+                  si.sh_frame.n, si.uv)
+        dr.eval(*fields)  # one kernel for every field (each np.array() would re-trace the rays)
+        valid = np.array(fields[0], dtype=bool)
+        shape = np.array(fields[1], dtype=np.int64)
+        lut = np.full(max(int(self.shape_ids.max()), int(shape.max(initial=0))) + 1, -1)
+        lut[self.shape_ids] = np.arange(len(self.shape_ids))
+        mesh = np.where(valid, lut[shape], -1)
+        prim = np.array(fields[2], dtype=np.int64)
+        tri = np.full(len(valid), -1)
+        for i, m in enumerate(self.meshes):
+            sel = mesh == i
+            tri[sel] = m.triangles[prim[sel]]
+        return {"valid": valid & (tri >= 0), "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
+                "p": np.array(fields[4], dtype=np.float64).T, "n": np.array(fields[5], dtype=np.float64).T,
+                "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
+
+    def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
+        K = L.intrinsics(cam.width, cam.height, cam.fov_deg, cam.principal_offset)
+        R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
+        centre = -R.T @ t
+        ys, xs = np.mgrid[0:cam.height, 0:cam.width]
+        pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
+        d_cam = pix @ np.linalg.inv(K).T
+        d_world = d_cam @ R
+        d_world /= np.linalg.norm(d_world, axis=1, keepdims=True)
+        hit = self._cast(np.broadcast_to(centre, d_world.shape), d_world)
+        ok = hit["valid"]
+        H, W = cam.height, cam.width
+        cls = np.zeros(len(ok), np.uint8)
+        cls[ok] = self.triangle_class[hit["triangle"][ok]]
+        cls[ok & (np.where(ok, self.triangle_cornea[np.maximum(hit["triangle"], 0)], False))] = PART_ID["iris"] + 1
+        p_cam = L.to_camera(np.where(ok[:, None], hit["p"], 0.0), R, t)
+        out = {"depth": np.where(ok, p_cam[:, 2], 0.0).reshape(H, W).astype(np.float32),
+               "normal": np.where(ok[:, None], hit["n"] @ R.T, 0.0).reshape(H, W, 3).astype(np.float32),
+               "seg": cls.reshape(H, W),
+               "uv": np.where(ok[:, None], hit["uv"], 0.0).reshape(H, W, 2).astype(np.float32),
+               "position": np.where(ok[:, None], hit["p"], 0.0).reshape(H, W, 3).astype(np.float32)}
+        out.update(self._landmarks(world, K, R, t, centre, cam))
+        return out
+
+    def _landmarks(self, world, K, R, t, centre, cam: Camera) -> dict[str, np.ndarray]:
+        """2D/3D landmarks; visible = in frame and the first non-eyelash hit from the camera is the landmark."""
+        lm = world[self.rig.landmarks]
+        uv, z = L.project(lm, K, R, t)
+        frame = L.in_frame(uv, z, cam.width, cam.height)
+        dist = np.linalg.norm(lm - centre, axis=1)
+        dirs = (lm - centre) / dist[:, None]
+        origin, travelled = np.broadcast_to(centre, lm.shape).copy(), np.zeros(len(lm))
+        blocked = np.zeros(len(lm), bool)
+        pending = np.ones(len(lm), bool)
+        lashes = PART_ID["eyelashes"]
+        for _ in range(4):  # see through eyelash cards
+            hit = self._cast(origin, dirs)
+            t_hit = travelled + hit["t"]
+            near = hit["valid"] & (t_hit < dist - OCCLUSION_EPS_M)
+            lash = near & (self.rig.triangle_parts[np.maximum(hit["triangle"], 0)] == lashes)
+            blocked |= pending & near & ~lash
+            pending &= lash
+            if not pending.any():
+                break
+            origin = np.where(lash[:, None], hit["p"] + dirs * 1e-5, origin)
+            travelled = np.where(lash, t_hit + 1e-5, travelled)
+        ext = np.eye(4)
+        ext[:3, :3], ext[:3, 3] = R, t
+        return {"landmarks_2d": uv.astype(np.float32), "landmarks_visible": frame & ~blocked,
+                "landmarks_in_frame": frame, "landmarks_3d_world": lm.astype(np.float32),
+                "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32), "K": K, "R": R, "t": t,
+                "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
+
+    def render_frame(self, vertices: np.ndarray, head_pose: np.ndarray | None = None, *, frame_index: int = 0,
+                     prev_vertices: np.ndarray | None = None, prev_pose: np.ndarray | None = None,
+                     cameras: tuple[Camera, ...] | None = None, rgb: bool = True) -> dict[str, dict[str, np.ndarray]]:
+        """Render one frame for every camera.
+
+        vertices: (V, 3) rig-space metres; head_pose: (4, 4) world transform about the face centre.
+        prev_*: the previous frame, used for motion blur when ``scene.shutter`` > 0 (the shutter is open
+        over the last ``shutter`` fraction of the frame interval). ``cameras`` overrides the poses of the
+        scene's cameras for this frame (same count and resolution). Returns {camera name: arrays}.
+        """
+        scene = self.scene
+        cameras = scene.cameras if cameras is None else cameras
+        if len(cameras) != len(scene.cameras) or any(
+                (a.width, a.height, a.fov_deg) != (b.width, b.height, b.fov_deg) for a, b in zip(cameras, scene.cameras)):
+            raise AugmentError("per-frame cameras must match the scene's cameras in count, resolution and fov")
+        t0 = time.perf_counter()
+        self._set_cameras(cameras)
+        world = self.world_vertices(vertices, head_pose)
+        blur = scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1
+        steps = scene.blur_steps if blur else 1
+        spp = max(1, scene.spp // steps)
+        accum = [np.zeros((c.height, c.width, 4), np.float32) for c in cameras] if rgb else []
+        t_up, t_rgb = 0.0, 0.0
+        for k in range(steps):
+            if blur:
+                s = 1.0 - scene.shutter + scene.shutter * (k + 0.5) / steps
+                pose = None if head_pose is None else _blend_pose(prev_pose if prev_pose is not None else head_pose,
+                                                                    head_pose, s)
+                sub = self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose)
+            else:
+                sub = world
+            if rgb or k == steps - 1:
+                ta = time.perf_counter()
+                self._upload(sub)
+                t_up += time.perf_counter() - ta
+            if rgb:
+                ta = time.perf_counter()
+                for i in range(len(cameras)):
+                    seed = (scene.seed * 1_000_003 + frame_index * 7919 + i * 131 + k) % 2**31
+                    accum[i] += self._render_rgb(i, spp, seed) / steps
+                t_rgb += time.perf_counter() - ta
+        if blur:
+            self._upload(world)
+        ta = time.perf_counter()
+        out = {}
+        for i, cam in enumerate(cameras):
+            arrays = self._label_pass(cam, world)
+            arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
+            if rgb:
+                lin = accum[i].copy()
+                lin[..., :3] *= 2.0 ** scene.exposure_ev
+                if scene.background.kind != "env":
+                    lin[..., :3] = composite(lin, self.backgrounds[scene.cameras[i].name])
+                if scene.denoise:
+                    lin[..., :3] = _denoise(lin[..., :3])
+                arrays["rgb"] = np.ascontiguousarray(lin[..., :3])
+                arrays["alpha"] = np.ascontiguousarray(lin[..., 3])
+                arrays["rgb8"] = L.linear_to_srgb8(lin[..., :3])
+            out[cam.name] = arrays
+        t_lab = time.perf_counter() - ta
+        self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "total": time.perf_counter() - t0}
+        return out
+
+    def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
+        """Plain ``mi.render`` of the current scene state (benchmark baseline)."""
+        return self._render_rgb(index, self.scene.spp, seed)
+
+
+def _blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
+    """Pose between a (s=0) and b (s=1): lerped translation, rotation projected back onto SO(3)."""
+    m = np.asarray(a) * (1 - s) + np.asarray(b) * s
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    m[:3, :3] = u @ vt
+    return m
+
+
+def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
+                   rng: np.random.Generator | None = None) -> FaceRenderer:
+    """Build the Mitsuba scene for one sequence.
+
+    rest_vertices: (V, 3) rig-space rest face (identity applied; default the canonical face) used for
+    the face anchor and the per-vertex materials. rng: drives material noise and procedural
+    backgrounds (default: ``numpy.random.default_rng(scene.seed)``).
+    """
+    if mi.variant().startswith("scalar"):
+        raise AugmentError("the label pass casts rays in bulk and needs llvm_ad_rgb or cuda_ad_rgb, not scalar_rgb; "
+                           "install LLVM >= 16 (e.g. apt-get install libllvm19)")
+    rng = np.random.default_rng(scene.seed) if rng is None else rng
+    rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
+    anchor = rest[rig.landmarks].astype(np.float64).mean(axis=0)
+    color, cornea = vertex_appearance(rig, rest, scene.material, rng)
+    meshes = split_parts(rig)
+    sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
+                                                   "hide_emitters": scene.background.kind != "env"}}
+    for i, cam in enumerate(scene.cameras):
+        sdict[cam.name] = _sensor_dict(cam, scene)
+    for i, light in enumerate(scene.lights):
+        key, d = _light_dict(light, i)
+        sdict[key] = d
+    rest_world = (rest - anchor).astype(np.float32)
+    normals = vertex_normals(rest_world, rig.triangles)
+    for m in meshes:
+        props = mi.Properties()
+        props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness))
+        mesh = mi.Mesh(m.key, len(m.source), len(m.faces), props=props, has_vertex_normals=True,
+                       has_vertex_texcoords=True)
+        mp = mi.traverse(mesh)
+        mp["vertex_positions"] = mi.Float(rest_world[m.source].ravel())
+        mp["vertex_normals"] = mi.Float(normals[m.source].ravel())
+        mp["vertex_texcoords"] = mi.Float(m.uvs.ravel())
+        mp["faces"] = mi.UInt32(m.faces.ravel())
+        mp.update()
+        mesh.add_attribute("vertex_color", 3, mi.Float(color[m.source].ravel()))
+        mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
+        sdict[m.key] = mesh
+    mi_scene = mi.load_dict(sdict)
+    backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
+    tri_class = L.part_to_class()[rig.triangle_parts]
+    tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
+    return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea)

@@ -1,0 +1,226 @@
+"""Scene description: cameras, lights, materials and background as frozen dataclasses (no mitsuba here).
+
+Frames
+------
+World frame = rig frame (metres, +y up, +z out of the face) translated so that the centroid of the
+rig's 68 canonical landmarks (the face centre) is the origin. Head pose is a rigid transform about
+that origin, applied per frame. Cameras use the OpenCV convention in every label (x right, y down,
+z forward); Mitsuba's own camera frame (x left, y up, z forward) never leaves render/mitsuba.py.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..errors import InputError
+
+Vec3 = tuple[float, float, float]
+RGB = tuple[float, float, float]
+
+LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
+BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A calibrated pinhole camera looking at the face."""
+
+    position: Vec3 = (0.0, 0.0, 0.6)
+    """Centre of projection in world metres."""
+    target: Vec3 = (0.0, 0.0, 0.0)
+    """World point the optical axis passes through."""
+    up: Vec3 = (0.0, 1.0, 0.0)
+    """Approximate world up direction of the image (image rows run against it)."""
+    fov_deg: float = 24.0
+    """Horizontal field of view in degrees (sets fx = W / 2 / tan(fov / 2); square pixels)."""
+    width: int = 256
+    """Image width in pixels."""
+    height: int = 256
+    """Image height in pixels."""
+    principal_offset: tuple[float, float] = (0.0, 0.0)
+    """Principal point minus the image centre, in pixels (x right, y down)."""
+    name: str = "cam0"
+    """Name used in output file names and label keys."""
+
+    def __post_init__(self) -> None:
+        if not (1.0 <= self.fov_deg <= 150.0):
+            raise InputError(f"camera {self.name!r}: fov_deg must be in [1, 150], got {self.fov_deg}")
+        if not (8 <= self.width <= 8192 and 8 <= self.height <= 8192):
+            raise InputError(f"camera {self.name!r}: width/height must be in [8, 8192], got {self.width}x{self.height}")
+        d = [p - t for p, t in zip(self.position, self.target)]
+        if math.sqrt(sum(x * x for x in d)) < 1e-6:
+            raise InputError(f"camera {self.name!r}: position equals target")
+
+    @staticmethod
+    def orbit(distance: float, yaw_deg: float = 0.0, pitch_deg: float = 0.0, target: Vec3 = (0.0, 0.0, 0.0),
+              **kw: object) -> "Camera":
+        """A camera ``distance`` metres from ``target``; yaw turns about +y (positive: towards the
+        subject's left, +x), pitch raises it (positive: looking down at the face)."""
+        yaw, pitch = math.radians(yaw_deg), math.radians(pitch_deg)
+        offset = (distance * math.cos(pitch) * math.sin(yaw), distance * math.sin(pitch),
+                  distance * math.cos(pitch) * math.cos(yaw))
+        pos = tuple(t + o for t, o in zip(target, offset))
+        return Camera(position=pos, target=tuple(target), **kw)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Light:
+    """One light. ``kind`` selects which fields matter (see ``LIGHT_KINDS``)."""
+
+    kind: str
+    """envmap (HDR file), sunsky (procedural sun and sky), area (rectangle), point, spot, constant (uniform sky)."""
+    ev: float = 0.0
+    """Intensity in exposure values: radiance/intensity is multiplied by 2**ev."""
+    kelvin: float = 6500.0
+    """Colour temperature (2,700–7,500 K typical) for area/point/spot/constant; ignored when ``color`` is set."""
+    color: RGB | None = None
+    """Explicit linear RGB tint instead of ``kelvin``."""
+    position: Vec3 = (0.0, 0.5, 1.0)
+    """World position of area/point/spot lights (metres)."""
+    target: Vec3 = (0.0, 0.0, 0.0)
+    """Where area and spot lights point."""
+    size: float = 0.5
+    """Side length of an area light's square (metres)."""
+    filename: str = ""
+    """Envmap: path of an equirectangular .hdr/.exr; a bare name is looked up in $AUGMENT_HDRI_DIR or ../shared/hdri."""
+    rotation_deg: float = 0.0
+    """Envmap/sunsky: rotation about world +y in degrees."""
+    sun_elevation_deg: float = 45.0
+    """Sunsky: sun elevation above the horizon."""
+    sun_azimuth_deg: float = 30.0
+    """Sunsky: sun azimuth about +y, 0 = in front of the face (+z), positive towards +x."""
+    turbidity: float = 3.0
+    """Sunsky: atmospheric turbidity (1–10)."""
+    cutoff_deg: float = 30.0
+    """Spot: half-angle of the cone."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in LIGHT_KINDS:
+            raise InputError(f"light kind {self.kind!r}: expected one of {LIGHT_KINDS}")
+        if self.kind == "envmap" and not self.filename:
+            raise InputError("light kind 'envmap' needs a filename")
+        if not (1000.0 <= self.kelvin <= 40000.0):
+            raise InputError(f"light kelvin must be in [1000, 40000], got {self.kelvin}")
+        if self.size <= 0:
+            raise InputError(f"light size must be > 0, got {self.size}")
+        if not (1.0 <= self.turbidity <= 10.0):
+            raise InputError(f"light turbidity must be in [1, 10], got {self.turbidity}")
+
+
+@dataclass(frozen=True)
+class Material:
+    """Appearance of the whole head; linear-RGB albedos, regional variation made per vertex."""
+
+    skin_tone: RGB = (0.55, 0.36, 0.27)
+    """Base skin albedo (linear RGB)."""
+    skin_roughness: float = 0.45
+    """Principled roughness of skin."""
+    skin_specular: float = 0.35
+    """Principled specular (F0 scale) of skin."""
+    lip_tint: RGB = (0.42, 0.16, 0.15)
+    """Albedo of the red of the lips (blended in inside the outer lip contour)."""
+    cheek_tint: RGB = (0.60, 0.30, 0.26)
+    """Albedo the cheeks are pulled towards."""
+    cheek_strength: float = 0.25
+    """Blend weight of ``cheek_tint`` at the cheek centres (0–1)."""
+    mottling: float = 0.06
+    """Relative amplitude of low-frequency albedo noise on skin."""
+    sclera_color: RGB = (0.72, 0.68, 0.64)
+    """Albedo of the white of the eye."""
+    iris_color: RGB = (0.18, 0.11, 0.05)
+    """Mean iris albedo."""
+    iris_variation: float = 0.35
+    """Radial/angular variation of the iris albedo (0–1)."""
+    pupil_fraction: float = 0.42
+    """Pupil radius as a fraction of the iris radius."""
+    eye_roughness: float = 0.03
+    """Roughness of the wet eye surface (small: sharp cornea highlight)."""
+    teeth_color: RGB = (0.62, 0.58, 0.50)
+    """Albedo of the teeth."""
+    gums_color: RGB = (0.45, 0.12, 0.12)
+    """Albedo of gums and tongue."""
+    mouth_color: RGB = (0.10, 0.025, 0.025)
+    """Albedo of the mouth interior (dark)."""
+    eyelash_color: RGB = (0.02, 0.015, 0.012)
+    """Albedo of the eyelashes."""
+
+    def __post_init__(self) -> None:
+        for name in ("skin_tone", "lip_tint", "cheek_tint", "sclera_color", "iris_color", "teeth_color",
+                     "gums_color", "mouth_color", "eyelash_color"):
+            value = getattr(self, name)
+            if len(value) != 3 or not all(0.0 <= c <= 1.0 for c in value):
+                raise InputError(f"material {name} must be 3 values in [0, 1], got {value}")
+        for name in ("skin_roughness", "skin_specular", "cheek_strength", "mottling", "iris_variation",
+                     "pupil_fraction", "eye_roughness"):
+            if not (0.0 <= getattr(self, name) <= 1.0):
+                raise InputError(f"material {name} must be in [0, 1], got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class Background:
+    """What is seen where no geometry is hit (composited behind the path-traced alpha)."""
+
+    kind: str = "color"
+    """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment map)."""
+    color: RGB = (0.18, 0.18, 0.18)
+    """Colour, gradient top colour, or noise mean (linear RGB)."""
+    color2: RGB = (0.05, 0.05, 0.05)
+    """Gradient bottom colour, or noise second colour."""
+    image: str = ""
+    """Image file for kind=image (any format OpenImageIO reads; 8-bit files are taken as sRGB)."""
+    noise_scale: float = 8.0
+    """Number of noise cells across the image for kind=noise."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in BACKGROUND_KINDS:
+            raise InputError(f"background kind {self.kind!r}: expected one of {BACKGROUND_KINDS}")
+        if self.kind == "image" and not self.image:
+            raise InputError("background kind 'image' needs an image path")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything the renderer needs besides the per-frame vertices and head pose."""
+
+    cameras: tuple[Camera, ...] = (Camera(),)
+    """One or more calibrated cameras; every view of a frame is rendered and labelled."""
+    lights: tuple[Light, ...] = (Light(kind="constant"),)
+    """Lights; at least one."""
+    material: Material = field(default_factory=Material)
+    """Head appearance."""
+    background: Background = field(default_factory=Background)
+    """Background behind the head."""
+    spp: int = 16
+    """Path-tracing samples per pixel for RGB (labels always use exact pixel-centre ray casts)."""
+    max_depth: int = 6
+    """Path length limit of the path tracer."""
+    seed: int = 0
+    """Sampler seed of the path tracer (the frame index is added), so renders are reproducible."""
+    shutter: float = 0.0
+    """Motion blur: open-shutter fraction of the frame interval (0 = none); sub-frames interpolate vertices."""
+    blur_steps: int = 4
+    """Number of sub-frames averaged when ``shutter`` > 0 (spp is split between them)."""
+    exposure_ev: float = 0.0
+    """Camera exposure: linear RGB is multiplied by 2**exposure_ev before writing."""
+    denoise: bool = False
+    """Denoise RGB (never labels) with OIDN when the optional ``pyoidn`` package is installed."""
+    name: str = "scene"
+    """Template name."""
+
+    def __post_init__(self) -> None:
+        if not self.cameras:
+            raise InputError("scene needs at least one camera")
+        if not self.lights:
+            raise InputError("scene needs at least one light")
+        envs = [lt.kind for lt in self.lights if lt.kind in ("envmap", "sunsky", "constant")]
+        if len(envs) > 1:
+            raise InputError(f"scene lights: at most one of envmap/sunsky/constant (Mitsuba allows one environment), got {envs}")
+        if len({c.name for c in self.cameras}) != len(self.cameras):
+            raise InputError(f"scene camera names must be unique, got {[c.name for c in self.cameras]}")
+        if not (1 <= self.spp <= 65536):
+            raise InputError(f"scene spp must be in [1, 65536], got {self.spp}")
+        if not (0.0 <= self.shutter <= 1.0):
+            raise InputError(f"scene shutter must be in [0, 1], got {self.shutter}")
+        if self.blur_steps < 1:
+            raise InputError(f"scene blur_steps must be >= 1, got {self.blur_steps}")
