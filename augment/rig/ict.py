@@ -61,7 +61,8 @@ def _iter_members(source: Path) -> Iterator[tuple[str, str, bytes]]:
     """(basename, name for errors, bytes) of every OBJ and the JSON, in the order the source stores them."""
     if source.is_dir():
         folder = _folder_of(source)
-        for path in sorted(folder.iterdir()):
+        first = {NEUTRAL: 0, INDICES: 1}  # so every other file is checked as soon as it is read
+        for path in sorted(folder.iterdir(), key=lambda p: (first.get(p.name, 2), p.name)):
             if path.is_file() and _wanted(path.name):
                 yield path.name, str(path), path.read_bytes()
         return
@@ -102,6 +103,46 @@ def _expected_files(expressions: list[str]) -> list[str]:
 
 
 # ---- the importer ----------------------------------------------------------------------------------
+class _Collector:
+    """Receives the members as they stream by; checks each OBJ against the neutral as soon as both are known.
+
+    Only vertices and a digest of each file's face section are kept (not the 2.5 MB texts).
+    """
+
+    def __init__(self) -> None:
+        self.indices: tuple[list[str], np.ndarray] | None = None
+        self.neutral: objio.ObjMesh | None = None
+        self.neutral_faces = b""
+        self.positions: dict[str, np.ndarray] = {}
+        self.pending: list[tuple[str, str, bytes]] = []  # (name, where, face digest) before the neutral
+
+    def add(self, name: str, where: str, data: bytes) -> None:
+        if name == INDICES:
+            self.indices = _read_indices(data, where)
+            return
+        digest = objio.face_digest(data)
+        if name == NEUTRAL:
+            self.neutral = objio.parse_obj(data, where)
+            self.neutral_faces = digest
+            for item in self.pending:
+                self._check(*item)
+            self.pending.clear()
+            return
+        self.positions[name] = objio.read_vertices(data, where)
+        if self.neutral is None:
+            self.pending.append((name, where, digest))
+        else:
+            self._check(name, where, digest)
+
+    def _check(self, name: str, where: str, digest: bytes) -> None:
+        assert self.neutral is not None
+        nv, got = self.neutral.vertices.shape[0], self.positions[name].shape[0]
+        if got != nv:
+            raise InputError(f"{where}: has {got} vertices, expected {nv} like {NEUTRAL} (truncated or a different mesh)")
+        if digest != objio.face_digest(b"") and digest != self.neutral_faces:
+            raise InputError(f"{where}: its polygons differ from {NEUTRAL} (truncated or a different topology)")
+
+
 def import_ict(source: Path | str, n_identity: int | None = None) -> FaceRig:
     """Import the ICT Face Model Light from a ``FaceXModel`` folder or an archive holding one.
 
@@ -110,41 +151,21 @@ def import_ict(source: Path | str, n_identity: int | None = None) -> FaceRig:
     """
     source = Path(source).expanduser()
     t0 = time.perf_counter()
-    # The expression list lives in vertex_indices.json, which an archive may store after the OBJs, so
-    # every OBJ that may be needed is read as it streams by (only its vertices are kept).
     label = str(source)
-    positions: dict[str, np.ndarray] = {}
-    face_digests: dict[str, bytes] = {}
-    neutral_mesh: objio.ObjMesh | None = None
-    indices: tuple[list[str], np.ndarray] | None = None
-    where_of: dict[str, str] = {}
+    # The expression list lives in vertex_indices.json, which an archive may store after the OBJs, so
+    # every OBJ is read as it streams by (only its vertices are kept).
+    got = _Collector()
     for name, where, data in _iter_members(source):
-        where_of[name] = where
-        if name == INDICES:
-            indices = _read_indices(data, where)
-        elif name == NEUTRAL:
-            neutral_mesh = objio.parse_obj(data, where)
-            face_digests[name] = objio.face_section(data)
-        else:
-            positions[name] = objio.read_vertices(data, where)
-            face_digests[name] = objio.face_section(data)
-    if indices is None:
+        got.add(name, where, data)
+    if got.indices is None:
         raise InputError(f"ICT source {label!r}: no {INDICES} found (expected the FaceXModel folder)")
-    if neutral_mesh is None:
+    if got.neutral is None:
         raise InputError(f"ICT source {label!r}: no {NEUTRAL} found (expected the FaceXModel folder)")
-    expressions, landmarks = indices
-    missing = [f for f in _expected_files(expressions) if f not in positions and f != NEUTRAL]
+    expressions, landmarks = got.indices
+    missing = [f for f in _expected_files(expressions) if f not in got.positions and f != NEUTRAL]
     if missing:
         raise InputError(f"ICT source {label!r}: missing {len(missing)} files, e.g. {missing[:3]}")
-    nv = neutral_mesh.vertices.shape[0]
-    for name, verts in positions.items():
-        where = where_of[name]
-        if verts.shape[0] != nv:
-            raise InputError(f"{where}: has {verts.shape[0]} vertices, expected {nv} like {NEUTRAL} "
-                             f"(truncated or a different mesh)")
-        if face_digests[name] and face_digests[name] != face_digests[NEUTRAL]:
-            raise InputError(f"{where}: its polygons differ from {NEUTRAL} (truncated or a different topology)")
-    rig = _build_rig(neutral_mesh, positions, expressions, landmarks, n_identity, label)
+    rig = _build_rig(got.neutral, got.positions, expressions, landmarks, n_identity, label)
     rig.metadata["import_seconds"] = round(time.perf_counter() - t0, 3)
     return rig
 

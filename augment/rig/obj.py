@@ -200,6 +200,14 @@ def face_section(data: bytes) -> bytes:
     return _face_section(data)
 
 
+def face_digest(data: bytes) -> bytes:
+    """16-byte digest of the face section of OBJ text (equal digests: the same polygons, written alike)."""
+    import hashlib
+
+    cut = [p for p in (data.find(b"\nusemtl "), data.find(b"\nf ")) if p >= 0]
+    return hashlib.blake2b(memoryview(data)[min(cut):] if cut else b"", digest_size=16).digest()
+
+
 def fan_triangulate(offsets: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fan-split polygons: corner ``(0, i, i + 1)`` for i in 1..n-2, keeping each polygon's winding.
 
