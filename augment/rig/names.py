@@ -27,7 +27,13 @@ _SIDE = re.compile(r"^(?P<stem>.+?)(?P<side>Left|Right)$")
 
 
 def livelink_to_rig_name(name: str) -> str:
-    """``EyeBlinkLeft`` → ``eyeBlink_L``; ``JawOpen`` → ``jawOpen``; ``BrowInnerUp`` → ``browInnerUp``."""
+    """``EyeBlinkLeft`` → ``eyeBlink_L``; ``JawOpen`` → ``jawOpen``; ``BrowInnerUp`` → ``browInnerUp``.
+
+    ``JawLeft``/``MouthRight`` stay ``jawLeft``/``mouthRight``: there Left/Right is a direction, not a side.
+    """
+    camel = name[:1].lower() + name[1:]
+    if camel in ARKIT_SHAPES:
+        return camel
     m = _SIDE.match(name)
     stem, side = (m.group("stem"), "_L" if m.group("side") == "Left" else "_R") if m else (name, "")
     return stem[:1].lower() + stem[1:] + side
