@@ -244,6 +244,6 @@ def load_performances(path: Path | str) -> list[Performance]:
             for key in ("names", "dropped", "absent"):
                 meta[key] = tuple(meta[key])
             perfs.append(Performance(**meta, **arrays))
-        except (TypeError, AttributeError) as exc:
+        except (TypeError, AttributeError, KeyError, InputError) as exc:
             raise InputError(f"performance file {str(path)!r}: take {i} is malformed ({exc})") from exc
     return perfs
