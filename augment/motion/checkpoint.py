@@ -70,9 +70,15 @@ def save_checkpoint(folder: Path | str, model: MotionBase, rig: FaceRig, step: i
         "rig": {"name": rig.name, "fingerprint": rig.fingerprint(), "n_vertices": rig.n_vertices,
                 "n_identity": rig.n_identity, "n_expressions": rig.n_expressions},
         "parameters": count_parameters(model),
+        "space_check": space_check(model),
         "latents": sorted(latents) if latents is not None else None,
     })
     return folder
+
+
+def space_check(model: MotionBase) -> list[float]:
+    """A few identity coefficients: a reload must rebuild the same output basis (same rig, same numerics)."""
+    return [float(v) for v in model.space.identity_coeffs[:4, :4].flatten().cpu()]
 
 
 def read_config(folder: Path | str) -> dict[str, Any]:
@@ -103,6 +109,10 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     except ValidationError as exc:
         raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc
     model = build_model(cfg, rig)
+    stored, rebuilt = meta.get("space_check", []), space_check(model)
+    if len(stored) != len(rebuilt) or any(abs(a - b) > 1e-4 * (1 + abs(a)) for a, b in zip(stored, rebuilt)):
+        raise RigMismatchError(f"motion checkpoint {str(folder)!r}: the output space rebuilt from rig {rig.name!r} "
+                               f"differs from the one it was trained with ({stored[:3]} vs {rebuilt[:3]})")
     try:
         state = load_file(str(folder / "weights.safetensors"))
     except (SafetensorError, OSError) as exc:

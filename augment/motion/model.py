@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import abc
 import math
+import weakref
 from typing import Literal
 
 import numpy as np
@@ -137,18 +138,36 @@ class OutputSpace(nn.Module):
         return sq if self.mode == "basis" else sq / self.n_vertices
 
 
-def rig_span_basis(rig: FaceRig, rel_tol: float = 1e-6) -> np.ndarray:
-    """(R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis).
+_BASIS_CACHE: "weakref.WeakKeyDictionary[FaceRig, np.ndarray]" = weakref.WeakKeyDictionary()
 
-    Deterministic: singular vectors below ``rel_tol`` × the largest are dropped, and each vector's
-    sign is fixed so that its largest-magnitude entry is positive.
+
+def rig_span_basis(rig: FaceRig, rel_tol: float = 1e-6) -> np.ndarray:
+    """(R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis), cached per rig object.
+
+    Computed from the (K+E, K+E) Gram matrix (an SVD of the wide (K+E, V*3) matrix takes ~15 s for
+    ICT; this ~0.5 s) with one re-orthonormalisation pass; directions whose singular value is below
+    ``rel_tol`` × the largest are dropped, and each vector's sign is fixed so that its
+    largest-magnitude entry is positive, so every load of the same rig gets the same basis.
     """
+    if rig in _BASIS_CACHE:
+        return _BASIS_CACHE[rig]
     stacked = np.concatenate([rig.identity_basis.reshape(rig.n_identity, -1),
                               rig.expression_basis.reshape(rig.n_expressions, -1)]).astype(np.float64)
-    _, s, vt = np.linalg.svd(stacked, full_matrices=False)
-    vt = vt[s > rel_tol * s[0]]
-    pivot = np.abs(vt).argmax(axis=1)
-    return vt * np.sign(vt[np.arange(len(vt)), pivot])[:, None]
+    basis = _orthonormal_rows(stacked, rel_tol)
+    basis = _orthonormal_rows(basis, 1e-3)  # second pass: orthonormal to float64 round-off
+    pivot = np.abs(basis).argmax(axis=1)
+    basis = basis * np.sign(basis[np.arange(len(basis)), pivot])[:, None]
+    _BASIS_CACHE[rig] = basis
+    return basis
+
+
+def _orthonormal_rows(rows: np.ndarray, rel_tol: float) -> np.ndarray:
+    """Orthonormal basis of the row span (principal directions first) via the Gram matrix."""
+    vals, vecs = np.linalg.eigh(rows @ rows.T)
+    order = np.argsort(vals)[::-1]
+    vals, vecs = vals[order], vecs[:, order]
+    keep = vals > (rel_tol ** 2) * vals[0]
+    return (vecs[:, keep] / np.sqrt(vals[keep])).T @ rows
 
 
 class IdentityEncoder(nn.Module):

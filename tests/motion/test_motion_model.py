@@ -1,0 +1,81 @@
+"""Padding invariance, the rig-span output basis, parameter matching of the Simple baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from augment.motion import model as model_module
+from augment.motion.data import pad_windows
+from augment.motion.model import MotionConfig, OutputSpace, count_parameters, rig_span_basis
+from augment.motion.simple import build_model
+
+
+@pytest.mark.parametrize("kind", ["styled", "simple"])
+def test_sequence_decodes_the_same_alone_and_padded_in_a_batch(kind, motion_rig, motion_takes, tiny_config):
+    torch.manual_seed(1)
+    model = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig).eval()
+    short = motion_takes["apfel"].window(100, 37)
+    longer = motion_takes["alex_rom_3"].window(400, 90)
+    rng = np.random.default_rng(0)
+    ident = rng.standard_normal((2, motion_rig.n_identity))
+    alone = pad_windows([short], ident[:1]).to_torch("cpu")
+    both = pad_windows([short, longer], ident[[0, 1]]).to_torch("cpu")
+    assert both["padding"][0].sum() == 90 - 37
+    # make the padded frames garbage: the mask must hide them
+    both["weights"][0, 37:] = 5.0
+    with torch.no_grad():
+        outs = []
+        for t in (alone, both):
+            z_id = model.encode_identity(t["identity"] @ model.space.identity_coeffs)
+            z_perf = model.encode_performance(t["weights"], t["times"], t["padding"])
+            outs.append((z_perf[0], model.decode_coeffs(z_id, z_perf, t["times"], t["padding"])[0, :37]))
+    torch.testing.assert_close(outs[1][0], outs[0][0], atol=2e-5, rtol=1e-4)
+    torch.testing.assert_close(outs[1][1], outs[0][1], atol=2e-5, rtol=1e-4)
+
+
+def test_output_basis_is_orthonormal_exact_and_deterministic(motion_rig):
+    basis = rig_span_basis(motion_rig)
+    assert basis.shape == (motion_rig.n_identity + motion_rig.n_expressions, motion_rig.n_vertices * 3)
+    np.testing.assert_allclose(basis @ basis.T, np.eye(len(basis)), atol=1e-9)
+    model_module._BASIS_CACHE.clear()  # recompute, not the cached array
+    np.testing.assert_array_equal(basis, rig_span_basis(motion_rig))
+    space = OutputSpace(motion_rig, "basis", 100.0)
+    rng = np.random.default_rng(2)
+    a, e = rng.standard_normal((3, motion_rig.n_identity)), rng.uniform(0, 1, (3, motion_rig.n_expressions))
+    offsets = torch.from_numpy(motion_rig.evaluate(a, e) - motion_rig.canonical)
+    back = space.decode(space.encode(offsets))
+    assert float((back - offsets).norm(dim=-1).max()) < 2e-6  # metres: exact for rig meshes (float32)
+    # the weight→coefficient tables give the same coefficients as projecting the meshes
+    coeffs = torch.from_numpy(a).float() @ space.identity_coeffs + torch.from_numpy(e).float() @ space.expression_coeffs
+    torch.testing.assert_close(coeffs, space.encode(offsets), atol=1e-4, rtol=1e-4)
+
+
+def test_squared_error_means_the_same_in_both_output_modes(motion_rig):
+    basis, direct = OutputSpace(motion_rig, "basis", 100.0), OutputSpace(motion_rig, "direct", 100.0)
+    rng = np.random.default_rng(5)
+    x, y = (torch.from_numpy(motion_rig.evaluate(rng.standard_normal(motion_rig.n_identity), None)
+                             - motion_rig.canonical) for _ in range(2))
+    want = float((x - y).square().sum(-1).mean()) * 100.0 ** 2
+    assert float(basis.sq_error(basis.encode(x), basis.encode(y))) == pytest.approx(want, rel=1e-3)
+    assert float(direct.sq_error(direct.encode(x), direct.encode(y))) == pytest.approx(want, rel=1e-3)
+
+
+def test_simple_baseline_parameter_count_is_matched(motion_rig):
+    cfg = MotionConfig()
+    styled, simple = build_model(cfg, motion_rig), build_model(cfg.model_copy(update={"kind": "simple"}), motion_rig)
+    n_styled, n_simple = count_parameters(styled), count_parameters(simple)
+    assert abs(n_simple - n_styled) / n_styled < 0.10, (n_styled, n_simple)
+    assert n_styled > 1_000_000  # paper-sized, not a toy
+
+
+def test_decode_shapes_and_any_length(motion_rig, tiny_config):
+    model = build_model(tiny_config, motion_rig).eval()
+    z = torch.zeros(1, tiny_config.dim)
+    with torch.no_grad():
+        for n in (1, 45, 600):
+            verts = model.decode(z, z, torch.arange(n, dtype=torch.float32)[None] / 30.0)
+            assert verts.shape == (1, n, motion_rig.n_vertices, 3)
+            # the shape decoder starts at the canonical face
+            torch.testing.assert_close(verts[0, 0], torch.from_numpy(motion_rig.canonical), atol=1e-6, rtol=0)
