@@ -33,7 +33,7 @@ from . import obj as objio
 from .ict_parts import label_parts
 from .model import FaceRig
 
-IMPORTER_VERSION = 1
+IMPORTER_VERSION = 2  # bump when the imported rig changes: it keys the native cache
 NEUTRAL = "generic_neutral_mesh.obj"
 INDICES = "vertex_indices.json"
 N_IDENTITY = 100
@@ -139,7 +139,7 @@ class _Collector:
         nv, got = self.neutral.vertices.shape[0], self.positions[name].shape[0]
         if got != nv:
             raise InputError(f"{where}: has {got} vertices, expected {nv} like {NEUTRAL} (truncated or a different mesh)")
-        if digest != objio.face_digest(b"") and digest != self.neutral_faces:
+        if digest != self.neutral_faces:  # every ICT OBJ repeats the neutral's polygons byte for byte
             raise InputError(f"{where}: its polygons differ from {NEUTRAL} (truncated or a different topology)")
 
 
@@ -197,6 +197,9 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
         "face_region_note": "README 'Narrow face area' vertices [0:6705]",
         "skipped_shapes": [n[:-4] for n in sorted(positions) if _is_extra_shape(n, expressions)],
         "parts_note": part_notes,
+        "uv_layout": "as in the OBJ: v in [0, 1], u in one unit tile per material (UDIM-like: face and eyes 0, "
+                     "back of head and mouth socket 1, gums/tongue 2, teeth 3, eye overlays 0/4/5, eyelashes 6); "
+                     "eyes overlap the face tile and use their own textures",
     }
     return FaceRig(
         name="ict",
