@@ -196,19 +196,29 @@ def test_resolution_order(ict_dir, ict_archive, tmp_path, monkeypatch):
     assert not left.exists() or not any(left.iterdir())               # nothing half-written
 
 
-def test_download_via_file_url_and_import(ict_archive, tmp_path, monkeypatch):
+def test_cli_import_downloads_via_file_url(ict_archive, tmp_path, monkeypatch, capsys):
+    """`augment rig import ict --url file://...`: no local copy → download into the cache → import the .tar.xz."""
+    from augment.cli import main
+
     monkeypatch.setenv("AUGMENT_CACHE", str(tmp_path / "cache"))
     monkeypatch.delenv("AUGMENT_ICT_PATH", raising=False)
-    src = ict.resolve_ict_source(url=ict_archive.resolve().as_uri())
-    assert src.parent == tmp_path / "cache" / "ict"
-    assert src.read_bytes() == ict_archive.read_bytes()
-    assert ict.resolve_ict_source() == src  # found in the cache the second time, no download
+    monkeypatch.delenv("AUGMENT_ICT_URL", raising=False)
+    out = tmp_path / "ict10.npz"
     t0 = time.perf_counter()
-    rig = ict.import_ict(src, n_identity=10)
-    print(f"\nICT import from .tar.xz: {time.perf_counter() - t0:.2f} s")
-    assert (rig.n_vertices, rig.n_identity, rig.n_expressions) == (26719, 10, 53)
-    ident = rig.identity_basis[9]
-    assert np.abs(ident).max() > 1e-3
+    assert main(["rig", "import", "ict", "--url", ict_archive.resolve().as_uri(), "--out", str(out),
+                 "--identities", "10"]) == 0
+    print(f"\ndownload + ICT import from .tar.xz + save: {time.perf_counter() - t0:.2f} s")
+    downloaded = tmp_path / "cache" / "ict" / ict_archive.name
+    assert downloaded.read_bytes() == ict_archive.read_bytes()
+    assert ict.resolve_ict_source() == downloaded  # found in the cache the second time, no download
+    capsys.readouterr()
+    assert main(["rig", "info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["vertices"], info["identity_modes"], info["expressions"], info["landmarks"]) == (26719, 10, 53, 68)
+    assert info["units"] == "m" and info["source_units"] == "cm"
+    assert info["parts"]["pupil"]["triangles"] > 0 and info["parts"]["lips"]["triangles"] > 0
+    assert info["expression_names"][:2] == ["browDown_L", "browDown_R"]
+    assert info["polygons"] == 26384 and info["triangles"] == 52220
 
 
 def test_ict_rig_cache(imported, ict_dir, tmp_path, monkeypatch):
