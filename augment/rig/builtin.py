@@ -1,0 +1,170 @@
+"""The built-in head, ``builtin``: a procedural face rig made entirely by this package's own code.
+
+No downloaded or copied data and no randomness: the same code gives the same rig (and fingerprint).
+Anatomy, in rig space (metres, +y up, +z out of the face, origin near the head centre): head 0.23 m
+from crown to chin and 0.15 m wide; eyeballs with iris and pupil behind eyelids that close; a nose;
+lips round a mouth slit that opens onto a cavity with teeth, gums and a tongue; ears; a neck.
+
+Pieces: ``builtin_skin`` (grid and eyelid warp), ``builtin_face`` (the skin surface),
+``builtin_parts`` (eyes, teeth, cavity …), ``builtin_mesh`` (assembly), ``builtin_shapes``
+(expressions and identity modes). This module turns them into a :class:`FaceRig`.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .builtin_face import EYE_Y, lip_borders
+from .builtin_mesh import HeadMesh, build_head
+from .builtin_shapes import BROW_Y, Fields, identity_fields, left_expressions
+from .builtin_skin import MOUTH_HALF_WIDTH, MOUTH_Y
+from .model import FaceRig
+from .names import ARKIT_SHAPES
+
+SOURCE = "augment builtin"
+VERSION = 1
+MIRROR = np.array([-1.0, 1.0, 1.0])
+
+
+def mirror_map(vertices: np.ndarray, tol: float = 1e-7) -> np.ndarray:
+    """(V,) index of each vertex's mirror image across x = 0; the head is built exactly symmetric."""
+    dist, idx = cKDTree(vertices).query(vertices * MIRROR)
+    if dist.max() > tol or not np.array_equal(idx[idx], np.arange(len(idx))):
+        raise AssertionError(f"builtin head is not mirror-symmetric (worst {dist.max():.2e} m)")
+    return idx
+
+
+def mirror_delta(delta: np.ndarray, mirror: np.ndarray) -> np.ndarray:
+    """The other side's twin of a (V, 3) delta: move each vertex as its mirror image moves, mirrored."""
+    return delta[mirror] * MIRROR
+
+
+def _right_name(name: str) -> str | None:
+    if name.endswith("_L"):
+        return name[:-2] + "_R"
+    if name.endswith("Left"):
+        return name[:-4] + "Right"
+    return None
+
+
+def _expressions(fields: Fields, mirror: np.ndarray) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for name, build in left_expressions().items():
+        d = build(fields)
+        out[name] = d
+        right = _right_name(name)
+        if right is not None:
+            out[right] = mirror_delta(d, mirror)
+    # order: ARKit documentation order first (split shapes where ARKit has one), then the rest
+    arkit = [n for a in ARKIT_SHAPES for n in ((a + "_L", a + "_R") if a in ("browInnerUp", "cheekPuff") else (a,))]
+    ordered = {n: out[n] for n in arkit if n in out}
+    ordered.update({n: d for n, d in out.items() if n not in ordered})
+    return ordered
+
+
+def _identity(fields: Fields, mesh: HeadMesh, mirror: np.ndarray) -> tuple[list[str], np.ndarray]:
+    names, basis = [], []
+    for name, d in identity_fields(fields):
+        d = 0.5 * (d + mirror_delta(d, mirror))          # identity modes are symmetric
+        for piece in ("eye_L", "eye_R"):                   # eyeballs move rigidly
+            r = mesh.ranges[piece]
+            d[r] = d[r].mean(0)
+        names.append(name)
+        basis.append(d)
+    return names, np.stack(basis)
+
+
+# ---- landmarks -------------------------------------------------------------------------------------
+def _front_visible(p: np.ndarray, cand: np.ndarray, radius: float = 0.003) -> np.ndarray:
+    """Subset of ``cand`` vertex indices not hidden behind other candidates in a frontal view."""
+    q = p[cand]
+    tree = cKDTree(q[:, :2])
+    zmax = np.array([q[nb, 2].max() for nb in tree.query_ball_point(q[:, :2], radius)])
+    return cand[q[:, 2] >= zmax - 0.0015]
+
+
+def _nearest_front(p: np.ndarray, visible: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    _, i = cKDTree(p[visible, :2]).query(xy)
+    return visible[i]
+
+
+def _landmarks(mesh: HeadMesh) -> np.ndarray:
+    g, p = mesh.grid, mesh.vertices
+    C = g.theta.size
+    mid = C // 2
+    ia, ib = g.eye_cols
+    eye_up, eye_lo = g.eye_seam, g.eye_seam + 1
+    third = [ia + round((ib - ia) * f) for f in (1 / 3, 2 / 3)]
+    left_eye = [g.index(eye_up, ia), g.index(eye_up, third[0]), g.index(eye_up, third[1]), g.index(eye_up, ib),
+                g.index(eye_lo, third[1]), g.index(eye_lo, third[0])]
+    m = g.mirror_column
+    right_eye = [g.index(eye_up, m(ib)), g.index(eye_up, m(third[1])), g.index(eye_up, m(third[0])),
+                 g.index(eye_up, m(ia)), g.index(eye_lo, m(third[0])), g.index(eye_lo, m(third[1]))]
+    ma, mb = g.mouth_cols
+    mu, ml = g.mouth_seam, g.mouth_seam + 1
+    quarter = [ma + round((mb - ma) * f) for f in (0.25, 0.5, 0.75)]
+    inner = [g.index(mu, ma)] + [g.index(mu, c) for c in quarter] + [g.index(mu, mb)] + [g.index(ml, c) for c in quarter[::-1]]
+
+    skin = mesh.ranges["skin"]
+    visible = _front_visible(p, skin[p[skin, 2] > 0.02])
+    bu, bl = lip_borders(np.array([0.6, 0.25, 0.0]) * MOUTH_HALF_WIDTH)
+    xs = np.array([-0.6, -0.25, 0.0, 0.25, 0.6]) * MOUTH_HALF_WIDTH
+    upper_outer = _nearest_front(p, visible, np.stack([xs, MOUTH_Y + np.concatenate([bu, bu[:2][::-1]])], 1))
+    lower_outer = _nearest_front(p, visible, np.stack([-xs, MOUTH_Y - np.concatenate([bl, bl[:2][::-1]])], 1))
+    outer = [g.index(mu, ma - 1)] + list(upper_outer) + [g.index(mu, mb + 1)] + list(lower_outer)
+
+    midline = g.index(np.arange(g.phi.size), mid)
+    tip = midline[np.argmax(p[midline, 2])]
+    nasion_y = EYE_Y + 0.002
+    bridge_y = np.linspace(nasion_y, p[tip, 1], 4)[:3]
+    bridge = [midline[np.argmin(np.abs(p[midline, 1] - y) + 10 * (p[midline, 1] < p[tip, 1]))] for y in bridge_y]
+    lower_nose = _nearest_front(p, visible, np.array([[-0.0125, -0.0405], [-0.0065, -0.0430], [0.0, -0.0445],
+                                                      [0.0065, -0.0430], [0.0125, -0.0405]]))
+    brow_x = np.array([0.050, 0.041, 0.032, 0.023, 0.014])
+    brow_y = EYE_Y + 0.019 + 0.0035 * (1.0 - ((brow_x - 0.032) / 0.03) ** 2)
+    brows = _nearest_front(p, visible, np.concatenate([np.stack([-brow_x, brow_y], 1), np.stack([brow_x[::-1], brow_y[::-1]], 1)]))
+
+    chin_y = p[visible, 1][np.abs(p[visible, 0]) < 0.004].min()
+    top_y = EYE_Y - 0.014
+    beta = np.linspace(0.0, np.pi, 17)
+    jaw_xy = np.stack([-0.066 * np.cos(beta), top_y - (top_y - chin_y) * np.sin(beta) ** 0.8], 1)
+    jaw = _nearest_front(p, visible, jaw_xy)
+    out = np.concatenate([jaw, brows, bridge, [tip], lower_nose, right_eye, left_eye, outer, inner])
+    return out.astype(np.int32)
+
+
+def _face_region(mesh: HeadMesh) -> list[int]:
+    p = mesh.vertices
+    skin = mesh.ranges["skin"]
+    keep = (p[skin, 2] > 0.03) & (np.abs(p[skin, 0]) < 0.068) & (p[skin, 1] > -0.12) & (p[skin, 1] < BROW_Y + 0.03)
+    return [int(i) for i in skin[keep]]
+
+
+@functools.lru_cache(maxsize=1)
+def builtin_rig() -> FaceRig:
+    """The built-in head as a :class:`FaceRig` (memoised; built in well under a second)."""
+    mesh = build_head()
+    mirror = mirror_map(mesh.vertices)
+    fields = Fields(mesh)
+    expressions = _expressions(fields, mirror)
+    id_names, id_basis = _identity(fields, mesh, mirror)
+    return FaceRig(
+        name="builtin",
+        canonical=mesh.vertices.astype(np.float32),
+        identity_basis=id_basis.astype(np.float32),
+        expression_basis=np.stack(list(expressions.values())).astype(np.float32),
+        expression_names=tuple(expressions),
+        triangles=mesh.triangles,
+        triangle_uvs=mesh.triangle_uvs,
+        triangle_parts=mesh.triangle_parts,
+        vertex_parts=mesh.vertex_parts,
+        landmarks=_landmarks(mesh),
+        polygon_offsets=mesh.polygon_offsets,
+        polygon_vertices=mesh.polygon_vertices,
+        source_units="m",
+        metadata={"source": SOURCE, "version": VERSION, "identity_names": id_names,
+                  "face_region": _face_region(mesh), "licence": "generated by augment (same licence as the code)"},
+    )
