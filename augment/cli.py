@@ -120,7 +120,29 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 
 
 # ---- assembly ----------------------------------------------------------------------------------
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train]
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("recipe", help="recipe YAML file")
+        p.add_argument("--set", dest="set_values", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a recipe value, e.g. --set render.spp=16 (repeatable; values are YAML)")
+
+    def validate(p: argparse.ArgumentParser) -> None:
+        common(p)
+        _json(p)
+
+    def run(p: argparse.ArgumentParser) -> None:
+        common(p)
+        p.add_argument("--out", default="datasets_out", help="output folder; the dataset goes to OUT/<recipe name>")
+        p.add_argument("--workers", type=int, default=1, help="worker processes (spawned), one scene each")
+        p.add_argument("--resume", action="store_true", help="keep committed sequences and render the rest")
+        p.add_argument("--dry-run", action="store_true", help="plan every sequence and print it; write nothing")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
+
+    _cmd(sub, "validate", "augment.run.commands:validate", "check a recipe: every error names its field", validate)
+    _cmd(sub, "run", "augment.run.commands:run", "render a recipe into a labelled dataset", run)
+
+
+_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,106 @@
+"""One sequence folder: frames streamed to disk as they are rendered, labels and geometry at the end.
+
+```
+seq_000000/
+  meta.json                      id, seed, length, sources, scene parameters (the manifest row)
+  labels.json                    per frame and camera: landmarks 2D (+ visibility), bbox, K, extrinsics,
+                                 head pose; plus the class table and units
+  labels.npz                     the same labels as arrays: "<camera>.<name>" (T, ...)
+  geometry.npz                   vertices (T, V, 3) m, times (T,), head_pose (T, 4, 4), codes, weights
+  meshes/frame_00000.ply         optional, one mesh per frame (rig space)
+  <camera>/rgb_00000.png         8-bit sRGB
+  <camera>/depth_00000.png       uint16 camera z in units of 0.1 mm (0 = background)
+  <camera>/normal_00000.png      8-bit camera-space normals, (n + 1) / 2
+  <camera>/seg_00000.png         uint8 class id (see labels.json "classes")
+  <camera>/frame_00000.exr       optional: R, G, B (linear), A, depth (m), normal.xyz, seg, uv, position
+```
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .writers import write_exr, write_json, write_npz, write_ply, write_png
+
+DEPTH_PNG_UNIT_M = 1e-4
+"""Metres per unit of the 16-bit depth PNGs (0.1 mm; the range ends at 6.55 m)."""
+
+# Arrays of the renderer's per-camera output kept as labels (everything that is not an image).
+LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world",
+              "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
+
+
+class SequenceWriter:
+    """Writes one sequence into ``folder`` (a hidden temp folder until the layout commits it)."""
+
+    def __init__(self, folder: Path, images: list[str], geometry: list[str], labels: list[str]) -> None:
+        self.folder = Path(folder)
+        self.images, self.geometry, self.labels = list(images), list(geometry), set(labels)
+        self.frames: dict[str, dict[str, list[np.ndarray]]] = {}
+        self.times: list[float] = []
+
+    def add_frame(self, index: int, time_s: float, outputs: Mapping[str, Mapping[str, np.ndarray]]) -> None:
+        """Write frame ``index``'s images for every camera and keep its labels."""
+        self.times.append(float(time_s))
+        for cam, arrays in outputs.items():
+            d = self.folder / cam
+            if "png" in self.images:
+                write_png(d / f"rgb_{index:05d}.png", arrays["rgb8"])
+                depth = np.round(np.asarray(arrays["depth"], np.float64) / DEPTH_PNG_UNIT_M)
+                write_png(d / f"depth_{index:05d}.png", np.clip(depth, 0, 65535).astype(np.uint16))
+                normal = np.clip((np.asarray(arrays["normal"]) + 1.0) * 127.5, 0, 255)
+                write_png(d / f"normal_{index:05d}.png", np.round(normal).astype(np.uint8))
+                write_png(d / f"seg_{index:05d}.png", np.asarray(arrays["seg"], np.uint8))
+            if "exr" in self.images:
+                channels = {"rgb": arrays["rgb"], "A": arrays["alpha"], "depth": arrays["depth"],
+                            "normal": arrays["normal"], "seg": np.asarray(arrays["seg"], np.float32)}
+                channels.update({k: arrays[k] for k in ("uv", "position") if k in arrays})
+                write_exr(d / f"frame_{index:05d}.exr", channels)
+            keep = self.frames.setdefault(cam, {k: [] for k in LABEL_KEYS})
+            for k in LABEL_KEYS:
+                keep[k].append(np.asarray(arrays[k]))
+
+    def finish(self, meta: dict[str, Any], geometry: Mapping[str, np.ndarray | None], triangles: np.ndarray,
+               classes: Mapping[int, str]) -> None:
+        """Write labels, geometry and finally meta.json (whose presence marks the folder complete)."""
+        label_arrays = {f"{cam}.{k}": np.stack(v) for cam, keep in self.frames.items() for k, v in keep.items()
+                        if self._wanted(k)}
+        write_npz(self.folder / "labels.npz", times=np.asarray(self.times), **label_arrays)
+        write_json(self.folder / "labels.json", self._labels_json(classes))
+        geo = {k: np.asarray(v) for k, v in geometry.items() if v is not None}
+        if "npz" in self.geometry:
+            if "codes" not in self.labels:
+                geo = {k: v for k, v in geo.items() if k not in ("z_id", "z_perf")}
+            write_npz(self.folder / "geometry.npz", triangles=np.asarray(triangles, np.int32), **geo)
+        if "ply" in self.geometry:
+            for i, v in enumerate(geo["vertices"]):
+                write_ply(self.folder / "meshes" / f"frame_{i:05d}.ply", v, triangles)
+        write_json(self.folder / "meta.json", meta)
+
+    def _wanted(self, key: str) -> bool:
+        group = {"landmarks_2d": "landmarks", "landmarks_visible": "landmarks", "landmarks_in_frame": "landmarks",
+                 "landmarks_3d_world": "landmarks", "landmarks_3d_camera": "landmarks", "K": "camera",
+                 "extrinsics": "camera", "face_bbox": "bbox", "head_pose": "head_pose"}[key]
+        return group in self.labels
+
+    def _labels_json(self, classes: Mapping[int, str]) -> dict[str, Any]:
+        frames = []
+        for f, t in enumerate(self.times):
+            cams = {}
+            for cam, keep in self.frames.items():
+                cams[cam] = {k: keep[k][f] for k in LABEL_KEYS if self._wanted(k) and k != "head_pose"}
+            entry: dict[str, Any] = {"frame": f, "time_s": t, "cameras": cams}
+            if "head_pose" in self.labels and self.frames:
+                entry["head_pose"] = next(iter(self.frames.values()))["head_pose"][f]
+            frames.append(entry)
+        return {"units": {"length": "m", "time": "s", "depth_png": f"{DEPTH_PNG_UNIT_M} m per unit"},
+                "camera_convention": "OpenCV: x right, y down, z forward; pixel centres at integer + 0.5; "
+                                     "x_pixel ~ K @ (R @ X_world + t), extrinsics = [R | t]",
+                "world_frame": "rig frame (+y up, +z out of the face) centred on the mean of the rest face's "
+                               "68 landmarks; head_pose maps that frame into the world",
+                "classes": {str(k): v for k, v in sorted(classes.items())},
+                "landmarks": "iBUG 68; visible = in frame and not occluded (eyelash cards are seen through)",
+                "frames": frames}

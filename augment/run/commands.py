@@ -1,0 +1,86 @@
+"""Handlers of ``augment validate`` and ``augment run``."""
+
+from __future__ import annotations
+
+import json as jsonlib
+import time
+from pathlib import Path
+
+from ..dataset.layout import DatasetLayout, write_json, write_text
+from ..errors import InputError
+from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
+from ..recipe.schema import Recipe
+
+
+def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str, Path]:
+    """(validated recipe, the recipe text as given, folder its relative paths refer to)."""
+    path = Path(recipe)
+    data = apply_overrides(read_yaml(path), set_values or [])
+    return validate_model(Recipe, data, str(path)), path.read_text(), path.resolve().parent
+
+
+def validate(recipe: str, set_values: list[str] | None = None, json: bool = False) -> int:
+    r, _, _ = load_recipe(recipe, set_values)
+    if json:
+        print(jsonlib.dumps(r.model_dump(mode="json"), indent=2))
+    else:
+        print(f"{recipe}: valid — {r.sequences} sequence(s) of {r.name!r} on rig {r.rig!r}")
+    return 0
+
+
+def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
+        resume: bool = False, dry_run: bool = False, no_progress: bool = False) -> int:
+    from .plan import sequence_timing
+
+    r, text, base = load_recipe(recipe, set_values)
+    if workers < 1:
+        raise InputError(f"--workers must be >= 1, got {workers}")
+    layout = DatasetLayout(Path(out) / r.name)
+    resolved = dump_yaml(r)
+    if dry_run:
+        return _dry_run(r, base)
+    done = set(layout.committed())
+    if done and not resume:
+        raise InputError(f"{str(layout.root)!r} already holds {len(done)} sequence(s); pass --resume to finish "
+                         "it, or choose another --out")
+    from .pipeline import check_resumable, versions
+
+    check_resumable(layout, resolved)
+    removed = layout.remove_partial()
+    layout.root.mkdir(parents=True, exist_ok=True)
+    write_text(layout.root / "recipe.yaml", text)
+    write_text(layout.root / "resolved.yaml", resolved)
+    write_text(layout.root / "seed.txt", f"{r.seed}\n")
+    todo = [i for i in range(r.sequences) if i not in done]
+    from ..render.variant import choose_variant
+
+    write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers})
+    print(f"{r.name}: {len(todo)} of {r.sequences} sequence(s) to render into {layout.root}"
+          + (f" ({len(done)} kept, {removed} partial removed)" if resume else ""))
+    from .local import run_local
+
+    t0 = time.perf_counter()
+    rows = run_local(r, base, layout, todo, workers, lambda i: sequence_timing(r, i)[1].shape[0],
+                     show_progress=not no_progress)
+    wall = time.perf_counter() - t0
+    n_rows = layout.rebuild_manifest()
+    frames = sum(m["n_frames"] * len(m["cameras"]) for m in rows)
+    rate = frames / wall * 3600 if wall > 0 else 0.0
+    print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
+          f"({rate:.0f} frames/hour, {workers} worker(s))")
+    return 0
+
+
+def _dry_run(r: Recipe, base: Path) -> int:
+    """Plan every sequence (sampling only) and print what would be rendered; writes nothing."""
+    from .pipeline import RunContext, plan
+
+    ctx = RunContext.load(r, base)
+    total = 0
+    for i in range(r.sequences):
+        s = plan(ctx, i).summary()
+        total += s["n_frames"]
+        print(f"seq {i:6d}: {s['n_frames']:4d} frames @ {s['fps']:g} fps, performance {s['performance']['source']}"
+              + (f" ({', '.join(s['performance']['takes'])})" if s["performance"]["takes"] else ""))
+    print(f"{r.name}: {r.sequences} sequence(s), {total} frame(s) per camera; nothing written (--dry-run)")
+    return 0

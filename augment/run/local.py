@@ -1,0 +1,79 @@
+"""Local backend: sequences on a pool of spawned worker processes, one Mitsuba scene per sequence.
+
+Workers are spawned, not forked: a forked drjit runs single-threaded, and spawned workers build
+their own ``RunContext`` (rig, model) once in the initializer.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+from ..dataset.layout import DatasetLayout
+from ..recipe.schema import Recipe
+
+_CTX: Any = None
+_LAYOUT: DatasetLayout | None = None
+
+
+def _init_worker(recipe_json: str, base: str, root: str) -> None:
+    global _CTX, _LAYOUT
+    from .pipeline import RunContext
+
+    _CTX = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
+    _LAYOUT = DatasetLayout(Path(root))
+
+
+def _work(index: int) -> dict[str, Any]:
+    from .pipeline import run_sequence
+
+    assert _CTX is not None and _LAYOUT is not None, "worker not initialised"
+    return run_sequence(_CTX, index, _LAYOUT)
+
+
+@contextmanager
+def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], None]]:
+    """Yields ``advance(frames)``; a rich bar with frames done, rate and ETA when ``enabled``."""
+    if not enabled:
+        yield lambda n: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("[bold]rendering"), BarColumn(), MofNCompleteColumn(), TextColumn("frames"),
+                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()) as bar:
+        task = bar.add_task("frames", total=total_frames)
+        yield lambda n: bar.advance(task, n)
+
+
+def run_local(recipe: Recipe, base: Path, layout: DatasetLayout, indices: Sequence[int], workers: int,
+              frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
+    """Render ``indices``; returns the meta rows in completion order. Fails fast on the first error
+    (sequences already committed stay; ``--resume`` continues)."""
+    rows: list[dict[str, Any]] = []
+    total = sum(frames_of(i) for i in indices)
+    with progress_bar(total, show_progress) as advance:
+        if workers <= 1:
+            _init_worker(recipe.model_dump_json(), str(base), str(layout.root))
+            for i in indices:
+                rows.append(_work(i))
+                advance(frames_of(i))
+            return rows
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(recipe.model_dump_json(), str(base), str(layout.root))) as pool:
+            pending = {pool.submit(_work, i): i for i in indices}
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_EXCEPTION)
+                for fut in done:
+                    i = pending.pop(fut)
+                    exc = fut.exception()
+                    if exc is not None:
+                        for other in pending:
+                            other.cancel()
+                        raise exc
+                    rows.append(fut.result())
+                    advance(frames_of(i))
+    return rows

@@ -1,0 +1,127 @@
+"""One sequence end to end: sample → decode → build scene → render → write.
+
+``RunContext`` holds what every sequence of a run shares (rig, motion model, takes); it is built
+once per worker process. ``run_sequence`` is the whole life of sequence i and commits it atomically.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..dataset.layout import DatasetLayout
+from ..dataset.sequence import SequenceWriter
+from ..errors import InputError
+from ..perf.performance import Performance
+from ..recipe.schema import Recipe
+from ..rig.model import FaceRig
+from ..sampling.seeds import sequence_rng
+from .plan import SequencePlan, load_takes, plan_sequence
+from .scene_build import build_scene, resolve_hdris
+
+
+@dataclass
+class RunContext:
+    """Shared, read-only state of a run (one per worker process)."""
+
+    recipe: Recipe
+    rig: FaceRig
+    checkpoint: Any
+    """``augment.motion.checkpoint.Checkpoint`` (model in eval mode, latents)."""
+    takes: list[Performance]
+    hdris: list[str]
+    base: Path
+    """Folder that relative paths in the recipe are relative to (the recipe's folder)."""
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, recipe: Recipe, base: Path) -> "RunContext":
+        import torch
+
+        from ..motion.checkpoint import load_checkpoint, shipped_checkpoint
+        from ..rig.io import resolve_rig
+
+        torch.set_num_threads(1)  # one worker per core; torch's own threads would oversubscribe
+        rig = resolve_rig(recipe.rig if recipe.rig in ("builtin", "ict") else str(_rel(base, recipe.rig)))
+        folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
+        ckpt = load_checkpoint(folder, rig)
+        takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
+        return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
+
+
+def _rel(base: Path, p: str) -> Path:
+    return Path(p) if Path(p).is_absolute() else base / p
+
+
+def plan(ctx: RunContext, index: int) -> SequencePlan:
+    return plan_sequence(ctx.recipe, index, ctx.rig, ctx.takes, ctx.checkpoint.latents)
+
+
+def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str, Any]:
+    """Plan, decode, render and write sequence ``index``; returns its meta (the manifest row)."""
+    from ..render.labels import CLASS_NAMES
+    from ..render.mitsuba import build_renderer
+    from .decode import decode_plan
+
+    t0 = time.perf_counter()
+    recipe, rig = ctx.recipe, ctx.rig
+    seq = plan(ctx, index)
+    t_plan = time.perf_counter()
+    decoded = decode_plan(seq, rig, ctx.checkpoint.model)
+    t_decode = time.perf_counter()
+    scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"),
+                                      frame_seed=int(sequence_rng(recipe.seed, index, "render").integers(2**31)))
+    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))
+    t_build = time.perf_counter()
+    out = recipe.output
+    with layout.sequence_writer(index) as folder:
+        writer = SequenceWriter(folder, out.images, out.geometry, out.labels)
+        for f in range(seq.n_frames):
+            prev = (decoded.vertices[f - 1], seq.head_pose[f - 1]) if f > 0 else (None, None)
+            frame = renderer.render_frame(decoded.vertices[f], seq.head_pose[f], frame_index=f,
+                                          prev_vertices=prev[0], prev_pose=prev[1])
+            writer.add_frame(f, float(seq.times[f]), frame)
+        t_render = time.perf_counter()
+        meta = seq.summary()
+        meta["scene"] = scene_params
+        meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}
+        meta["cameras"] = [c.name for c in scene.cameras]
+        meta["timing_s"] = {"plan": t_plan - t0, "decode": t_decode - t_plan, "scene_build": t_build - t_decode,
+                            "render_and_write": t_render - t_build}
+        writer.finish(meta, {
+            "vertices": decoded.vertices, "times": seq.times, "head_pose": seq.head_pose,
+            "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
+            "weights": decoded.weights, "rest": decoded.rest,
+        }, rig.triangles, CLASS_NAMES)
+    return meta
+
+
+def versions() -> dict[str, Any]:
+    """Package and dependency versions and the machine, written next to every dataset."""
+    pkgs = {}
+    for name in ("augment", "numpy", "scipy", "torch", "mitsuba", "drjit", "trimesh", "OpenImageIO", "pydantic",
+                 "PyYAML", "safetensors"):
+        try:
+            pkgs[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pkgs[name] = None
+    return {"packages": pkgs, "python": platform.python_version(), "machine": platform.machine(),
+            "system": platform.platform(), "processor": platform.processor()}
+
+
+def check_resumable(layout: DatasetLayout, resolved_yaml: str) -> None:
+    """``--resume`` only continues a dataset made from the same resolved recipe."""
+    old = layout.root / "resolved.yaml"
+    if old.is_file() and old.read_text() != resolved_yaml:
+        raise InputError(f"{str(layout.root)!r} was made from a different recipe (resolved.yaml differs); "
+                         "use another --out or a new recipe name")
+
+
+def frame_count(meta_rows: list[dict[str, Any]]) -> int:
+    return int(np.sum([m.get("n_frames", 0) * max(1, len(m.get("cameras", [1]))) for m in meta_rows]))

@@ -1,0 +1,167 @@
+"""Per-sequence sampling: everything random about sequence i, drawn from generators of (seed, i).
+
+``plan_sequence`` is pure numpy: no model, no renderer. Its result is the whole recipe for one
+sequence, so re-planning the same (recipe, index) gives the same sequence anywhere.
+"""
+
+from __future__ import annotations
+
+import glob
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..perf.performance import Performance, load_performances
+from ..recipe.schema import Recipe
+from ..rig.model import FaceRig
+from ..sampling.head_pose import HeadPoseProcess
+from ..sampling.seeds import sequence_rng, sequence_seed
+
+
+@dataclass(frozen=True, eq=False)
+class PerformanceChoice:
+    """How the sequence's motion code is made."""
+
+    source: str
+    """``sample``, ``take`` or ``interpolate``."""
+    z_perf: np.ndarray | None = None
+    """(D,) code drawn from the z_perf Gaussian (``sample``)."""
+    windows: tuple[Performance, ...] = ()
+    """One (``take``) or two (``interpolate``) real take windows at the sequence's frame times."""
+    window_starts: tuple[float, ...] = ()
+    """Start time of each window in its take, seconds."""
+    alpha: float = 0.0
+    """``interpolate``: z_perf = (1 - alpha) * code(window 0) + alpha * code(window 1)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SequencePlan:
+    """Everything sampled for one sequence (arrays float64 unless noted)."""
+
+    index: int
+    seed: int
+    """Informative 63-bit id of (root seed, index)."""
+    fps: float
+    times: np.ndarray
+    """(T,) seconds from the first frame."""
+    identity_weights: np.ndarray | None
+    """(K,) rig-prior identity weights (``identity.source: prior``), else None."""
+    z_id: np.ndarray | None
+    """(D,) identity code drawn from the z_id Gaussian (``identity.source: gaussian``), else None."""
+    performance: PerformanceChoice
+    head_pose: np.ndarray
+    """(T, 4, 4) rigid head transforms about the face centre."""
+    scene_params: dict[str, Any] = field(default_factory=dict)
+    """Scene template and randomised scene values (filled by the scene stage)."""
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.times.shape[0])
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready description for the manifest and meta.json."""
+        perf = self.performance
+        return {
+            "id": self.index, "seed": self.seed, "n_frames": self.n_frames, "fps": self.fps,
+            "duration_s": float(self.times[-1]) if self.n_frames else 0.0,
+            "identity": {"source": "prior" if self.identity_weights is not None else "gaussian"},
+            "performance": {"source": perf.source, "takes": [w.source for w in perf.windows],
+                            "window_starts_s": list(perf.window_starts), "alpha": perf.alpha},
+            "scene": self.scene_params,
+        }
+
+
+def load_takes(recipe: Recipe, rig: FaceRig, base: Path) -> list[Performance]:
+    """The recipe's ``performance.takes`` (CSV or .npz, globs; relative to ``base``) mapped onto ``rig``."""
+    from ..perf.livelink import import_take, map_to_rig
+
+    takes: list[Performance] = []
+    for pattern in recipe.performance.takes:
+        full = pattern if Path(pattern).is_absolute() else str(base / pattern)
+        paths = sorted(glob.glob(full)) or ([full] if Path(full).exists() else [])
+        if not paths:
+            raise InputError(f"performance.takes: {pattern!r} matches no file (looked in {str(base)!r})")
+        for p in paths:
+            if p.endswith(".csv"):
+                takes.append(import_take(p, rig, fps=60.0))
+            elif p.endswith(".npz"):
+                takes.extend(map_to_rig(t, rig) if t.names != rig.expression_names else t for t in load_performances(p))
+            else:
+                raise InputError(f"performance.takes: {p!r} is neither a Live Link .csv nor a performance .npz")
+    return takes
+
+
+def _window(takes: Sequence[Performance], rng: np.random.Generator, times: np.ndarray, fps: float,
+            exclude: int | None = None) -> tuple[int, Performance, float]:
+    """A random take (long enough) and a window of it sampled at ``times`` (T,) by interpolation."""
+    need = float(times[-1])
+    ok = [i for i, t in enumerate(takes) if t.duration >= need and i != exclude]
+    if not ok:
+        ok = [i for i, t in enumerate(takes) if t.duration >= need]
+    if not ok:
+        longest = max(t.duration for t in takes)
+        raise InputError(f"performance.takes: no take lasts {need:.2f} s (longest {longest:.2f} s); "
+                         "shorten timing.duration_s")
+    i = int(ok[rng.integers(len(ok))])
+    take = takes[i]
+    start = float(rng.uniform(0.0, take.duration - need))
+    weights = np.stack([np.interp(start + times, take.times, take.weights[:, e])
+                        for e in range(take.weights.shape[1])], axis=1).astype(np.float32)
+    window = Performance(weights=weights, names=take.names, times=np.asarray(times, np.float64), fps=fps,
+                         source=take.source, rig_fingerprint=take.rig_fingerprint)
+    return i, window, start
+
+
+def sequence_timing(recipe: Recipe, index: int) -> tuple[float, np.ndarray]:
+    """(fps, frame times (T,) in seconds) of sequence ``index``: the first draw of its timing stream."""
+    rng = sequence_rng(recipe.seed, index, "timing")
+    fps = float(recipe.timing.fps.sample(rng))
+    duration = float(recipe.timing.duration_s.sample(rng))
+    n = max(2, int(round(duration * fps)))
+    return fps, np.arange(n, dtype=np.float64) / fps
+
+
+def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Performance],
+                  latents: dict[str, Any] | None) -> SequencePlan:
+    """Sample sequence ``index`` of ``recipe``: timing, identity, performance, head pose."""
+    seed = recipe.seed
+    fps, times = sequence_timing(recipe, index)
+    n = times.shape[0]
+
+    rng_i = sequence_rng(seed, index, "identity")
+    ident, z_id = None, None
+    if recipe.identity.source == "prior":
+        ident = rng_i.standard_normal(rig.n_identity) * recipe.identity.temperature
+    else:
+        z_id = _gaussian(latents, "z_id").sample(rng_i, 1, recipe.identity.temperature)[0]
+
+    rng_p = sequence_rng(seed, index, "performance")
+    source = str(recipe.performance.source.sample(rng_p))
+    if source == "sample":
+        perf = PerformanceChoice("sample", z_perf=_gaussian(latents, "z_perf").sample(
+            rng_p, 1, recipe.performance.temperature)[0])
+    elif source == "take":
+        _, w, start = _window(takes, rng_p, times, fps)
+        perf = PerformanceChoice("take", windows=(w,), window_starts=(start,))
+    else:
+        i, w0, s0 = _window(takes, rng_p, times, fps)
+        _, w1, s1 = _window(takes, rng_p, times, fps, exclude=i)
+        perf = PerformanceChoice("interpolate", windows=(w0, w1), window_starts=(s0, s1),
+                                 alpha=float(rng_p.uniform(0.0, 1.0)))
+
+    hp = recipe.head_pose
+    rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,
+                                 hp.timescale_s).sample(sequence_rng(seed, index, "head_pose"), times)
+    pose = np.tile(np.eye(4), (n, 1, 1))
+    pose[:, :3, :3], pose[:, :3, 3] = rot, trans
+    return SequencePlan(index, sequence_seed(seed, index), fps, times, ident, z_id, perf, pose)
+
+
+def _gaussian(latents: dict[str, Any] | None, name: str) -> Any:
+    if not latents or name not in latents:
+        raise InputError(f"the motion checkpoint has no fitted {name} Gaussian; use a checkpoint trained "
+                         f"with latents or another source")
+    return latents[name]
