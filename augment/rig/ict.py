@@ -17,11 +17,15 @@ Decisions
 from __future__ import annotations
 
 import json
+import lzma
 import os
+import queue
 import tarfile
+import threading
 import time
 import urllib.request
 import zipfile
+import zlib
 from pathlib import Path, PurePosixPath
 from typing import Iterator
 
@@ -74,15 +78,45 @@ def _iter_members(source: Path) -> Iterator[tuple[str, str, bytes]]:
                 if _wanted(info.filename):
                     yield PurePosixPath(info.filename).name, f"{source}:{info.filename}", zf.read(info)
         return
+    yield from _iter_tar(source)
+
+
+def _iter_tar(source: Path) -> Iterator[tuple[str, str, bytes]]:
+    """Stream a (compressed) tar; a reader thread decompresses (lzma/zlib release the GIL) while the
+    caller parses the previous member, so the import takes about max(decompress, parse), not the sum."""
+    members: queue.Queue = queue.Queue(maxsize=4)
+    stop = threading.Event()
+
+    def read() -> None:
+        try:
+            with tarfile.open(source, mode="r|*") as tf:
+                for member in tf:
+                    if stop.is_set():
+                        return
+                    if member.isfile() and _wanted(member.name):
+                        fh = tf.extractfile(member)
+                        assert fh is not None
+                        members.put((PurePosixPath(member.name).name, f"{source}:{member.name}", fh.read()))
+            members.put(None)
+        except (tarfile.TarError, EOFError, OSError, zlib.error, lzma.LZMAError) as exc:
+            members.put(InputError(f"ICT archive {str(source)!r} is not a readable tar/zip archive ({exc})"))
+        except BaseException as exc:  # anything else still reaches the caller instead of hanging it
+            members.put(exc if isinstance(exc, Exception) else RuntimeError(repr(exc)))
+
+    reader = threading.Thread(target=read, name="ict-tar-reader", daemon=True)
+    reader.start()
     try:
-        with tarfile.open(source, mode="r|*") as tf:
-            for member in tf:
-                if member.isfile() and _wanted(member.name):
-                    fh = tf.extractfile(member)
-                    assert fh is not None
-                    yield PurePosixPath(member.name).name, f"{source}:{member.name}", fh.read()
-    except (tarfile.TarError, EOFError, OSError) as exc:
-        raise InputError(f"ICT archive {str(source)!r} is not a readable tar/zip archive ({exc})") from exc
+        while (item := members.get()) is not None:
+            if isinstance(item, Exception):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        while reader.is_alive():  # drain so a blocked put() can see the stop flag
+            try:
+                members.get(timeout=0.1)
+            except queue.Empty:
+                pass
 
 
 def _read_indices(data: bytes, name: str) -> tuple[list[str], np.ndarray]:

@@ -165,13 +165,34 @@ def test_unparsable_and_mismatched_obj(ict_dir, tmp_path):
         ict.import_ict(folder)
 
 
+def test_truncated_archive_names_the_archive(ict_archive, tmp_path):
+    cut = tmp_path / "ICT-FaceKit-FaceXModel.tar.xz"
+    with open(ict_archive, "rb") as fh:
+        cut.write_bytes(fh.read(3_000_000))
+    with pytest.raises(InputError, match=r"ICT archive .*ICT-FaceKit-FaceXModel\.tar\.xz.* not a readable"):
+        ict.import_ict(cut)
+    junk = tmp_path / "junk.tar.gz"
+    junk.write_bytes(b"not an archive at all")
+    with pytest.raises(InputError, match=r"junk\.tar\.gz"):
+        ict.import_ict(junk)
+
+
 def test_missing_shape_is_reported(ict_dir, tmp_path):
+    import zipfile
+
     folder = tmp_path / "FaceXModel"
     folder.mkdir()
-    for name in ("generic_neutral_mesh.obj", "vertex_indices.json", "identity000.obj"):
+    names = ("generic_neutral_mesh.obj", "vertex_indices.json", "identity000.obj")
+    for name in names:
         os.symlink(ict_dir / name, folder / name)
-    with pytest.raises(InputError, match=r"missing \d+ files"):
+    with pytest.raises(InputError, match=r"missing 152 files, e\.g\. \['identity001\.obj'"):
         ict.import_ict(folder)
+    archive = tmp_path / "ict.zip"  # the zip path (GitHub's other archive format) reads members in place
+    with zipfile.ZipFile(archive, "w") as zf:
+        for name in names:
+            zf.write(ict_dir / name, f"ICT-FaceKit-master/FaceXModel/{name}")
+    with pytest.raises(InputError, match=r"ict\.zip': missing 152 files"):
+        ict.import_ict(archive)
 
 
 def test_resolution_order(ict_dir, ict_archive, tmp_path, monkeypatch):
