@@ -149,3 +149,28 @@ def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
             n[:, k] += np.bincount(idx, weights=fn[:, k], minlength=len(vertices))
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return (n / np.where(length < 1e-20, 1.0, length)).astype(np.float32)
+
+
+LASH_MASK_WIDTH = 2048   # texels across one UV tile of the eyelash strand mask
+LASH_STRANDS = 160       # strands across one UV tile (u runs along the eyelid)
+
+
+def lash_mask() -> np.ndarray:
+    """(2, LASH_MASK_WIDTH) 0/1 eyelash strand opacity: row 0 for v >= 0.5 (ICT's upper lashes, dense),
+    row 1 for v < 0.5 (lower lashes: sparse and thin).
+
+    The RGB pass uses it as a nearest-filtered, repeating opacity texture on the eyelash cards and
+    the label pass looks up the same texels (``lash_opacity``), so both agree on which lash pixels
+    are solid."""
+    u = (np.arange(LASH_MASK_WIDTH) + 0.5) / LASH_MASK_WIDTH
+    phase = (u * LASH_STRANDS + 0.25 * np.sin(u * 2 * np.pi * 7.0)) % 1.0
+    upper = phase < 0.4
+    lower = (phase < 0.2) & (np.floor(u * LASH_STRANDS) % 3 == 0)
+    return np.stack([upper, lower]).astype(np.float32)
+
+
+def lash_opacity(uv: np.ndarray) -> np.ndarray:
+    """(N,) opacity of the eyelash mask at (N, 2) texture coordinates (tiles repeat)."""
+    col = np.floor(np.mod(uv[:, 0], 1.0) * LASH_MASK_WIDTH).astype(np.int64) % LASH_MASK_WIDTH
+    row = (np.mod(uv[:, 1], 1.0) < 0.5).astype(np.int64)
+    return lash_mask()[row, col]

@@ -20,12 +20,12 @@ from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene
 from . import labels as L
 from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
-from .materials import vertex_appearance, vertex_normals
+from .materials import lash_mask, lash_opacity, vertex_appearance, vertex_normals
 from .variant import load_mitsuba
 
 mi, dr = load_mitsuba()
 
-SUNSKY_CALIBRATION = 0.35  # sunsky radiance scale giving a white sun-lit surface ~1 at ev 0 (measured)
+SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
 
 
@@ -102,6 +102,10 @@ def _bsdf(part: str, scene: Scene, rough_eye: float) -> dict:
         return {"type": "principled", "base_color": color, "roughness": 0.5, "specular": 0.2}
     if part in ("teeth", "gums_tongue"):
         return {"type": "principled", "base_color": color, "roughness": 0.35, "specular": 0.5}
+    if part == "eyelashes":
+        mask = mi.Bitmap(np.ascontiguousarray(lash_mask()[::-1, :, None]))  # Mitsuba's row 0 is v = 0
+        return {"type": "mask", "bsdf": {"type": "diffuse", "reflectance": color},
+                "opacity": {"type": "bitmap", "bitmap": mask, "raw": True, "filter_type": "nearest", "wrap_mode": "repeat"}}
     return {"type": "diffuse", "reflectance": color}
 
 
@@ -117,7 +121,9 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
     if light.kind == "sunsky":
         el, az = math.radians(light.sun_elevation_deg), math.radians(light.sun_azimuth_deg + light.rotation_deg)
         d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
+        # sunsky's sky is z-up in its local frame; rotate it to the world's +y up (sun_direction is world)
         return "env", {"type": "sunsky", "sun_direction": d, "turbidity": light.turbidity,
+                       "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90),
                        "sun_scale": SUNSKY_CALIBRATION * gain, "sky_scale": SUNSKY_CALIBRATION * gain}
     if light.kind == "constant":
         return "env", {"type": "constant", "radiance": {"type": "rgb", "value": (tint * gain).tolist()}}
@@ -137,12 +143,19 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
                  "to_world": _mi_to_world(light.position, light.target, (0, 1, 0))}
 
 
+def sampler_spp(spp: int) -> int:
+    """The sample count Mitsuba's multijitter sampler will actually take for ``spp`` (a * ceil(spp / a))."""
+    a = max(1, int(math.isqrt(spp)))
+    return a * (-(-spp // a))
+
+
 def _sensor_dict(cam: Camera, scene: Scene) -> dict:
     return {"type": "perspective", "fov": cam.fov_deg, "fov_axis": "x", "near_clip": 0.01, "far_clip": 100.0,
             "principal_point_offset_x": cam.principal_offset[0] / cam.width,
             "principal_point_offset_y": cam.principal_offset[1] / cam.height,
             "to_world": _mi_to_world(cam.position, cam.target, cam.up),
-            "sampler": {"type": "independent", "sample_count": scene.spp},
+            # multijitter: about half the error of independent sampling at 32 spp on the studio scene
+            "sampler": {"type": "multijitter", "sample_count": sampler_spp(scene.spp)},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
                      "rfilter": {"type": "gaussian"}}}
 
@@ -220,7 +233,7 @@ class FaceRenderer:
 
     # ---- passes --------------------------------------------------------------------------------
     def _render_rgb(self, index: int, spp: int, seed: int) -> np.ndarray:
-        img = mi.render(self.mi_scene, sensor=index, spp=spp, seed=dr.opaque(mi.UInt32, seed))
+        img = mi.render(self.mi_scene, sensor=index, spp=sampler_spp(spp), seed=dr.opaque(mi.UInt32, seed))
         return np.array(img, dtype=np.float32)
 
     def _cast(self, origins: np.ndarray, dirs: np.ndarray) -> dict[str, np.ndarray]:
@@ -245,6 +258,23 @@ class FaceRenderer:
                 "p": np.array(fields[4], dtype=np.float64).T, "n": np.array(fields[5], dtype=np.float64).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
+    def _cast_through_lashes(self, origins: np.ndarray, dirs: np.ndarray, rounds: int = 3) -> dict[str, np.ndarray]:
+        """Like ``_cast`` but continues rays through transparent eyelash texels (as the RGB pass sees them)."""
+        hit = self._cast(origins, dirs)
+        lashes = PART_ID["eyelashes"]
+        for _ in range(rounds):
+            tri = np.maximum(hit["triangle"], 0)
+            clear = hit["valid"] & (self.rig.triangle_parts[tri] == lashes) & (lash_opacity(hit["uv"]) < 0.5)
+            if not clear.any():
+                break
+            idx = np.flatnonzero(clear)
+            again = self._cast(hit["p"][idx] + dirs[idx] * 1e-5, dirs[idx])
+            for key, value in again.items():
+                if key == "t":
+                    value = value + hit["t"][idx] + 1e-5
+                hit[key][idx] = value
+        return hit
+
     def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
         K = L.intrinsics(cam.width, cam.height, cam.fov_deg, cam.principal_offset)
         R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
@@ -254,7 +284,7 @@ class FaceRenderer:
         d_cam = pix @ np.linalg.inv(K).T
         d_world = d_cam @ R
         d_world /= np.linalg.norm(d_world, axis=1, keepdims=True)
-        hit = self._cast(np.broadcast_to(centre, d_world.shape), d_world)
+        hit = self._cast_through_lashes(np.broadcast_to(centre, d_world.shape).copy(), d_world)
         ok = hit["valid"]
         H, W = cam.height, cam.width
         cls = np.zeros(len(ok), np.uint8)
@@ -396,6 +426,9 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         sdict[cam.name] = _sensor_dict(cam, scene)
     for i, light in enumerate(scene.lights):
         key, d = _light_dict(light, i)
+        # Lights are calibrated to the irradiance they give the face, so 2**ev is their share of it:
+        # sampling them in that proportion (instead of uniformly) cuts noise several-fold.
+        (d["emitter"] if "emitter" in d else d)["sampling_weight"] = 2.0 ** light.ev
         sdict[key] = d
     rest_world = (rest - anchor).astype(np.float32)
     normals = vertex_normals(rest_world, rig.triangles)

@@ -1,0 +1,10 @@
+# Studio three-point lighting: warm key, cool fill, rim from behind; grey seamless backdrop.
+spp: 32
+cameras:
+  - {name: cam0, distance: 0.55, yaw_deg: 0, pitch_deg: 3, fov_deg: 26, width: 256, height: 256}
+lights:
+  - {kind: area, position: [0.45, 0.35, 0.55], size: 0.5, kelvin: 5200, ev: 0.0}
+  - {kind: area, position: [-0.6, 0.05, 0.45], size: 0.7, kelvin: 6500, ev: -1.6}
+  - {kind: area, position: [-0.25, 0.45, -0.6], size: 0.3, kelvin: 7000, ev: -0.5}
+  - {kind: constant, kelvin: 6500, ev: -3.5}
+background: {kind: gradient, color: [0.20, 0.20, 0.21], color2: [0.06, 0.06, 0.065]}
