@@ -54,7 +54,7 @@ def _add_rig(sub: argparse._SubParsersAction) -> None:
     _cmd(imp, "objdir", "augment.rig.commands:import_objdir", "import a neutral OBJ plus blend-shape OBJs", objdir)
 
     def info(p: argparse.ArgumentParser) -> None:
-        p.add_argument("rig", help="'builtin' or a native rig file (.npz)")
+        p.add_argument("rig", help="'builtin', 'ict' (found and cached like 'rig import ict') or a native rig file (.npz)")
         _json(p)
 
     _cmd(rig, "info", "augment.rig.commands:info", "counts, parts, expression names, landmarks, units", info)

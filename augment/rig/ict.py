@@ -47,6 +47,16 @@ DEFAULT_URL = ("https://github.com/USC-ICT/ICT-FaceKit/archive/"
 """Public repository archive at the commit the shared copy was packed from (the ``FaceXModel`` folder)."""
 LICENCE = "MIT, Copyright (c) 2020 USC Institute for Creative Technologies (ICT-FaceKit)"
 NARROW_FACE = (0, 6706)  # README "Narrow face area" vertex range [0:6705], used for error metrics
+# README "Geometry" table as half-open vertex ranges [start, stop); left = the subject's left (+x).
+VERTEX_RANGES: dict[str, tuple[int, int]] = {
+    "face": (0, 9409), "head_neck": (9409, 11248), "mouth_socket": (11248, 13294),
+    "eye_socket_left": (13294, 13678), "eye_socket_right": (13678, 14062), "gums_tongue": (14062, 17039),
+    "teeth": (17039, 21451), "eyeball_left": (21451, 23021), "eyeball_right": (23021, 24591),
+    "lacrimal_fluid_left": (24591, 24795), "lacrimal_fluid_right": (24795, 24999),
+    "eye_blend_left": (24999, 25023), "eye_blend_right": (25023, 25047),
+    "eye_occlusion_left": (25047, 25199), "eye_occlusion_right": (25199, 25351),
+    "eyelashes_left": (25351, 26035), "eyelashes_right": (26035, 26719),
+}
 PUPIL_SHAPES = ("PupilDilate_L.obj", "PupilDilate_R.obj")
 
 
@@ -229,6 +239,7 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
         "importer": f"augment.rig.ict v{IMPORTER_VERSION}",
         "face_region": list(range(*NARROW_FACE)),
         "face_region_note": "README 'Narrow face area' vertices [0:6705]",
+        "vertex_ranges": {k: list(v) for k, v in VERTEX_RANGES.items()},
         "skipped_shapes": [n[:-4] for n in sorted(positions) if _is_extra_shape(n, expressions)],
         "parts_note": part_notes,
         "uv_layout": "as in the OBJ: v in [0, 1], u in one unit tile per material (UDIM-like: face and eyes 0, "

@@ -45,6 +45,9 @@ def test_counts_and_names(imported, ict_dir):
     assert imported.source_units == "cm"
     assert imported.metadata["face_region"] == list(range(6706))
     assert "MIT" in imported.metadata["licence"]
+    ranges = imported.metadata["vertex_ranges"]
+    assert sum(b - a for a, b in ranges.values()) == 26719
+    assert imported.canonical[slice(*ranges["eyeball_left"]), 0].min() > 0  # subject's left is +x
     assert set(imported.metadata["skipped_shapes"]) == {"PupilDilate_L", "PupilDilate_R", "cheekRaiser_L", "cheekRaiser_R"}
 
 
