@@ -37,7 +37,7 @@ from . import obj as objio
 from .ict_parts import label_parts
 from .model import FaceRig
 
-IMPORTER_VERSION = 2  # bump when the imported rig changes: it keys the native cache
+IMPORTER_VERSION = 3  # bump when the imported rig changes: it keys the native cache
 NEUTRAL = "generic_neutral_mesh.obj"
 INDICES = "vertex_indices.json"
 N_IDENTITY = 100
