@@ -64,6 +64,21 @@ def read_landmarks(path: Path, n_vertices: int) -> np.ndarray:
     return idx.astype(np.int32)
 
 
+def triangulated(mesh: objio.ObjMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Fan triangles (F, 3), their UVs (F, 3, 2; zeros when the OBJ has none), parts (F,) from the
+    ``usemtl`` names, vertex parts (V,; lowest part id of the triangles around, unused → other), has-UVs."""
+    tri_corners, tri_poly = objio.fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
+    triangles = mesh.polygon_vertices[tri_corners].astype(np.int32)
+    has_uv = mesh.uvs.shape[0] > 0 and bool((mesh.polygon_uvs >= 0).all())
+    triangle_uvs = (mesh.uvs[mesh.polygon_uvs[tri_corners]] if has_uv
+                    else np.zeros((*triangles.shape, 2))).astype(np.float32)
+    part_of_group = np.array([PART_ID[material_part(g)] for g in mesh.groups], dtype=np.uint8)
+    triangle_parts = part_of_group[mesh.polygon_groups[tri_poly]]
+    vertex_parts = np.full(mesh.vertices.shape[0], PART_ID["other"], dtype=np.uint8)
+    np.minimum.at(vertex_parts, triangles.reshape(-1), np.repeat(triangle_parts, 3))
+    return triangles, triangle_uvs, triangle_parts, vertex_parts, has_uv
+
+
 def _shape_files(folder: Path, neutral: str) -> tuple[list[Path], list[Path]]:
     objs = sorted((p for p in folder.iterdir() if p.suffix.lower() == ".obj" and p.name != neutral), key=_natural_key)
     identities = [p for p in objs if IDENTITY_PATTERN.match(p.stem)]
@@ -106,15 +121,7 @@ def import_objdir(folder: Path | str, neutral: str = "neutral.obj", units: str =
 
     expression = deltas(shapes)
     identity = deltas(identities)
-    tri_corners, tri_poly = objio.fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
-    triangles = mesh.polygon_vertices[tri_corners].astype(np.int32)
-    has_uv = mesh.uvs.shape[0] > 0 and bool((mesh.polygon_uvs >= 0).all())
-    triangle_uvs = (mesh.uvs[mesh.polygon_uvs[tri_corners]] if has_uv
-                    else np.zeros((*triangles.shape, 2))).astype(np.float32)
-    part_of_group = np.array([PART_ID[material_part(g)] for g in mesh.groups], dtype=np.uint8)
-    triangle_parts = part_of_group[mesh.polygon_groups[tri_poly]]
-    vertex_parts = np.full(mesh.vertices.shape[0], PART_ID["other"], dtype=np.uint8)
-    np.minimum.at(vertex_parts, triangles.reshape(-1), np.repeat(triangle_parts, 3))
+    triangles, triangle_uvs, triangle_parts, vertex_parts, has_uv = triangulated(mesh)
     return FaceRig(
         name=name or folder.name,
         canonical=(mesh.vertices * scale).astype(np.float32),
