@@ -142,7 +142,24 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "run", "augment.run.commands:run", "render a recipe into a labelled dataset", run)
 
 
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run]
+def _add_render(sub: argparse._SubParsersAction) -> None:
+    def render(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--rig", required=True, help="'ict', 'builtin' or a native rig file (.npz)")
+        p.add_argument("--weights", required=True, help="performance file (.npz) or a Live Link Face CSV")
+        p.add_argument("--scene", default="studio", help="scene template name (scenes/*.yaml) or a YAML path")
+        p.add_argument("--frames", default="0:1", help="frames a:b to render (b exclusive)")
+        p.add_argument("--out", required=True, help="output folder (PNG, EXR, seg PNG and JSON per camera and frame)")
+        p.add_argument("--spp", type=int, default=None, help="path-tracing samples per pixel (default: the template's)")
+        p.add_argument("--size", type=int, default=None, help="square image size in pixels (default: the template's)")
+        p.add_argument("--fps", type=float, default=30.0, help="resample a CSV take to this rate first")
+        p.add_argument("--randomize", type=int, default=None, metavar="SEED",
+                       help="sample camera, lights, materials and background around the template with this seed")
+        _json(p)
+
+    _cmd(sub, "render", "augment.render.commands:render", "render a rig driven by a take (images + labels)", render)
+
+
+_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_render]
 
 
 def build_parser() -> argparse.ArgumentParser:

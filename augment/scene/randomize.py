@@ -1,0 +1,120 @@
+"""Sample scene variations from a template with an explicit ``numpy.random.Generator``.
+
+Same template + same generator state → the same Scene. Nothing here touches global random state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .model import Background, Camera, Light, Material, Scene
+
+# Linear albedos of skin from light to dark (roughly Fitzpatrick I–VI; melanin lowers red least).
+SKIN_TONES = np.array([[0.64, 0.45, 0.37], [0.58, 0.38, 0.29], [0.50, 0.31, 0.22], [0.38, 0.22, 0.14],
+                       [0.24, 0.13, 0.08], [0.13, 0.07, 0.045]])
+IRIS_COLORS = np.array([[0.18, 0.10, 0.04], [0.08, 0.045, 0.02], [0.20, 0.28, 0.36], [0.16, 0.20, 0.10],
+                        [0.25, 0.18, 0.08], [0.12, 0.14, 0.16]])
+
+
+@dataclass(frozen=True)
+class SceneRanges:
+    """How far sampled scenes may stray from the template."""
+
+    yaw_deg: tuple[float, float] = (-35.0, 35.0)
+    """Camera yaw added to the template's, uniform."""
+    pitch_deg: tuple[float, float] = (-12.0, 15.0)
+    """Camera pitch added to the template's, uniform."""
+    distance_scale: tuple[float, float] = (0.85, 1.25)
+    """Factor on the camera distance to its target, log-uniform."""
+    fov_scale: tuple[float, float] = (0.85, 1.2)
+    """Factor on the field of view, uniform."""
+    principal_jitter_px: float = 2.0
+    """Standard deviation of the principal point offset in pixels."""
+    target_jitter_m: float = 0.01
+    """Standard deviation of the camera target position (metres, per axis)."""
+    ev_jitter: float = 0.5
+    """Standard deviation of every light's EV."""
+    kelvin: tuple[float, float] = (2700.0, 7500.0)
+    """Colour temperature range for area/point/spot lights (uniform in mired)."""
+    light_orbit_deg: float = 25.0
+    """Area/point/spot lights orbit the head about +y by up to this (uniform)."""
+    env_rotation: bool = True
+    """Rotate environment maps and the sun uniformly about +y."""
+    exposure_jitter: float = 0.3
+    """Standard deviation of the camera exposure EV."""
+
+
+def _rotate_y(p: tuple[float, float, float], deg: float) -> tuple[float, float, float]:
+    a = math.radians(deg)
+    return (p[0] * math.cos(a) + p[2] * math.sin(a), p[1], -p[0] * math.sin(a) + p[2] * math.cos(a))
+
+
+def sample_camera(cam: Camera, rng: np.random.Generator, r: SceneRanges) -> Camera:
+    """Orbit the template camera about its target by random yaw/pitch/distance, jitter fov and centre."""
+    d = np.subtract(cam.position, cam.target)
+    dist = float(np.linalg.norm(d))
+    yaw0 = math.degrees(math.atan2(d[0], d[2]))
+    pitch0 = math.degrees(math.asin(np.clip(d[1] / dist, -1, 1)))
+    scale = math.exp(rng.uniform(math.log(r.distance_scale[0]), math.log(r.distance_scale[1])))
+    target = tuple(float(x) for x in np.asarray(cam.target) + rng.normal(0, r.target_jitter_m, 3))
+    fov = float(np.clip(cam.fov_deg * rng.uniform(*r.fov_scale), 1.0, 150.0))
+    placed = Camera.orbit(dist * scale, yaw0 + rng.uniform(*r.yaw_deg),
+                          float(np.clip(pitch0 + rng.uniform(*r.pitch_deg), -80, 80)), target)
+    offset = tuple(float(x) for x in rng.normal(0, r.principal_jitter_px, 2))
+    return dataclasses.replace(cam, position=placed.position, target=target, fov_deg=fov, principal_offset=offset)
+
+
+def sample_light(light: Light, rng: np.random.Generator, r: SceneRanges) -> Light:
+    """Jitter EV; new colour temperature and orbit for local lights; rotation for environments."""
+    ev = light.ev + float(rng.normal(0, r.ev_jitter))
+    if light.kind in ("area", "point", "spot"):
+        mired = rng.uniform(1e6 / r.kelvin[1], 1e6 / r.kelvin[0])
+        turn = float(rng.uniform(-r.light_orbit_deg, r.light_orbit_deg))
+        return dataclasses.replace(light, ev=ev, kelvin=float(1e6 / mired), position=_rotate_y(light.position, turn))
+    if light.kind in ("envmap", "sunsky") and r.env_rotation:
+        return dataclasses.replace(light, ev=ev, rotation_deg=float(rng.uniform(0, 360)))
+    return dataclasses.replace(light, ev=ev)
+
+
+def sample_material(mat: Material, rng: np.random.Generator) -> Material:
+    """A new skin tone (between palette neighbours), iris colour, roughness and regional tints."""
+    t = rng.uniform(0, len(SKIN_TONES) - 1)
+    i = int(min(t, len(SKIN_TONES) - 2))
+    tone = SKIN_TONES[i] * (1 - (t - i)) + SKIN_TONES[i + 1] * (t - i)
+    tone = np.clip(tone * rng.normal(1.0, 0.04, 3), 0.01, 0.95)
+    lip = np.clip(tone * np.array([0.75, 0.45, 0.50]) * rng.uniform(0.8, 1.1), 0.01, 0.95)
+    cheek = np.clip(tone * np.array([1.08, 0.85, 0.85]), 0.01, 0.95)
+    iris = np.clip(IRIS_COLORS[rng.integers(len(IRIS_COLORS))] * rng.uniform(0.7, 1.3), 0.0, 1.0)
+    return dataclasses.replace(
+        mat, skin_tone=tuple(tone), lip_tint=tuple(lip), cheek_tint=tuple(cheek), iris_color=tuple(iris),
+        skin_roughness=float(rng.uniform(0.35, 0.6)), skin_specular=float(rng.uniform(0.2, 0.5)),
+        cheek_strength=float(rng.uniform(0.05, 0.35)), pupil_fraction=float(rng.uniform(0.3, 0.5)))
+
+
+def sample_background(bg: Background, rng: np.random.Generator) -> Background:
+    """Keep the kind; new colours for colour/gradient/noise backgrounds."""
+    if bg.kind not in ("color", "gradient", "noise"):
+        return bg
+    c1 = tuple(float(x) for x in rng.uniform(0.02, 0.6, 3))
+    c2 = tuple(float(x) for x in rng.uniform(0.01, 0.4, 3))
+    return dataclasses.replace(bg, color=c1, color2=c2, noise_scale=float(rng.uniform(3, 12)))
+
+
+def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRanges | None = None) -> Scene:
+    """A Scene sampled around ``template``; the sampler seed is drawn too, so renders differ."""
+    if not isinstance(rng, np.random.Generator):
+        raise InputError("randomize_scene needs an explicit numpy.random.Generator")
+    r = SceneRanges() if ranges is None else ranges
+    return dataclasses.replace(
+        template,
+        cameras=tuple(sample_camera(c, rng, r) for c in template.cameras),
+        lights=tuple(sample_light(lt, rng, r) for lt in template.lights),
+        material=sample_material(template.material, rng),
+        background=sample_background(template.background, rng),
+        exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)),
+        seed=int(rng.integers(0, 2**31 - 1)))
