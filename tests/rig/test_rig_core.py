@@ -123,3 +123,25 @@ def test_rig_is_frozen_and_validated(ict):
     with pytest.raises(InputError, match=r"landmarks"):
         dataclasses.replace(ict, landmarks=ict.landmarks[:10])
     assert isinstance(ict, FaceRig)
+
+
+@pytest.mark.parametrize("spec", ["builtin", "ict"])
+def test_cli_rig_info_json(spec, ict, ict_dir, monkeypatch, capsys):
+    import json
+
+    from augment.cli import main
+    from augment.rig.io import resolve_rig
+
+    monkeypatch.setenv("AUGMENT_ICT_PATH", str(ict_dir))  # 'ict' → the cache entry the fixture made
+    assert main(["rig", "info", spec, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    rig = ict if spec == "ict" else resolve_rig("builtin")
+    assert info["name"] == rig.name and info["fingerprint"] == rig.fingerprint()
+    assert (info["vertices"], info["identity_modes"], info["expressions"]) == (rig.n_vertices, rig.n_identity, rig.n_expressions)
+    assert info["triangles"] == sum(p["triangles"] for p in info["parts"].values())
+    assert info["landmarks"] == 68 and info["units"] == "m"
+    assert info["load_seconds"] > 0
+    print(f"\nrig info {spec}: load {info['load_seconds']:.3f} s")
+    assert main(["rig", "info", spec]) == 0
+    table = capsys.readouterr().out
+    assert f"vertices        {rig.n_vertices}" in table and "parts" in table
