@@ -78,12 +78,16 @@ def _identity(fields: Fields, mesh: HeadMesh, mirror: np.ndarray) -> tuple[list[
 
 
 # ---- landmarks -------------------------------------------------------------------------------------
-def _front_visible(p: np.ndarray, cand: np.ndarray, radius: float = 0.003) -> np.ndarray:
-    """Subset of ``cand`` vertex indices not hidden behind other candidates in a frontal view."""
-    q = p[cand]
-    tree = cKDTree(q[:, :2])
-    zmax = np.array([q[nb, 2].max() for nb in tree.query_ball_point(q[:, :2], radius)])
-    return cand[q[:, 2] >= zmax - 0.0015]
+def _front_facing(mesh: HeadMesh, min_nz: float = 0.25) -> np.ndarray:
+    """Skin vertex indices whose area-weighted normal faces the frontal camera (+z)."""
+    p, t = mesh.vertices, mesh.triangles
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    acc = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(acc, t[:, k], n)
+    nz = acc[:, 2] / np.maximum(np.linalg.norm(acc, axis=1), 1e-12)
+    skin = mesh.ranges["skin"]
+    return skin[(nz[skin] > min_nz) & (p[skin, 2] > 0.02)]
 
 
 def _nearest_front(p: np.ndarray, visible: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -109,7 +113,7 @@ def _landmarks(mesh: HeadMesh) -> np.ndarray:
     inner = [g.index(mu, ma)] + [g.index(mu, c) for c in quarter] + [g.index(mu, mb)] + [g.index(ml, c) for c in quarter[::-1]]
 
     skin = mesh.ranges["skin"]
-    visible = _front_visible(p, skin[p[skin, 2] > 0.02])
+    visible = _front_facing(mesh)
     bu, bl = lip_borders(np.array([0.6, 0.25, 0.0]) * MOUTH_HALF_WIDTH)
     xs = np.array([-0.6, -0.25, 0.0, 0.25, 0.6]) * MOUTH_HALF_WIDTH
     upper_outer = _nearest_front(p, visible, np.stack([xs, MOUTH_Y + np.concatenate([bu, bu[:2][::-1]])], 1))
@@ -127,11 +131,16 @@ def _landmarks(mesh: HeadMesh) -> np.ndarray:
     brow_y = EYE_Y + 0.019 + 0.0035 * (1.0 - ((brow_x - 0.032) / 0.03) ** 2)
     brows = _nearest_front(p, visible, np.concatenate([np.stack([-brow_x, brow_y], 1), np.stack([brow_x[::-1], brow_y[::-1]], 1)]))
 
-    chin_y = p[visible, 1][np.abs(p[visible, 0]) < 0.004].min()
+    chin_front = np.intersect1d(midline, _front_facing(mesh, 0.45))
+    chin_front = chin_front[(p[chin_front, 1] < MOUTH_Y) & (p[chin_front, 2] > p[inner[2], 2] - 0.03)]
+    chin = chin_front[np.argmin(p[chin_front, 1])]
+    chin_y = p[chin, 1]
+    lower_face = visible[(p[visible, 2] > 0.035) & (p[visible, 1] > chin_y - 0.001)]
     top_y = EYE_Y - 0.014
     beta = np.linspace(0.0, np.pi, 17)
     jaw_xy = np.stack([-0.066 * np.cos(beta), top_y - (top_y - chin_y) * np.sin(beta) ** 0.8], 1)
-    jaw = _nearest_front(p, visible, jaw_xy)
+    jaw = _nearest_front(p, lower_face, jaw_xy)
+    jaw[8] = chin
     out = np.concatenate([jaw, brows, bridge, [tip], lower_nose, right_eye, left_eye, outer, inner])
     return out.astype(np.int32)
 

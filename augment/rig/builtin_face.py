@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .builtin_skin import (EYE_CENTRE, EYE_RADIUS, LID_GAP, MOUTH_HALF_WIDTH, MOUTH_Y, LidPose, SkinGrid,
-                           direction, gauss, grid_params, smoothstep, warp_lids)
+                           direction, gauss, grid_params, smoothstep, warp_lids, warp_mouth)
 
 # Base volumes: (centre, semi-axes, exponents per axis) of superellipsoids, smooth-unioned.
 CRANIUM = (np.array([0.0, 0.016, -0.010]), np.array([0.0755, 0.104, 0.099]), np.array([2.0, 2.0, 2.0]))
@@ -55,7 +55,7 @@ def base_radius(dirs: np.ndarray, iters: int = 26) -> np.ndarray:
 
 # ---- facial features (radial offsets, metres) -----------------------------------------------------
 def _nose(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    top, tip, base = EYE_Y + 0.004, -0.031, -0.043
+    top, tip, base = EYE_Y + 0.004, -0.0265, -0.0425
     t = np.clip((top - y) / (top - tip), 0.0, 1.0)
     profile = 0.0045 + 0.0195 * t ** 1.25
     profile = profile * smoothstep(base - 0.0015, tip - 0.002, y) ** 0.55
@@ -169,4 +169,4 @@ def skin_surface(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
 def skin_points(grid: SkinGrid, pose: LidPose = LidPose()) -> np.ndarray:
     """(V_skin, 3) skin vertices of ``grid`` with eyelids in ``pose``."""
     theta, phi, _ = grid_params(grid)
-    return skin_surface(theta, warp_lids(grid, theta, phi, pose))
+    return skin_surface(theta, warp_lids(grid, theta, warp_mouth(grid, theta, phi), pose))

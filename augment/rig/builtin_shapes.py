@@ -168,7 +168,7 @@ def left_expressions() -> dict[str, Callable[[Fields], np.ndarray]]:
         "mouthShrugUpper": lambda f: _lip_part(f, True, None, (0.0, 0.0030, 0.0005)),
         "eyeBlink_L": lambda f: _lids(f, L(upper_l=1.0)),
         "eyeWide_L": lambda f: _lids(f, L(upper_l=-0.32, lower_l=-0.12)),
-        "eyeSquint_L": lambda f: _lids(f, L(upper_l=0.12, lower_l=0.38)),
+        "eyeSquint_L": lambda f: _lids(f, L(upper_l=0.15, lower_l=0.45)),
         "eyeLookUp_L": lambda f: _eye_look(f, 22.0, 0.0, L(upper_l=-0.22, lower_l=-0.05)),
         "eyeLookDown_L": lambda f: _eye_look(f, -24.0, 0.0, L(upper_l=0.38, lower_l=-0.05)),
         "eyeLookIn_L": lambda f: _eye_look(f, 0.0, -26.0, L()),
@@ -218,7 +218,7 @@ def identity_fields(f: Fields) -> list[tuple[str, np.ndarray]]:
         ("nose_length", (_blob(p, (0, -0.030, 0.11), (0.011, 0.016, 0.04)) * f.skinlike)[:, None] * np.array([0, -0.0025, 0.0035])),
         ("nose_width", (0.22 * x * _blob(p, (0, -0.037, 0.1), (0.022, 0.012, 0.05)) * f.skinlike)[:, None] * np.array([1.0, 0, 0])),
         ("eye_spacing", eyes),
-        ("lip_fullness", lips[:, None] * np.stack([0 * x, np.where(f.lower > 0.5, -0.0013, 0.0011), 0 * x + 0.0016], 1)),
+        ("lip_fullness", lips[:, None] * np.stack([0 * x, 0.14 * (y - MOUTH_Y), 0 * x + 0.0016], 1)),
         ("cheekbones", (cheek * f.not_lids)[:, None] * outward * 0.0035),
         ("forehead_slope", np.stack([0 * x, 0 * x, -0.06 * np.clip(y - 0.035, 0, None) * front], 1)),
         ("brow_ridge", (sum(_blob(p, (s * 0.03, BROW_Y, 0.09), (0.02, 0.009, 0.04)) for s in (1.0, -1.0)) * f.not_lids)[:, None]

@@ -24,7 +24,9 @@ SEAM_GAP = 1.5e-4        # radians between the two rows of a seam
 EYE_CENTRE = np.array([0.0325, 0.006, 0.060])   # left eyeball centre; the right one is mirrored
 EYE_RADIUS = 0.0120
 LID_GAP = 0.0011         # lid skin sits this far outside the eyeball
-MOUTH_Y = -0.062         # height of the lip line on the face
+MOUTH_Y = -0.066         # height of the lip line on the face
+MOUTH_RADIUS = 0.1168    # distance from the origin to the middle of the lip line (sets the seam's elevation)
+MOUTH_CORNER_DROP = 0.012  # the lip line dips this much (rad) at the corners, where the face is closer
 MOUTH_HALF_WIDTH = 0.0245
 EYE_CANTHUS_REACH = 0.86  # canthi lie this fraction of the lid sphere's angular radius from its centre
 EYE_OPEN_UP = 0.084      # upper lid warp amplitude (rad) at the middle of the eye
@@ -121,7 +123,7 @@ def _row_elevations(phi_eye: float, phi_mouth: float) -> tuple[np.ndarray, int, 
 def make_grid() -> SkinGrid:
     theta = _column_azimuths()
     th_e, ph_e = eye_centre_direction()
-    phi_m = float(np.arctan2(MOUTH_Y, 0.100))
+    phi_m = float(np.arcsin(MOUTH_Y / MOUTH_RADIUS))
     phi, eye_seam, mouth_seam = _row_elevations(ph_e, phi_m)
     reach = EYE_CANTHUS_REACH * np.arcsin(1.35 * (EYE_RADIUS + LID_GAP) / np.hypot(EYE_CENTRE[0], EYE_CENTRE[2]))
     cols = [int(np.argmin(np.abs(theta - (th_e + s * reach)))) for s in (-1.0, 1.0)]
@@ -160,6 +162,16 @@ def grid_polygons(grid: SkinGrid) -> tuple[np.ndarray, np.ndarray]:
     bottom = np.full(C, grid.n_vertices - 1)
     bot = np.stack([bottom, grid.index(R - 1, i + 1), grid.index(R - 1, i)], 1)
     return np.concatenate(quads).astype(np.int64), np.concatenate([top, bot]).astype(np.int64)
+
+
+def warp_mouth(grid: SkinGrid, theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Elevations (V,) bent so the lip line stays level towards the corners (rows keep their order)."""
+    a, b = grid.mouth_cols
+    s = theta / grid.theta[b]
+    phi_m = 0.5 * (grid.phi[grid.mouth_seam] + grid.phi[grid.mouth_seam + 1])
+    bend = -MOUTH_CORNER_DROP * np.minimum(s * s, 1.0) * smoothstep(2.2, 1.0, np.abs(s))
+    fall = smoothstep(0.16, 0.0, np.abs(phi - phi_m))
+    return phi + bend * fall
 
 
 # ---- eyelid warp -----------------------------------------------------------------------------------
