@@ -59,3 +59,10 @@ def hdri_dir() -> Path:
 @pytest.fixture(scope="session")
 def live_link_csvs(perf_dir: Path) -> list[Path]:
     return sorted(perf_dir.glob("*/*.csv"))
+
+
+@pytest.fixture(scope="session")
+def ict_env(ict_archive: Path) -> dict[str, str]:
+    """Environment that points ICT resolution at the shared archive (no download in tests)."""
+    os.environ["AUGMENT_ICT_PATH"] = str(ict_archive)
+    return {**os.environ, "AUGMENT_ICT_PATH": str(ict_archive)}

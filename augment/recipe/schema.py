@@ -212,6 +212,10 @@ class Recipe(_Section):
     """Number of sequences."""
     rig: str = "builtin"
     """``builtin``, ``ict`` (the cached ICT import) or a native rig file (.npz)."""
+    decoder: Literal["model", "rig"] = "model"
+    """model: meshes decoded by the 4D motion model (the paper's network); rig: meshes evaluated
+    straight from the rig with the takes' blend weights (``take``/``interpolate`` sources and
+    ``prior`` identities only; no checkpoint needed)."""
     checkpoint: str | None = None
     """Motion model checkpoint folder; default: the one shipped for the rig."""
     identity: IdentitySpec = Field(default_factory=IdentitySpec)
@@ -228,6 +232,20 @@ class Recipe(_Section):
     """Render settings."""
     output: OutputSpec = Field(default_factory=OutputSpec)
     """Output contents."""
+
+    @model_validator(mode="after")
+    def _decoder_sources(self) -> "Recipe":
+        if self.decoder == "rig":
+            src = self.performance.source
+            values = getattr(src, "values", None) or [getattr(src, "value", None)]
+            if "sample" in values:
+                raise ValueError("decoder 'rig' cannot 'sample' performances (that needs the motion model); "
+                                 "use performance.source take or interpolate")
+            if self.identity.source != "prior":
+                raise ValueError("decoder 'rig' needs identity.source 'prior' (rig identity weights)")
+            if self.checkpoint is not None:
+                raise ValueError("decoder 'rig' uses no checkpoint; remove 'checkpoint'")
+        return self
 
     @field_validator("name")
     @classmethod

@@ -46,6 +46,11 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     from .pipeline import check_resumable, versions
 
     check_resumable(layout, resolved)
+    from .pipeline import RunContext
+
+    # Load rig, checkpoint and takes here first, so bad inputs fail before anything is written;
+    # a single-worker run uses this context directly.
+    ctx = RunContext.load(r, base)
     removed = layout.remove_partial()
     layout.root.mkdir(parents=True, exist_ok=True)
     write_text(layout.root / "recipe.yaml", text)
@@ -60,7 +65,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     from .local import run_local
 
     t0 = time.perf_counter()
-    rows = run_local(r, base, layout, todo, workers, lambda i: sequence_timing(r, i)[1].shape[0],
+    rows = run_local(ctx, layout, todo, workers, lambda i: sequence_timing(r, i)[1].shape[0],
                      show_progress=not no_progress)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()

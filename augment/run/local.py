@@ -48,22 +48,24 @@ def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], N
         yield lambda n: bar.advance(task, n)
 
 
-def run_local(recipe: Recipe, base: Path, layout: DatasetLayout, indices: Sequence[int], workers: int,
+def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: int,
               frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
-    """Render ``indices``; returns the meta rows in completion order. Fails fast on the first error
-    (sequences already committed stay; ``--resume`` continues)."""
+    """Render ``indices`` with ``ctx`` (a loaded ``RunContext``) in this process, or on ``workers``
+    spawned processes that each load their own. Returns the meta rows in completion order. Fails
+    fast on the first error (sequences already committed stay; ``--resume`` continues)."""
+    global _CTX, _LAYOUT
     rows: list[dict[str, Any]] = []
     total = sum(frames_of(i) for i in indices)
     with progress_bar(total, show_progress) as advance:
-        if workers <= 1:
-            _init_worker(recipe.model_dump_json(), str(base), str(layout.root))
+        if workers <= 1 or len(indices) <= 1:
+            _CTX, _LAYOUT = ctx, layout
             for i in indices:
                 rows.append(_work(i))
                 advance(frames_of(i))
             return rows
-        ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(recipe.model_dump_json(), str(base), str(layout.root))) as pool:
+        spawn = mp.get_context("spawn")
+        init = (ctx.recipe.model_dump_json(), str(ctx.base), str(layout.root))
+        with ProcessPoolExecutor(max_workers=workers, mp_context=spawn, initializer=_init_worker, initargs=init) as pool:
             pending = {pool.submit(_work, i): i for i in indices}
             while pending:
                 done, _ = wait(pending, return_when=FIRST_EXCEPTION)

@@ -33,7 +33,7 @@ class RunContext:
     recipe: Recipe
     rig: FaceRig
     checkpoint: Any
-    """``augment.motion.checkpoint.Checkpoint`` (model in eval mode, latents)."""
+    """``augment.motion.checkpoint.Checkpoint`` (model in eval mode, latents); None for ``decoder: rig``."""
     takes: list[Performance]
     hdris: list[str]
     base: Path
@@ -49,8 +49,10 @@ class RunContext:
 
         torch.set_num_threads(1)  # one worker per core; torch's own threads would oversubscribe
         rig = resolve_rig(recipe.rig if recipe.rig in ("builtin", "ict") else str(_rel(base, recipe.rig)))
-        folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
-        ckpt = load_checkpoint(folder, rig)
+        ckpt = None
+        if recipe.decoder == "model":
+            folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
+            ckpt = load_checkpoint(folder, rig)
         takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
         return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
 
@@ -60,20 +62,20 @@ def _rel(base: Path, p: str) -> Path:
 
 
 def plan(ctx: RunContext, index: int) -> SequencePlan:
-    return plan_sequence(ctx.recipe, index, ctx.rig, ctx.takes, ctx.checkpoint.latents)
+    return plan_sequence(ctx.recipe, index, ctx.rig, ctx.takes, ctx.checkpoint.latents if ctx.checkpoint else None)
 
 
 def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str, Any]:
     """Plan, decode, render and write sequence ``index``; returns its meta (the manifest row)."""
     from ..render.labels import CLASS_NAMES
     from ..render.mitsuba import build_renderer
-    from .decode import decode_plan
+    from .decode import decode_plan, evaluate_plan
 
     t0 = time.perf_counter()
     recipe, rig = ctx.recipe, ctx.rig
     seq = plan(ctx, index)
     t_plan = time.perf_counter()
-    decoded = decode_plan(seq, rig, ctx.checkpoint.model)
+    decoded = decode_plan(seq, rig, ctx.checkpoint.model) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
     scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"),
                                       frame_seed=int(sequence_rng(recipe.seed, index, "render").integers(2**31)))

@@ -1,0 +1,158 @@
+"""End-to-end runs of `augment run` on real takes: layout, determinism, resume after SIGKILL, errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from augment.cli import main
+from augment.dataset.layout import DatasetLayout
+from augment.dataset.loader import FaceDataset
+from augment.dataset.writers import read_image
+
+
+def _recipe(tmp: Path, perf_dir: Path, **changes) -> Path:
+    data = {
+        "name": "rigrun", "seed": 11, "sequences": 3, "rig": "builtin", "decoder": "rig",
+        "timing": {"duration_s": {"dist": "uniform", "low": 0.1, "high": 0.2}, "fps": 20},
+        "performance": {"source": {"dist": "choice", "values": ["take", "interpolate"]},
+                        "takes": [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv"),
+                                  str(perf_dir / "livelinkface-alexdjulin" / "facial.csv")]},
+        "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
+                  "camera_yaw_deg": {"dist": "uniform", "low": -20, "high": 20}},
+        "render": {"width": 48, "height": 48, "spp": 2},
+        "output": {"images": ["png", "exr"], "geometry": ["npz"]},
+    }
+    data.update(changes)
+    path = tmp / "recipe.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name != "versions.json" and p.name != "meta.json"}
+
+
+def _same_sequence(a: Path, b: Path) -> None:
+    for name in ("geometry.npz", "labels.npz"):
+        with np.load(a / name) as za, np.load(b / name) as zb:
+            assert sorted(za.files) == sorted(zb.files)
+            for k in za.files:
+                assert np.array_equal(za[k], zb[k]), f"{a.name}/{name}:{k} differs"
+    for img in sorted((a / "cam0").iterdir()):
+        x, names = read_image(img)
+        y, _ = read_image(b / "cam0" / img.name)
+        if img.suffix == ".exr":
+            # drjit's multi-threaded film accumulation adds samples in scheduling order, so linear
+            # float RGB/alpha may differ in the last bits; every label channel must be exact.
+            rgba = [i for i, n in enumerate(names) if n in ("R", "G", "B", "A")]
+            labels = [i for i in range(len(names)) if i not in rgba]
+            assert np.allclose(x[..., rgba], y[..., rgba], rtol=1e-5, atol=1e-6), f"{a.name}/{img.name} rgb"
+            assert np.array_equal(x[..., labels], y[..., labels]), f"{a.name}/{img.name} labels differ"
+        else:
+            assert np.array_equal(x, y), f"{a.name}/{img.name} differs"
+    ma, mb = json.loads((a / "meta.json").read_text()), json.loads((b / "meta.json").read_text())
+    ma.pop("timing_s"), mb.pop("timing_s")
+    assert ma == mb
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory, perf_dir):
+    tmp = tmp_path_factory.mktemp("ref")
+    recipe = _recipe(tmp, perf_dir)
+    assert main(["run", str(recipe), "--out", str(tmp / "out"), "--no-progress"]) == 0
+    return recipe, tmp / "out" / "rigrun"
+
+
+def test_dataset_layout_and_labels(reference_run):
+    _, root = reference_run
+    layout = DatasetLayout(root)
+    assert layout.committed() == [0, 1, 2]
+    rows = layout.read_manifest()
+    assert [r["id"] for r in rows] == [0, 1, 2]
+    for name in ("recipe.yaml", "resolved.yaml", "versions.json", "seed.txt"):
+        assert (root / name).is_file()
+    assert (root / "seed.txt").read_text().strip() == "11"
+    seq = root / "seq_000000"
+    with np.load(seq / "geometry.npz") as g, np.load(seq / "labels.npz") as lab:
+        t = rows[0]["n_frames"]
+        assert g["vertices"].shape[0] == t and g["vertices"].shape[2] == 3
+        assert g["weights"].shape == (t, 53)
+        assert lab["cam0.landmarks_2d"].shape == (t, 68, 2)
+        assert lab["cam0.K"].shape == (t, 3, 3)
+    exr, names = read_image(seq / "cam0" / "frame_00000.exr")
+    assert names[:5] == ("R", "G", "B", "A", "depth") and exr.shape[:2] == (48, 48)
+    seg, _ = read_image(seq / "cam0" / "seg_00000.png")
+    depth16, _ = read_image(seq / "cam0" / "depth_00000.png")
+    # Depth is set exactly where the segmentation says a surface was hit.
+    assert np.array_equal(seg[..., 0] > 0, depth16[..., 0] > 0)
+    assert np.allclose(depth16[..., 0] * 1e-4, exr[..., 4], atol=1e-4 / 2 + 1e-7)
+
+
+def test_loader_returns_frames_and_windows(reference_run):
+    _, root = reference_run
+    ds = FaceDataset(root, passes=("rgb", "depth", "seg"), vertices=True)
+    rows = DatasetLayout(root).read_manifest()
+    assert len(ds) == sum(r["n_frames"] for r in rows)
+    item = ds[0]
+    assert item["rgb"].shape == (3, 48, 48) and 0 <= float(item["rgb"].min()) and float(item["rgb"].max()) <= 1
+    assert item["landmarks_2d"].shape == (68, 2) and item["vertices"].shape[1] == 3
+    win = FaceDataset(root, window=2, passes=("seg",))
+    assert win[0]["seg"].shape == (2, 48, 48)
+
+
+def test_same_recipe_twice_is_identical(reference_run, tmp_path):
+    recipe, root = reference_run
+    assert main(["run", str(recipe), "--out", str(tmp_path), "--no-progress"]) == 0
+    for i in range(3):
+        _same_sequence(root / f"seq_{i:06d}", tmp_path / "rigrun" / f"seq_{i:06d}")
+    assert (tmp_path / "rigrun" / "manifest.jsonl").read_text().count("\n") == 3
+
+
+def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path):
+    recipe, root = reference_run
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    layout = DatasetLayout(out / "rigrun")
+    deadline = time.time() + 240
+    while time.time() < deadline and not layout.committed() and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = layout.committed()
+    assert len(kept) < 3, "the run finished before it could be killed; make the recipe longer"
+    # Nothing partial is visible under a final name; leftovers are hidden temp folders only.
+    assert all(p.name.startswith((".tmp-", "seq_")) or p.is_file() for p in layout.root.iterdir())
+    # Without --resume an existing dataset is refused rather than overwritten.
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress"]) == 2
+    assert main(["run", str(recipe), "--out", str(out), "--resume", "--no-progress"]) == 0
+    assert layout.committed() == [0, 1, 2]
+    assert not [p for p in layout.root.iterdir() if p.name.startswith(".tmp-")]
+    for i in range(3):
+        _same_sequence(root / f"seq_{i:06d}", layout.sequence_dir(i))
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"render": {"width": 0}}, "render.width"),
+    ({"bogus": True}, "bogus"),
+    ({"name": "../escape"}, "name"),
+    ({"performance": {"source": "sample"}}, "decoder"),
+])
+def test_bad_recipe_exits_2_and_writes_nothing(tmp_path, perf_dir, capsys, change, field):
+    recipe = _recipe(tmp_path, perf_dir, **change)
+    out = tmp_path / "out"
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err
+    assert not out.exists()
