@@ -97,22 +97,16 @@ class OutputSpace(nn.Module):
         self.n_vertices = rig.n_vertices
         self.offset_scale = float(offset_scale)
         self.register_buffer("canonical", torch.from_numpy(rig.canonical.astype(np.float32)), persistent=False)
-        ident = rig.identity_basis.reshape(rig.n_identity, -1).astype(np.float64)  # (K, V*3)
-        expr = rig.expression_basis.reshape(rig.n_expressions, -1).astype(np.float64)  # (E, V*3)
-        if mode == "basis":
-            basis = rig_span_basis(rig)  # (R, V*3) orthonormal rows
-            self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices)
-            self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)), persistent=False)
-            ident_c, expr_c = ident @ basis.T * self.coeff_gain, expr @ basis.T * self.coeff_gain
-        elif mode == "direct":
-            self.coeff_gain = self.offset_scale
-            self.register_buffer("basis", torch.zeros(0), persistent=False)
-            ident_c, expr_c = ident * self.coeff_gain, expr * self.coeff_gain
-        else:
+        if mode not in ("basis", "direct"):
             raise ValueError(f"unknown output mode {mode!r}")
+        basis = rig_span_basis(rig) if mode == "basis" else None  # (R, V*3) orthonormal rows
+        self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices) if basis is not None else self.offset_scale
+        self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)) if basis is not None else torch.zeros(0),
+                             persistent=False)
+        ident_c, expr_c = weight_tables(rig, basis)
         # (K, C) and (E, C): rig weights straight to coefficients, so training never builds meshes.
-        self.register_buffer("identity_coeffs", torch.from_numpy(ident_c.astype(np.float32)), persistent=False)
-        self.register_buffer("expression_coeffs", torch.from_numpy(expr_c.astype(np.float32)), persistent=False)
+        self.register_buffer("identity_coeffs", torch.from_numpy(ident_c * self.coeff_gain), persistent=False)
+        self.register_buffer("expression_coeffs", torch.from_numpy(expr_c * self.coeff_gain), persistent=False)
 
     @property
     def n_coeffs(self) -> int:
@@ -159,6 +153,22 @@ def rig_span_basis(rig: FaceRig, rel_tol: float = 1e-6) -> np.ndarray:
     basis = basis * np.sign(basis[np.arange(len(basis)), pivot])[:, None]
     _BASIS_CACHE[rig] = basis
     return basis
+
+
+_TABLE_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
+
+
+def weight_tables(rig: FaceRig, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(K, C) and (E, C) float32 unscaled coefficients of the identity and expression modes
+    (their projections onto ``basis``, or the flat offsets when ``basis`` is None); cached per rig."""
+    ident = rig.identity_basis.reshape(rig.n_identity, -1)
+    expr = rig.expression_basis.reshape(rig.n_expressions, -1)
+    if basis is None:
+        return ident.astype(np.float32), expr.astype(np.float32)
+    if rig not in _TABLE_CACHE:
+        _TABLE_CACHE[rig] = ((ident.astype(np.float64) @ basis.T).astype(np.float32),
+                             (expr.astype(np.float64) @ basis.T).astype(np.float32))
+    return _TABLE_CACHE[rig]
 
 
 def _orthonormal_rows(rows: np.ndarray, rel_tol: float) -> np.ndarray:

@@ -27,3 +27,14 @@ def motion_takes(motion_rig, perf_dir):
 def tiny_config() -> MotionConfig:
     """A small network (fast on CPU) with the paper's structure."""
     return MotionConfig(dim=32, n_heads=4, ffn_hidden=64, mlp_hidden=64, time_hidden=32)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _one_torch_thread():
+    """One intra-op thread: the machine's cores are shared, and small ops run faster without threading."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

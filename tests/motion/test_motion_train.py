@@ -1,0 +1,123 @@
+"""Overfitting two real windows, a smoke-train through the real data with resume, the CLI and its config."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from augment.cli import main
+from augment.errors import InputError
+from augment.motion.commands import build_config
+from augment.motion.data import pad_windows, sample_batch, split_takes
+from augment.motion.loop import train_run
+from augment.motion.simple import build_model
+from augment.motion.train import TrainConfig, evaluate_mm, prepare_data, reconstruction_loss
+from augment.rig.torch_rig import RigLayer
+
+OVERFIT_FACE_MM = 0.15  # two 60-frame windows, 150 Adam steps: measured 0.057 mm face, 0.044 mm whole mesh
+
+
+def test_tiny_model_overfits_two_real_windows(motion_rig, motion_takes, tiny_config):
+    windows = [motion_takes["apfel"].window(300, 60), motion_takes["alex_rom_3"].window(900, 60)]
+    batch = pad_windows(windows, np.random.default_rng(0).standard_normal((2, motion_rig.n_identity)))
+    tensors = batch.to_torch("cpu")
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = build_model(tiny_config, motion_rig)
+    rig_layer, face = RigLayer(motion_rig), motion_rig.face_region()
+    before = evaluate_mm(model, rig_layer, [batch], face, torch.device("cpu"))
+    opt = torch.optim.Adam(model.parameters(), lr=2e-3)
+    for _ in range(150):
+        loss = reconstruction_loss(model, tensors)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    after = evaluate_mm(model, rig_layer, [batch], face, torch.device("cpu"))
+    assert before["face_mm"] > 1.0  # the canonical face is far from these meshes
+    assert after["face_mm"] < OVERFIT_FACE_MM, after
+    assert after["all_mm"] < OVERFIT_FACE_MM, after
+
+
+def test_batches_split_by_take_and_pad(motion_takes):
+    train, val = split_takes(list(motion_takes.values()), ["facial", "MySlate_3_Jason_Millers_iPhone"], 30)
+    assert {p.source.split("/")[-1] for p in val} == {"facial", "MySlate_3_Jason_Millers_iPhone"}
+    assert not {p.source for p in train} & {p.source for p in val}
+    batch = sample_batch(train, np.random.default_rng(1), 8, 30, 120, 100)
+    lengths = batch.lengths
+    assert lengths.min() >= 30 and lengths.max() <= 120 and batch.weights.shape[1] == lengths.max()
+    assert (batch.weights[batch.padding] == 0).all()
+    np.testing.assert_allclose(np.diff(batch.times, axis=1), 1 / 30, atol=1e-5)  # resampled to 30 fps
+    again = sample_batch(train, np.random.default_rng(1), 8, 30, 120, 100)
+    np.testing.assert_array_equal(batch.weights, again.weights)  # seeded
+
+
+def _smoke_config(perf_dir, steps, kind="styled"):
+    return TrainConfig(rig="ict", performances=[str(perf_dir)], steps=steps, batch_size=3, val_every=2,
+                       min_frames=30, max_frames=45, val_windows=2, val_identities=1, val_frames=45,
+                       latent_windows=6, latent_identities=6, threads=1, warmup_steps=2,
+                       model={"kind": kind, "dim": 32, "ffn_hidden": 64, "mlp_hidden": 64, "time_hidden": 32})
+
+
+def test_smoke_train_on_real_takes_resumes_exactly(tmp_path, perf_dir, motion_rig, motion_takes):
+    cfg = _smoke_config(perf_dir, 4)
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    full = train_run(cfg, tmp_path / "full", progress=False, data=data)
+    train_run(cfg.model_copy(update={"steps": 2}), tmp_path / "resumed", progress=False, data=data)
+    resumed = train_run(cfg, tmp_path / "resumed", progress=False, data=data)
+    assert full["step"] == 4 and resumed["step"] == 4 and resumed["steps_this_run"] == 2
+    curve_full = json.loads((tmp_path / "full" / "val_curve.json").read_text())
+    curve_res = json.loads((tmp_path / "resumed" / "val_curve.json").read_text())
+    assert [c["step"] for c in curve_full] == [2, 4]
+    for a, b in zip(curve_full, curve_res):  # resuming continues the very same run
+        assert a["face_mm"] == pytest.approx(b["face_mm"], rel=1e-4)
+        assert np.isfinite(a["face_mm"]) and 0 < a["face_mm"] < 50
+    for name in ("weights.safetensors", "latents.safetensors", "config.json", "val_curve.png", "train_state.json"):
+        assert (tmp_path / "full" / name).is_file()
+
+
+def test_smoke_train_simple_baseline(tmp_path, perf_dir, motion_rig, motion_takes):
+    cfg = _smoke_config(perf_dir, 2, kind="simple")
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    summary = train_run(cfg, tmp_path / "simple", progress=False, data=data)
+    assert summary["step"] == 2 and 0 < summary["validation"]["face_mm"] < 50
+    assert np.isfinite(summary["validation"]["loss"])
+
+
+def test_resume_refuses_another_config(tmp_path, perf_dir, motion_rig, motion_takes):
+    cfg = _smoke_config(perf_dir, 2)
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    train_run(cfg, tmp_path / "run", progress=False, data=data)
+    other = cfg.model_copy(update={"lr": 1e-2})
+    with pytest.raises(InputError, match="lr"):
+        train_run(other, tmp_path / "run", progress=False, data=data)
+
+
+def test_yaml_config_maps_onto_the_training_config(tmp_path):
+    path = tmp_path / "train.yaml"
+    path.write_text(yaml.safe_dump({"steps": 7, "model": {"kind": "simple", "dim": 64}}))
+    cfg = build_config(str(path), {"lr": 1e-3, "seed": None}, ["model.n_heads=2"])
+    assert (cfg.steps, cfg.lr, cfg.model.kind, cfg.model.dim, cfg.model.n_heads) == (7, 1e-3, "simple", 64, 2)
+    path.write_text("steps: 7\nstpes: 8\n")
+    with pytest.raises(InputError, match=r"train.yaml.*stpes"):
+        build_config(str(path))
+    path.write_text("model:\n  output: sideways\n")
+    with pytest.raises(InputError, match="model.output"):
+        build_config(str(path))
+
+
+def test_cli_train_runs_and_reports_json(tmp_path, perf_dir, ict_dir, motion_rig, capsys, monkeypatch):
+    monkeypatch.setenv("AUGMENT_ICT_PATH", str(ict_dir))  # never a download
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump({"min_frames": 30, "max_frames": 40, "val_windows": 1, "val_identities": 1,
+                                   "val_frames": 40, "latent_windows": 4, "latent_identities": 4,
+                                   "model": {"dim": 32, "ffn_hidden": 64, "mlp_hidden": 64, "time_hidden": 32}}))
+    rc = main(["train", "--out", str(tmp_path / "run"), "--config", str(cfg), "--rig", "ict", "--performances",
+               str(perf_dir), "--steps", "2", "--batch-size", "2", "--val-every", "2", "--threads", "1", "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["step"] == 2 and summary["validation"]["face_mm"] > 0
+    assert main(["train", "--out", str(tmp_path / "bad"), "--set", "model.bogus=1", "--show-config"]) == 2
