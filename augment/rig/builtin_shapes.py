@@ -59,10 +59,13 @@ class Fields:
         theta, phi, _ = grid_params(grid)
         phi_m = 0.5 * (grid.phi[grid.mouth_seam] + grid.phi[grid.mouth_seam + 1])
         skin = mesh.ranges["skin"]
+        rows = grid_params(grid)[2]
         dv = (phi - phi_m) * 0.11                                 # ~metres above the lip line
-        ax = np.abs(p[skin, 0])
-        eps = 0.3 * SEAM_GAP * 0.11 + 0.012 * smoothstep(MOUTH_HALF_WIDTH - 0.009, MOUTH_HALF_WIDTH + 0.008, ax)
-        w[skin] = 0.5 - 0.5 * np.tanh(dv / eps)
+        corner_x = abs(p[grid.index(grid.mouth_seam, grid.mouth_cols[1]), 0])
+        # inside the slit each lip follows its own jaw; towards the corners and beyond, a smooth step
+        beyond = smoothstep(corner_x - 0.010, corner_x, np.abs(p[skin, 0]))
+        side = (rows > grid.mouth_seam).astype(float)
+        w[skin] = (1.0 - beyond) * side + beyond * (0.5 - 0.5 * np.tanh(dv / 0.010))
         w[skin] *= smoothstep(-0.035, 0.015, p[skin, 2]) * smoothstep(-0.150, -0.105, p[skin, 1])
         n = len(mesh.loops["mouth"])
         cav = mesh.ranges["cavity"]

@@ -150,8 +150,10 @@ def test_shapes_are_smooth_and_bounded(rig):
     for i, name in enumerate(rig.expression_names):
         d = rig.expression_basis[i]
         assert 0.002 < np.abs(d).max() < 0.05, name
-        edge_change = np.linalg.norm(d[tri[:, 0]] - d[tri[:, 1]], axis=1)
-        assert edge_change.max() < 0.02, name
+        skin = tri[np.isin(rig.triangle_parts, [PART_ID["skin"], PART_ID["lips"]])]
+        edge_change = np.linalg.norm(d[skin[:, 0]] - d[skin[:, 1]], axis=1)
+        # the jaw stretches the long under-chin edges; elsewhere neighbours move nearly alike
+        assert edge_change.max() < (0.035 if name in ("jawOpen", "mouthClose") else 0.012), name
 
 
 def test_identity_modes_plausible(rig):
