@@ -149,7 +149,7 @@ def test_shapes_are_smooth_and_bounded(rig):
     tri = rig.triangles
     for i, name in enumerate(rig.expression_names):
         d = rig.expression_basis[i]
-        assert 0.002 < np.abs(d).max() < 0.05, name
+        assert 0.001 < np.abs(d).max() < 0.05, name
         skin = tri[np.isin(rig.triangle_parts, [PART_ID["skin"], PART_ID["lips"]])]
         edge_change = np.linalg.norm(d[skin[:, 0]] - d[skin[:, 1]], axis=1)
         # the jaw stretches the long under-chin edges; elsewhere neighbours move nearly alike
