@@ -37,7 +37,7 @@ from . import obj as objio
 from .ict_parts import label_parts
 from .model import FaceRig
 
-IMPORTER_VERSION = 3  # bump when the imported rig changes: it keys the native cache
+IMPORTER_VERSION = 5  # bump when the imported rig changes: it keys the native cache
 NEUTRAL = "generic_neutral_mesh.obj"
 INDICES = "vertex_indices.json"
 N_IDENTITY = 100
@@ -229,7 +229,7 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
         raise InputError(f"{label}:{NEUTRAL}: every face corner needs a texture coordinate (f v/vt)")
     triangle_uvs = mesh.uvs[mesh.polygon_uvs[tri_corners]].astype(np.float32)  # (F, 3, 2)
     groups = [mesh.groups[g] for g in mesh.polygon_groups[tri_poly]]
-    triangle_parts, vertex_parts, part_notes = label_parts(
+    triangle_parts, vertex_parts, part_info = label_parts(
         neutral * CM_TO_M, triangles, tri_poly, mesh.polygon_offsets, mesh.polygon_vertices, triangle_uvs, groups,
         landmarks, pupil)
     metadata = {
@@ -241,7 +241,7 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
         "face_region_note": "README 'Narrow face area' vertices [0:6705]",
         "vertex_ranges": {k: list(v) for k, v in VERTEX_RANGES.items()},
         "skipped_shapes": [n[:-4] for n in sorted(positions) if _is_extra_shape(n, expressions)],
-        "parts_note": part_notes,
+        **part_info,
         "uv_layout": "as in the OBJ: v in [0, 1], u in one unit tile per material (UDIM-like: face and eyes 0, "
                      "back of head and mouth socket 1, gums/tongue 2, teeth 3, eye overlays 0/4/5, eyelashes 6); "
                      "eyes overlap the face tile and use their own textures",

@@ -85,28 +85,77 @@ def uv_islands(triangles: np.ndarray, triangle_uvs: np.ndarray) -> np.ndarray:
     return label[corner_id[:, 0]]
 
 
-def pupil_triangles(triangles: np.ndarray, triangle_uvs: np.ndarray, iris_groups: list[np.ndarray]) -> np.ndarray:
-    """(F,) bool: the pupil, i.e. the iris-material geometry behind the iris ring.
+def ray_hits(origins: np.ndarray, direction: np.ndarray, tri_points: np.ndarray) -> np.ndarray:
+    """(R,) index of the first triangle hit by each ray (-1: none). origins (R, 3), direction (3,),
+    tri_points (F, 3, 3). Möller–Trumbore, vectorised over rays × triangles (small F only)."""
+    e1 = tri_points[:, 1] - tri_points[:, 0]                       # (F, 3)
+    e2 = tri_points[:, 2] - tri_points[:, 0]
+    p = np.cross(direction, e2)                                    # (F, 3)
+    det = np.einsum("fi,fi->f", e1, p)
+    ok = np.abs(det) > 1e-18
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origins[:, None, :] - tri_points[None, :, 0]               # (R, F, 3)
+    u = np.einsum("rfi,fi->rf", s, p) * inv
+    q = np.cross(s, e1[None])                                      # (R, F, 3)
+    v = np.einsum("i,rfi->rf", direction, q) * inv
+    t = np.einsum("rfi,fi->rf", q, e2) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    t = np.where(hit, t, np.inf)
+    first = t.argmin(axis=1)
+    return np.where(np.isfinite(t.min(axis=1)), first, -1)
+
+
+def eye_axis(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Centre, forward axis (+z-ish unit), inner and outer radius of the (n, 3) iris-ring vertices.
+
+    The ring is nearly planar, so its axis is the direction of least spread.
+    """
+    centre = points.mean(axis=0)
+    _, vecs = np.linalg.eigh((points - centre).T @ (points - centre))
+    axis = vecs[:, 0] * np.sign(vecs[2, 0] or 1.0)
+    rel = points - centre
+    radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+    return centre, axis, float(radial.min()), float(radial.max())
+
+
+def pupil_triangles(vertices: np.ndarray, triangles: np.ndarray, triangle_uvs: np.ndarray,
+                    iris_groups: list[np.ndarray]) -> tuple[np.ndarray, list[dict]]:
+    """(F,) bool pupil mask and per-eye geometry (centre, axis, pupil and iris radius in metres).
 
     ICT's iris material per eye is several UV islands: the largest is the visible iris ring (an annulus
-    in UV and in space with a hole of about 1.2 mm radius); the others (a disc and inner walls) sit behind
-    it inside the eyeball and are only seen through the hole. PupilDilate_L/R widen the hole.
+    in UV and in space with a hole of about 1.35 mm radius, iris radius about 7.5 mm); the others sit
+    behind it inside the eyeball. The pupil is every island that rays along the eye's axis through
+    the hole reach first; islands never seen through the hole stay ``iris``. PupilDilate widens the hole.
     """
     pupil = np.zeros(triangles.shape[0], dtype=bool)
+    eyes = []
     for group in iris_groups:  # (n,) triangle indices of one eye's iris material
         if group.size == 0:
             continue
         island = uv_islands(triangles[group], triangle_uvs[group])
         ring = np.bincount(island).argmax()
-        pupil[group[island != ring]] = True
-    return pupil
+        centre, axis, r_in, r_out = eye_axis(vertices[np.unique(triangles[group[island == ring]])])
+        behind = group[island != ring]
+        # rays on a polar grid inside the hole, starting 5 mm in front of the ring, looking back along the axis
+        u = np.cross(axis, [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        w = np.cross(axis, u)
+        rho, phi = np.meshgrid(np.linspace(0.0, 0.8 * r_in, 4), np.linspace(0, 2 * np.pi, 12, endpoint=False))
+        origins = centre + 0.005 * axis + (rho.ravel()[:, None] * np.cos(phi.ravel())[:, None]) * u \
+            + (rho.ravel()[:, None] * np.sin(phi.ravel())[:, None]) * w
+        hits = ray_hits(origins, -axis, vertices[triangles[behind]])
+        seen = np.unique(island[island != ring][hits[hits >= 0]])
+        pupil[behind[np.isin(island[island != ring], seen)]] = True
+        eyes.append({"centre": centre.round(6).tolist(), "axis": axis.round(6).tolist(),
+                     "pupil_radius": round(r_in, 6), "iris_radius": round(r_out, 6)})
+    return pupil, eyes
 
 
 def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: np.ndarray,
                 polygon_offsets: np.ndarray, polygon_vertices: np.ndarray, triangle_uvs: np.ndarray,
                 materials: list[str], landmarks: np.ndarray, pupil_deltas: list[np.ndarray]
-                ) -> tuple[np.ndarray, np.ndarray, str]:
-    """Per-triangle and per-vertex part ids and a note on how they were made.
+                ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Per-triangle and per-vertex part ids, and metadata: how they were made, the eyes' geometry.
 
     vertices: (V, 3) metres; triangles: (F, 3); triangle_polygon: (F,) source polygon of each triangle;
     polygon_offsets/vertices: the OBJ polygons; triangle_uvs: (F, 3, 2); materials: (F,) usemtl names;
@@ -115,9 +164,10 @@ def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: n
     """
     names = np.array([MATERIAL_PART.get(m, "other") for m in materials])
     tri_part = np.array([PART_ID[n] for n in names], dtype=np.uint8) if names.size else np.zeros(0, np.uint8)
-    # A triangle is lips/mouth interior when all three corners are in the range (no mixed triangles exist).
+    # Any corner in the socket range: 148 triangles join the socket to the innermost ring of the face
+    # mesh (vertices 6632-6705), deep behind the lips; they belong to the mouth interior too.
     lo, hi = MOUTH_SOCKET
-    in_socket = ((triangles >= lo) & (triangles < hi)).all(axis=1)
+    in_socket = ((triangles >= lo) & (triangles < hi)).any(axis=1)
     tri_part[in_socket & (tri_part == PART_ID["skin"])] = PART_ID["mouth_interior"]
     on_face = ((triangles >= FACE_MESH[0]) & (triangles < FACE_MESH[1])).all(axis=1) & (tri_part == PART_ID["skin"])
     face_polygons = np.zeros(polygon_offsets.shape[0] - 1, dtype=bool)
@@ -125,16 +175,19 @@ def label_parts(vertices: np.ndarray, triangles: np.ndarray, triangle_polygon: n
     lips = lip_polygons(vertices, polygon_offsets, polygon_vertices, face_polygons, landmarks)[triangle_polygon]
     tri_part[lips] = PART_ID["lips"]
     mat = np.asarray(materials)
-    pupil = pupil_triangles(triangles, triangle_uvs, [np.flatnonzero(mat == m) for m in ("M_IrisLeft", "M_IrisRight")])
+    pupil, eyes = pupil_triangles(vertices, triangles, triangle_uvs,
+                                  [np.flatnonzero(mat == m) for m in ("M_IrisLeft", "M_IrisRight")])
     tri_part[pupil] = PART_ID["pupil"]
     vertex_part = vertex_parts_from_triangles(vertices.shape[0], triangles, tri_part)
     moved = sorted({int(i) for d in pupil_deltas for i in np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-4)})
-    note = (f"materials → parts {MATERIAL_PART}; mouth socket vertices [{lo}:{hi - 1}] → mouth_interior; "
-            f"lips = face triangles inside the frontal projection of a smooth closed curve through landmarks 48-59 ({int(lips.sum())} triangles); "
-            f"pupil = iris-material UV islands other than the largest (the iris ring): a disc and walls "
-            f"behind the ring's hole ({int(pupil.sum())} triangles); PupilDilate_L/R (not imported) move "
-            f"{len(moved)} vertices to widen the hole")
-    return tri_part, vertex_part, note
+    note = (f"materials → parts {MATERIAL_PART}; triangles touching the mouth socket vertices [{lo}:{hi - 1}] → "
+            f"mouth_interior; lips = face polygons inside the frontal projection of a smooth closed curve "
+            f"through landmarks 48-59 ({int(lips.sum())} triangles); pupil = the iris-material UV islands behind "
+            f"the iris ring that rays along the eye axis through the ring's hole reach ({int(pupil.sum())} "
+            f"triangles); PupilDilate_L/R (not imported) move {len(moved)} vertices to widen the hole; the sclera "
+            f"part is the whole eyeball shell including the cornea dome in front of the iris (see 'eyes')")
+    eye_info = dict(zip(("left", "right"), eyes))  # M_IrisLeft is the subject's left eye (+x)
+    return tri_part, vertex_part, {"parts_note": note, "eyes": eye_info}
 
 
 def vertex_parts_from_triangles(n_vertices: int, triangles: np.ndarray, tri_part: np.ndarray) -> np.ndarray:

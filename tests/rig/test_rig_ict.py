@@ -96,14 +96,17 @@ def test_parts(imported):
     assert ((v[lips, :2] >= lo) & (v[lips, :2] <= hi)).all()   # lips stay inside the mouth's box
     assert np.isin(imported.landmarks[[51, 57]], lips).all()   # upper and lower lip middle are lips
     socket = imported.vertex_parts[11248:13294]
-    assert (socket == PART_ID["mouth_interior"]).mean() > 0.9
-    # the pupil sits behind the iris ring, within a few mm of its axis
-    ring = np.unique(imported.triangles[imported.triangle_parts == PART_ID["iris"]])
-    pupil = np.unique(imported.triangles[imported.triangle_parts == PART_ID["pupil"]])
-    left_ring, left_pupil = ring[v[ring, 0] > 0], pupil[v[pupil, 0] > 0]
-    assert v[left_pupil, 2].mean() < v[left_ring, 2].mean()
-    axis = v[left_ring, :2].mean(0)
-    assert np.linalg.norm(v[left_pupil, :2] - axis, axis=1).min() < 0.002
+    assert (socket == PART_ID["mouth_interior"]).all()
+    # the pupil sits behind the iris ring's hole, on the eye's axis
+    eye = imported.metadata["eyes"]["left"]
+    centre, axis = np.asarray(eye["centre"]), np.asarray(eye["axis"])
+    assert centre[0] > 0 and axis[2] > 0.95
+    assert 0.001 < eye["pupil_radius"] < 0.003 and 0.005 < eye["iris_radius"] < 0.009
+    left = v[imported.triangles[:, 0], 0] > 0
+    pupil = v[np.unique(imported.triangles[(imported.triangle_parts == PART_ID["pupil"]) & left])] - centre
+    radial = np.linalg.norm(pupil - np.outer(pupil @ axis, axis), axis=1)
+    assert radial.min() < 0.5 * eye["pupil_radius"]   # it covers the centre of the hole
+    assert (pupil @ axis).max() < 0                    # and lies behind the ring
     # UVs are kept as ICT stores them: v in [0, 1], u in one unit tile per material (UDIM-like)
     uv = imported.triangle_uvs
     assert uv[..., 1].min() >= 0.0 and uv[..., 1].max() <= 1.0
