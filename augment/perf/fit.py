@@ -192,9 +192,12 @@ def fit_weights(rig: BlendShapeBasis, vertices: np.ndarray, identity: np.ndarray
     region_idx = None if region is None else np.asarray(region, dtype=np.int64)
     base, id_weights, id_err = _base_face(rig, vertices, identity, neutral_frame)
     H, G = _normal_equations(rig.expression_basis, vertices, base, region_idx)
+    t1 = time.perf_counter()
     weights, stats = solve_weights(H, G, smooth, bounds)
+    t2 = time.perf_counter()
     errors = fit_errors(rig, vertices, base, weights, region_idx)  # (T, n) metres
     seconds = time.perf_counter() - t0
+    stats["seconds"] = {"normal_equations": t1 - t0, "qp": t2 - t1, "errors": seconds - (t2 - t0)}
     eig = np.linalg.eigvalsh(H)
     report = FitReport(
         mean_error_mm=float(errors.mean() * 1e3), max_error_mm=float(errors.max() * 1e3),
