@@ -103,10 +103,20 @@ def test_parts(imported):
     assert centre[0] > 0 and axis[2] > 0.95
     assert 0.001 < eye["pupil_radius"] < 0.003 and 0.005 < eye["iris_radius"] < 0.009
     left = v[imported.triangles[:, 0], 0] > 0
-    pupil = v[np.unique(imported.triangles[(imported.triangle_parts == PART_ID["pupil"]) & left])] - centre
-    radial = np.linalg.norm(pupil - np.outer(pupil @ axis, axis), axis=1)
-    assert radial.min() < 0.5 * eye["pupil_radius"]   # it covers the centre of the hole
-    assert (pupil @ axis).max() < 0                    # and lies behind the ring
+    tris = v[imported.triangles[(imported.triangle_parts == PART_ID["pupil"]) & left]] - centre  # (n, 3, 3)
+    assert (tris @ axis).max() < 0                     # behind the ring
+    e1 = np.cross(axis, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    flat = np.stack([tris @ e1, tris @ e2], axis=-1)   # (n, 3, 2) seen along the eye's axis
+    a, b, c = flat[:, 0], flat[:, 1], flat[:, 2]
+
+    def side(p, q):  # sign of the origin against edge p → q
+        return (q[:, 0] - p[:, 0]) * (-p[:, 1]) - (q[:, 1] - p[:, 1]) * (-p[:, 0])
+
+    s1, s2, s3 = side(a, b), side(b, c), side(c, a)
+    covers = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+    assert covers.any()                                # the pupil covers the centre of the hole
     # UVs are kept as ICT stores them: v in [0, 1], u in one unit tile per material (UDIM-like)
     uv = imported.triangle_uvs
     assert uv[..., 1].min() >= 0.0 and uv[..., 1].max() <= 1.0
