@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .builtin_skin import (EYE_CENTRE, EYE_RADIUS, LID_GAP, MOUTH_HALF_WIDTH, MOUTH_Y, LidPose, SkinGrid,
+from .builtin_skin import (EYE_CANTHUS_REACH, EYE_CENTRE, EYE_OPEN_DOWN, EYE_OPEN_UP, EYE_RADIUS, LID_GAP,
+                           eye_centre_direction, MOUTH_HALF_WIDTH, MOUTH_Y, LidPose, SkinGrid,
                            direction, gauss, grid_params, smoothstep, warp_lids, warp_mouth)
 
 # Base volumes: (centre, semi-axes, exponents per axis) of superellipsoids, smooth-unioned.
-CRANIUM = (np.array([0.0, 0.016, -0.010]), np.array([0.0755, 0.104, 0.099]), np.array([2.0, 2.0, 2.0]))
-FACE = (np.array([0.0, -0.048, 0.018]), np.array([0.058, 0.068, 0.075]), np.array([2.4, 4.0, 2.4]))
+CRANIUM = (np.array([0.0, 0.014, -0.010]), np.array([0.0755, 0.100, 0.099]), np.array([2.35, 2.2, 2.2]))
+FACE = (np.array([0.0, -0.048, 0.018]), np.array([0.065, 0.068, 0.075]), np.array([2.4, 4.0, 2.4]))
 NECK = (np.array([0.0, -0.022]), np.array([0.050, 0.050]))   # (x, z) axis centre, (x, z) radii
 NECK_BOTTOM = -0.200
 EYE_Y = float(EYE_CENTRE[1])
@@ -60,11 +61,11 @@ def _nose(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     profile = 0.0045 + 0.0195 * t ** 1.25
     profile = profile * smoothstep(base - 0.0015, tip - 0.002, y) ** 0.55
     profile = profile * smoothstep(top + 0.022, top - 0.004, y) + 0.0035 * gauss(y, tip - 0.001, 0.006)
-    width = 0.0065 + 0.0045 * t + 0.006 * smoothstep(tip + 0.008, base, y)
+    width = 0.0085 + 0.0035 * t + 0.006 * smoothstep(tip + 0.008, base, y)
     u = np.clip(np.abs(x) / width, 0.0, 1.0)
     body = profile * (1.0 - u * u) ** 2
-    alar = 0.0075 * np.exp(-(((np.abs(x) - 0.0150) / 0.0062) ** 2 + ((y - base - 0.0045) / 0.0062) ** 2))
-    groove = -0.0012 * np.exp(-((np.hypot(np.abs(x) - 0.0150, (y - base - 0.0045) * 1.1) - 0.0068) / 0.0018) ** 2)
+    alar = 0.0075 * np.exp(-(((np.abs(x) - 0.0165) / 0.0062) ** 2 + ((y - base - 0.0045) / 0.0062) ** 2))
+    groove = -0.0012 * np.exp(-((np.hypot(np.abs(x) - 0.0165, (y - base - 0.0045) * 1.1) - 0.0068) / 0.0018) ** 2)
     nostril = -0.0035 * np.exp(-(((np.abs(x) - 0.0068) / 0.0028) ** 2 + ((y - base - 0.0012) / 0.0022) ** 2))
     return body + alar + groove * (y < base + 0.012) + nostril
 
@@ -90,8 +91,8 @@ def _lips(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     fade = smoothstep(1.08, 0.35, ax)
     up = y - MOUTH_Y
     border_u, border_l = lip_borders(x)
-    upper = 0.0052 * gauss(up, 0.45 * border_u, 0.55 * border_u) * (up >= 0)
-    lower = 0.0050 * gauss(-up, 0.50 * border_l, 0.60 * border_l) * (up < 0)
+    upper = 0.0042 * gauss(up, 0.45 * border_u, 0.55 * border_u) * (up >= 0)
+    lower = 0.0042 * gauss(-up, 0.50 * border_l, 0.60 * border_l) * (up < 0)
     crease = -0.0020 * gauss(up, 0.0, 0.0016)
     philtrum = 0.0016 * smoothstep(0.022, border_u, up) * (up > border_u) * gauss(x, 0.0, 0.012)
     groove = -0.0022 * gauss(-up, border_l + 0.0075, 0.0045) * gauss(x, 0.0, 0.018)
@@ -105,7 +106,13 @@ def _brows_cheeks_chin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     brow = 0.0042 * gauss(y, brow_y, 0.008) * smoothstep(0.066, 0.040, ax) * smoothstep(0.0, 0.012, ax)
     glabella = 0.0030 * np.exp(-((x / 0.012) ** 2 + ((y - EYE_Y - 0.014) / 0.010) ** 2))
     cheekbone = 0.0065 * np.exp(-(((ax - 0.047) / 0.018) ** 2 + ((y - EYE_Y + 0.026) / 0.013) ** 2))
-    hollow = -0.0030 * np.exp(-(((ax - 0.052) / 0.014) ** 2 + ((y - MOUTH_Y - 0.004) / 0.016) ** 2))
+    hollow = -0.0030 * np.exp(-(((ax - 0.054) / 0.013) ** 2 + ((y - MOUTH_Y - 0.004) / 0.016) ** 2))
+    apple = 0.0045 * np.exp(-(((ax - 0.034) / 0.014) ** 2 + ((y - EYE_Y + 0.038) / 0.014) ** 2))
+    # nasolabial fold: a shallow groove from the side of the nose to beyond the mouth corner
+    t = np.clip((EYE_Y - 0.048 - y) / 0.030, 0.0, 1.0)
+    fold_x = 0.020 + 0.011 * t
+    fold = -0.0016 * gauss(ax, fold_x, 0.0028) * smoothstep(-0.05, -0.045, -y + EYE_Y - 0.046) * smoothstep(MOUTH_Y - 0.018, MOUTH_Y - 0.004, y)
+    cheekbone = cheekbone + apple + fold
     chin = 0.0060 * np.exp(-((x / 0.014) ** 2 + ((y - MOUTH_Y + 0.036) / 0.011) ** 2))
     socket = -0.017 * np.exp(-(((ax - EYE_CENTRE[0]) / 0.019) ** 2 + ((y - EYE_Y + 0.001) / 0.0135) ** 2))
     return brow + glabella + cheekbone + hollow + chin + socket
@@ -146,6 +153,16 @@ def lid_weight(theta: np.ndarray, phi: np.ndarray, side: float) -> np.ndarray:
     return smoothstep(1.0, 0.6, q)
 
 
+def lid_band(theta: np.ndarray, phi: np.ndarray, side: float) -> np.ndarray:
+    """(V,) 1 over the eye opening and the lid skin just round it, which lie on the lid ellipsoid."""
+    th_e, ph_e = eye_centre_direction()
+    reach = EYE_CANTHUS_REACH * np.arcsin(LID_AXES[0] / np.hypot(EYE_CENTRE[0], EYE_CENTRE[2]))
+    s = (side * theta - th_e) / (reach * 1.12)
+    t = np.where(phi > ph_e, (phi - ph_e) / (EYE_OPEN_UP + 0.045), (ph_e - phi) / (EYE_OPEN_DOWN + 0.035))
+    q = s ** 4 + t ** 2
+    return smoothstep(1.0, 0.55, q) * (side * theta > 0)
+
+
 def _smooth_max(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
     return -_smooth_union(-a, -b, k)
 
@@ -162,7 +179,8 @@ def skin_surface(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
         w = lid_weight(theta, phi, side)
         near = w > 0
         lid = _lid_radius(dirs[near], EYE_CENTRE * np.array([side, 1.0, 1.0])) - 0.03 * (1.0 - w[near])
-        r[near] = _smooth_max(r[near], lid, LID_CREASE)
+        band = lid_band(theta[near], phi[near], side)
+        r[near] = band * lid + (1.0 - band) * _smooth_max(r[near], lid, LID_CREASE)
     return dirs * r[:, None]
 
 

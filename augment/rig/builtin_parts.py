@@ -57,7 +57,7 @@ def _planar_uvs(vertices: np.ndarray, tris: np.ndarray, axes=(0, 1)) -> np.ndarr
 def eyeball(centre: np.ndarray, segments: int = 20) -> Piece:
     """Sclera sphere, iris cap and pupil cap looking down +z, centred at ``centre``."""
     r = EYE_RADIUS
-    a_pupil, a_iris = np.arcsin(0.0019 / r), np.arcsin(0.0058 / r)
+    a_pupil, a_iris = np.arcsin(0.0021 / r), np.arcsin(0.0062 / r)
     layers = [  # (polar angles of rings, radius, part, starts at the front pole)
         (np.linspace(0.0, a_pupil, 3)[1:], r + 0.00032, "pupil", True),
         (np.linspace(a_pupil * 0.85, a_iris, 4), r + 0.00016, "iris", False),
@@ -127,12 +127,12 @@ def lashes(skin: np.ndarray, upper: np.ndarray, centre: np.ndarray) -> Piece:
     d = p - centre
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     s = np.linspace(-1.0, 1.0, len(upper))
-    length = 0.0065 * (1.0 - 0.7 * s * s) * (1.0 + 0.15 * s)
-    out = d + np.array([0.0, 0.35, 0.0])
+    length = 0.0042 * (1.0 - 0.6 * s * s) * (1.0 + 0.15 * s)
+    out = 0.45 * d + np.array([0.0, 0.12, 1.0])   # mostly forward, so a frontal view sees a fringe
     out /= np.linalg.norm(out, axis=1, keepdims=True)
     base = p + d * 0.0004
     mid = base + out * length[:, None] * 0.55 + d * length[:, None] * 0.10
-    tip = base + out * length[:, None] + np.array([0.0, 0.0015, 0.0]) - d * length[:, None] * 0.1
+    tip = base + out * length[:, None] + np.array([0.0, 0.0012, 0.0])
     v = np.concatenate([base, mid, tip])
     n = len(upper)
     q = _strip(np.arange(3 * n).reshape(3, n), closed=False)

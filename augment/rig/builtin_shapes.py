@@ -117,7 +117,7 @@ def _left_corner(f: Fields, move, sigma=(0.020, 0.016, 0.03), centre=CORNER) -> 
 
 def _smile(f: Fields) -> np.ndarray:
     cheek = _blob(f.p, (0.040, MOUTH_Y + 0.028, 0.07), (0.018, 0.016, 0.04)) * f.not_lids
-    return _left_corner(f, (0.0065, 0.0085, -0.0035)) + cheek[:, None] * np.array([0.001, 0.0035, 0.0015])
+    return _left_corner(f, (0.0075, 0.0105, -0.0040)) + cheek[:, None] * np.array([0.001, 0.0040, 0.0018])
 
 
 def _cheek_puff(f: Fields) -> np.ndarray:
