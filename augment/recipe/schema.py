@@ -8,7 +8,7 @@ sequence's own generator.
 from __future__ import annotations
 
 import re
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -104,74 +104,43 @@ class HeadPoseSpec(_Section):
         return self
 
 
-SKIN_TONES: dict[str, tuple[float, float, float]] = {
-    # Linear-RGB diffuse albedos along a light-to-dark ramp (roughly Fitzpatrick I-VI).
-    "I": (0.72, 0.52, 0.43), "II": (0.63, 0.43, 0.33), "III": (0.55, 0.36, 0.27),
-    "IV": (0.42, 0.26, 0.18), "V": (0.27, 0.16, 0.10), "VI": (0.15, 0.09, 0.06),
-}
-IRIS_COLORS: dict[str, tuple[float, float, float]] = {
-    "brown": (0.18, 0.11, 0.05), "dark_brown": (0.08, 0.045, 0.02), "hazel": (0.25, 0.18, 0.07),
-    "green": (0.16, 0.22, 0.10), "blue": (0.14, 0.22, 0.33), "grey": (0.26, 0.28, 0.30),
-}
-
-
 class SceneSpec(_Section):
-    """Scene template and its per-sequence randomisation (values left unset keep the template's)."""
+    """Scene template and its per-sequence randomisation (``augment.scene.randomize``)."""
 
     template: Distribution = Field(default="studio")  # type: ignore[assignment]
     """*Distribution* over scene templates: names in ``scenes/`` (studio, office, outdoor, overcast,
     night, hdri) or paths to template YAML files."""
-    camera_yaw_deg: Distribution = Field(default=0.0)  # type: ignore[assignment]
-    """*Distribution*: every camera is turned about the head by this yaw (degrees, -90 to 90)."""
-    camera_pitch_deg: Distribution = Field(default=0.0)  # type: ignore[assignment]
-    """*Distribution*: and by this pitch (degrees, -60 to 60; positive looks down at the face)."""
-    camera_distance_scale: Distribution = Field(default=1.0)  # type: ignore[assignment]
-    """*Distribution*: camera distances are multiplied by this (0.3 to 5)."""
-    fov_deg: Distribution | None = None  # type: ignore[assignment]
-    """*Distribution* of the horizontal field of view in degrees (5 to 120); unset keeps the template's."""
-    exposure_ev: Distribution = Field(default=0.0)  # type: ignore[assignment]
-    """*Distribution* of the camera exposure offset in EV (-6 to 6)."""
-    light_kelvin: Distribution | None = None  # type: ignore[assignment]
-    """*Distribution* of the colour temperature of area/point/spot lights (1,500 to 12,000 K)."""
-    env_rotation_deg: Distribution | None = None  # type: ignore[assignment]
-    """*Distribution* of the rotation of environment maps and the sun about +y (degrees)."""
+    randomize: bool = True
+    """Sample camera, lights, materials and background around the template (False: the template as is)."""
+    ranges: dict[str, Any] = Field(default_factory=dict)
+    """How far sampled scenes stray from the template: any fields of
+    ``augment.scene.randomize.SceneRanges`` (yaw_deg, pitch_deg, distance_scale, fov_scale,
+    principal_jitter_px, target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation,
+    exposure_jitter); unset fields keep its defaults."""
     hdri: list[str] = Field(default_factory=list)
     """HDR environment maps (.hdr/.exr paths, globs, or names in $AUGMENT_HDRI_DIR) that replace the
     template's envmap, one drawn per sequence; empty keeps the template's."""
-    skin_tone: Distribution = Field(default={"dist": "choice", "values": list(SKIN_TONES)})  # type: ignore[assignment]
-    """*Distribution* over skin tones: ``I`` … ``VI`` (see ``SKIN_TONES``), or ``template``."""
-    skin_roughness: Distribution | None = None  # type: ignore[assignment]
-    """*Distribution* of the skin's principled roughness (0.05 to 1)."""
-    iris_color: Distribution = Field(default={"dist": "choice", "values": list(IRIS_COLORS)})  # type: ignore[assignment]
-    """*Distribution* over iris colours (see ``IRIS_COLORS``), or ``template``."""
-    background: Distribution | None = None  # type: ignore[assignment]
-    """*Distribution* over background kinds: color, gradient, noise, env; unset keeps the template's."""
     shutter: Distribution = Field(default=0.0)  # type: ignore[assignment]
     """*Distribution* of the open-shutter fraction of the frame interval for motion blur (0 to 1)."""
 
-    _validate = field_validator("template", "camera_yaw_deg", "camera_pitch_deg", "camera_distance_scale", "fov_deg",
-                                "exposure_ev", "light_kelvin", "env_rotation_deg", "skin_tone", "skin_roughness",
-                                "iris_color", "background", "shutter", mode="before")(
-        lambda v: None if v is None else _dist(v))
+    _validate = field_validator("template", "shutter", mode="before")(_dist)
+
+    @field_validator("ranges")
+    @classmethod
+    def _ranges_fit(cls, v: dict[str, Any]) -> dict[str, Any]:
+        from ..errors import InputError
+        from ..scene.randomize import SceneRanges
+        from ..scene.templates import build
+
+        try:
+            build(SceneRanges, v, "ranges")
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        return v
 
     @model_validator(mode="after")
-    def _ranges(self) -> "SceneSpec":
-        for name, low, high in (("camera_yaw_deg", -90, 90), ("camera_pitch_deg", -60, 60),
-                                ("camera_distance_scale", 0.3, 5), ("fov_deg", 5, 120), ("exposure_ev", -6, 6),
-                                ("light_kelvin", 1500, 12000), ("env_rotation_deg", -360, 360),
-                                ("skin_roughness", 0.05, 1), ("shutter", 0, 1)):
-            value = getattr(self, name)
-            if value is not None:
-                _check_range(f"scene.{name}", value, low, high)
-        for name, allowed in (("skin_tone", [*SKIN_TONES, "template"]), ("iris_color", [*IRIS_COLORS, "template"]),
-                              ("background", ["color", "gradient", "noise", "env"])):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            values = getattr(value, "values", None) or [getattr(value, "value", None)]
-            bad = [v for v in values if v not in allowed]
-            if bad:
-                raise ValueError(f"scene.{name} values must be among {allowed}; got {bad}")
+    def _shutter(self) -> "SceneSpec":
+        _check_range("scene.shutter", self.shutter, 0.0, 1.0)
         return self
 
 

@@ -77,8 +77,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     t_plan = time.perf_counter()
     decoded = decode_plan(seq, rig, ctx.checkpoint.model) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
-    scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"),
-                                      frame_seed=int(sequence_rng(recipe.seed, index, "render").integers(2**31)))
+    scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"))
     renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))
     t_build = time.perf_counter()
     out = recipe.output

@@ -1,19 +1,19 @@
-"""Scene build stage: a template plus the recipe's per-sequence randomisation → a ``Scene``."""
+"""Scene build stage: a template plus its per-sequence randomisation → a ``Scene`` and a record of it."""
 
 from __future__ import annotations
 
 import dataclasses
 import glob
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..recipe.schema import IRIS_COLORS, SKIN_TONES, RenderSpec, SceneSpec
-from ..scene.model import Camera, Light, Scene
-from ..scene.templates import load_scene
+from ..recipe.schema import RenderSpec, SceneSpec
+from ..scene.model import Scene
+from ..scene.randomize import SceneRanges, randomize_scene
+from ..scene.templates import build, load_scene
 
 
 def resolve_hdris(patterns: list[str], base: Path) -> list[str]:
@@ -31,67 +31,36 @@ def resolve_hdris(patterns: list[str], base: Path) -> list[str]:
     return out
 
 
-def _turn_camera(cam: Camera, yaw_deg: float, pitch_deg: float, distance_scale: float) -> Camera:
-    """Rotate the camera about its target (yaw about +y, then pitch) and scale its distance."""
-    target = np.asarray(cam.target, float)
-    offset = np.asarray(cam.position, float) - target
-    radius = float(np.linalg.norm(offset)) * distance_scale
-    yaw0 = math.atan2(offset[0], offset[2])
-    pitch0 = math.asin(max(-1.0, min(1.0, offset[1] / max(np.linalg.norm(offset), 1e-12))))
-    yaw, pitch = yaw0 + math.radians(yaw_deg), max(-1.5, min(1.5, pitch0 + math.radians(pitch_deg)))
-    new = target + radius * np.array([math.cos(pitch) * math.sin(yaw), math.sin(pitch), math.cos(pitch) * math.cos(yaw)])
-    return dataclasses.replace(cam, position=tuple(float(v) for v in new))
-
-
-def _light(light: Light, kelvin: float | None, rotation: float | None, hdri: str | None) -> Light:
-    changes: dict[str, Any] = {}
-    if kelvin is not None and light.kind in ("area", "point", "spot") and light.color is None:
-        changes["kelvin"] = kelvin
-    if rotation is not None and light.kind == "envmap":
-        changes["rotation_deg"] = light.rotation_deg + rotation
-    if rotation is not None and light.kind == "sunsky":
-        changes["sun_azimuth_deg"] = light.sun_azimuth_deg + rotation
-    if hdri is not None and light.kind == "envmap":
-        changes["filename"] = hdri
-    return dataclasses.replace(light, **changes) if changes else light
-
-
-def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.random.Generator, frame_seed: int
+def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.random.Generator
                 ) -> tuple[Scene, dict[str, Any]]:
-    """Draw this sequence's scene values from ``rng`` and apply them to the chosen template.
+    """Draw this sequence's scene from ``rng``: template, randomised values, environment map.
 
-    Returns the Scene and a JSON-ready record of every drawn value (written to meta.json).
+    Returns the Scene and a JSON-ready record of what was drawn (written to meta.json).
     """
-    def draw(dist: Any) -> Any:
-        return None if dist is None else dist.sample(rng)
-
-    template = str(draw(spec.template))
-    base = load_scene(template)
-    yaw, pitch, dscale = float(draw(spec.camera_yaw_deg)), float(draw(spec.camera_pitch_deg)), float(
-        draw(spec.camera_distance_scale))
-    fov = draw(spec.fov_deg)
-    cams = tuple(dataclasses.replace(_turn_camera(c, yaw, pitch, dscale), width=render.width, height=render.height,
-                                     fov_deg=float(fov) if fov is not None else c.fov_deg) for c in base.cameras)
-    kelvin, rotation = draw(spec.light_kelvin), draw(spec.env_rotation_deg)
+    template = str(spec.template.sample(rng))
+    scene = load_scene(template)
+    if spec.randomize:
+        scene = randomize_scene(scene, rng, build(SceneRanges, spec.ranges, "scene.ranges"))
     hdri = hdris[int(rng.integers(len(hdris)))] if hdris else None
-    lights = tuple(_light(l, None if kelvin is None else float(kelvin), None if rotation is None else float(rotation),
-                          hdri) for l in base.lights)
-    tone, iris, rough = draw(spec.skin_tone), draw(spec.iris_color), draw(spec.skin_roughness)
-    mat = base.material
-    mat = dataclasses.replace(
-        mat, skin_tone=SKIN_TONES[tone] if tone != "template" else mat.skin_tone,
-        iris_color=IRIS_COLORS[iris] if iris != "template" else mat.iris_color,
-        skin_roughness=float(rough) if rough is not None else mat.skin_roughness)
-    bg = draw(spec.background)
-    background = dataclasses.replace(base.background, kind=str(bg)) if bg is not None else base.background
-    exposure, shutter = float(draw(spec.exposure_ev)), float(draw(spec.shutter))
-    scene = dataclasses.replace(base, cameras=cams, lights=lights, material=mat, background=background,
-                                spp=render.spp, denoise=render.denoise, exposure_ev=base.exposure_ev + exposure,
-                                shutter=shutter, seed=frame_seed)
-    params = {"template": template, "camera_yaw_deg": yaw, "camera_pitch_deg": pitch,
-              "camera_distance_scale": dscale, "fov_deg": [c.fov_deg for c in cams],
-              "light_kelvin": kelvin, "env_rotation_deg": rotation, "hdri": hdri, "skin_tone": tone,
-              "iris_color": iris, "skin_roughness": mat.skin_roughness, "background": background.kind,
-              "exposure_ev": scene.exposure_ev, "shutter": shutter,
-              "lights": [{"kind": l.kind, "ev": l.ev, "kelvin": l.kelvin} for l in lights]}
-    return scene, params
+    if hdri is not None:
+        scene = dataclasses.replace(scene, lights=tuple(
+            dataclasses.replace(l, filename=hdri) if l.kind == "envmap" else l for l in scene.lights))
+    scene = dataclasses.replace(
+        scene, cameras=tuple(dataclasses.replace(c, width=render.width, height=render.height) for c in scene.cameras),
+        spp=render.spp, denoise=render.denoise, shutter=float(spec.shutter.sample(rng)))
+    return scene, scene_record(scene, template)
+
+
+def scene_record(scene: Scene, template: str) -> dict[str, Any]:
+    """The values that vary between sequences, for the manifest (and coverage histograms)."""
+    m = scene.material
+    return {
+        "template": template, "seed": scene.seed, "exposure_ev": scene.exposure_ev, "shutter": scene.shutter,
+        "cameras": [{"name": c.name, "position": list(c.position), "target": list(c.target), "fov_deg": c.fov_deg,
+                     "principal_offset": list(c.principal_offset)} for c in scene.cameras],
+        "lights": [{"kind": l.kind, "ev": l.ev, "kelvin": l.kelvin, "rotation_deg": l.rotation_deg,
+                    "filename": l.filename or None} for l in scene.lights],
+        "material": {"skin_tone": list(m.skin_tone), "iris_color": list(m.iris_color),
+                     "skin_roughness": m.skin_roughness, "skin_specular": m.skin_specular},
+        "background": scene.background.kind,
+    }

@@ -28,7 +28,7 @@ def _recipe(tmp: Path, perf_dir: Path, **changes) -> Path:
                         "takes": [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv"),
                                   str(perf_dir / "livelinkface-alexdjulin" / "facial.csv")]},
         "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
-                  "camera_yaw_deg": {"dist": "uniform", "low": -20, "high": 20}},
+                  "ranges": {"yaw_deg": [-20, 20]}},
         "render": {"width": 48, "height": 48, "spp": 2},
         "output": {"images": ["png", "exr"], "geometry": ["npz"]},
     }
@@ -148,6 +148,7 @@ def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path):
     ({"bogus": True}, "bogus"),
     ({"name": "../escape"}, "name"),
     ({"performance": {"source": "sample"}}, "decoder"),
+    ({"scene": {"ranges": {"yaw": [0, 1]}}}, "scene.ranges"),
 ])
 def test_bad_recipe_exits_2_and_writes_nothing(tmp_path, perf_dir, capsys, change, field):
     recipe = _recipe(tmp_path, perf_dir, **change)
