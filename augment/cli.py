@@ -89,7 +89,9 @@ def _add_fit(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--units", default="m", choices=["m", "cm", "mm"], help="units of the mesh coordinates")
         p.add_argument("--extremes", default=None,
                        help="JSON {shape name: frame index} to build per-actor blend shapes (frame 0 is neutral)")
-        p.add_argument("--rig-out", default=None, help="with --extremes: write the built rig here (.npz)")
+        p.add_argument("--rig-out", default=None, help="with --extremes: write the built blend shapes here (.npz)")
+        p.add_argument("--neutral-frame", type=int, default=None,
+                       help="with --rig: fit the actor's identity weights to this expression-neutral frame first")
         _json(p)
 
     _cmd(sub, "fit", "augment.perf.commands:fit", "mesh sequence → blend weights (bounded least squares)", fit)

@@ -96,11 +96,12 @@ def info(file: str, rig: str | None = None, json: bool = False) -> int:
 
 
 def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, smooth: float = 0.0,
-        units: str = "m", extremes: str | None = None, rig_out: str | None = None, json: bool = False) -> int:
+        units: str = "m", extremes: str | None = None, rig_out: str | None = None, neutral_frame: int | None = None,
+        json: bool = False) -> int:
     """Fit blend weights to a mesh sequence and write them as a performance; report the error in mm.
 
-    With ``--rig`` the sequence is fitted onto that rig (identity taken from the mean face, so give
-    meshes of the rig's canonical identity or fit in Python with ``identity=``). With ``--extremes``
+    With ``--rig`` the sequence is fitted onto that rig: on its mean face, or with ``--neutral-frame``
+    on the identity fitted to that expression-neutral frame first. With ``--extremes``
     per-actor blend shapes are built from the chosen frames first (frame 0 is the neutral) and
     written to ``--rig-out`` as an actor-basis ``.npz`` when asked.
     """
@@ -109,6 +110,8 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
 
     if rig is not None and extremes is not None:
         raise InputError("give either --rig or --extremes, not both")
+    if neutral_frame is not None and rig is None:
+        raise InputError("--neutral-frame applies with --rig (with --extremes frame 0 is the neutral)")
     vertices, triangles = read_mesh_sequence(meshes, units, with_triangles=True)
     if rig is not None:
         basis = _rig(rig)
@@ -125,7 +128,7 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
             fitlib.save_actor_basis(basis, rig_out)
     else:
         raise InputError("augment fit needs --rig (a rig to fit) or --extremes (build blend shapes first)")
-    weights, report = fitlib.fit_weights(basis, vertices, smooth=smooth)
+    weights, report = fitlib.fit_weights(basis, vertices, smooth=smooth, neutral_frame=neutral_frame)
     perf = fitlib.weights_to_performance(weights, basis, fps, source=Path(meshes).stem)
     save_performances([perf], out)
     if json:

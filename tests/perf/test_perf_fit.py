@@ -164,3 +164,38 @@ def test_fit_cli(ict_rig, ict_dir, apfel, tmp_path, capsys, monkeypatch):
                  "--rig-out", str(tmp_path / "actor.npz")]) == 0
     assert (tmp_path / "actor.npz").is_file()
     assert main(["fit", str(tmp_path / "nothing"), "--rig", "ict", "--out", str(out)]) == 2
+
+
+def test_fit_cli_npz_with_neutral_frame(ict_rig, ict_dir, actor, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("AUGMENT_ICT_PATH", str(ict_dir))
+    identity, weights, vertices = actor
+    seq = tmp_path / "scan.npz"
+    np.savez(seq, vertices=np.concatenate([ict_rig.evaluate(identity, None)[None], vertices[:8]]) * 1000.0)
+    out = tmp_path / "fitted.npz"
+    assert main(["fit", str(seq), "--rig", "ict", "--units", "mm", "--neutral-frame", "0", "--out", str(out),
+                 "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["max_error_mm"] < 0.1 and np.abs(np.array(report["identity_weights"]) - identity).max() < 1e-2
+    (perf,) = load_performances(out)
+    assert _rmse(perf.weights[1:], weights[:8]) < 0.02
+    assert main(["fit", str(seq), "--extremes", str(seq), "--neutral-frame", "0", "--out", str(out)]) == 2
+
+
+def test_mesh_sequence_ply_and_errors(ict_rig, tmp_path):
+    import trimesh
+
+    from augment.perf.meshseq import read_mesh_sequence
+
+    frames = tmp_path / "ply"
+    frames.mkdir()
+    verts = ict_rig.evaluate(None, np.eye(ict_rig.n_expressions, dtype=np.float32)[:3])
+    for i, v in enumerate(verts):
+        trimesh.Trimesh(v, ict_rig.triangles, process=False).export(frames / f"f{i}.ply")
+    seq, tris = read_mesh_sequence(frames, "m", with_triangles=True)
+    np.testing.assert_allclose(seq, verts, atol=1e-6)
+    np.testing.assert_array_equal(tris, ict_rig.triangles)
+    trimesh.Trimesh(verts[0][:100], [[0, 1, 2]], process=False).export(frames / "f9.ply")
+    with pytest.raises(InputError, match=r"f9.ply: has 100 vertices, the first frame has 26719"):
+        read_mesh_sequence(frames)
+    with pytest.raises(InputError, match="no .obj or .ply files"):
+        read_mesh_sequence(tmp_path)  # holds only the ply/ folder
