@@ -143,8 +143,8 @@ def read_live_link_csv(path: Path | str) -> Performance:
     path = Path(path)
     header, rows, numbers, no_face = _read_rows(path)
     index = _column_index(header, path)
-    if not rows:
-        raise InputError(f"{path}: no frames with face data")
+    if len(rows) < 2:
+        raise InputError(f"{path}: {len(rows)} frames with face data; a take needs at least 2 (to measure its rate)")
     tc = index["Timecode"]
     stamps = np.array([parse_timecode(r[tc], f"{path}: row {n}") for r, n in zip(rows, numbers)])
     stamps, keep = _unwrap_and_order(stamps)
@@ -160,7 +160,9 @@ def read_live_link_csv(path: Path | str) -> Performance:
         eye = _parse_numbers(rows, numbers, [index[n] for n in EYE_COLUMNS], header, path)
         eye = eye.reshape(-1, 2, 3).astype(np.float32)
     times = stamps - stamps[0]
-    fps = (len(times) - 1) / times[-1] if len(times) > 1 else 60.0
+    if len(times) < 2:
+        raise InputError(f"{path}: all {keep.size} time stamps are equal; expected increasing Timecodes")
+    fps = (len(times) - 1) / times[-1]
     return Performance(weights=weights, names=LIVE_LINK_SHAPES, times=times, fps=float(fps),
                        source=take_name(path), head_rotation=head, eye_rotation=eye,
                        skipped_rows=int(no_face + np.count_nonzero(~keep)))

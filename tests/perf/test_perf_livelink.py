@@ -162,3 +162,10 @@ def test_duplicates_dropped_and_midnight_unwrapped(tmp_path):
     from augment.perf.performance import clamp_weights
 
     assert clamp_weights(perf).clamped == 52  # the last frame's 52 values of 1.02
+
+
+def test_too_few_frames(tmp_path):
+    with pytest.raises(InputError, match="1 frames with face data"):
+        read_live_link_csv(_write_take(tmp_path, [_row("10:00:00:00.000"), ["10:00:00:02.000", "0"]]))
+    with pytest.raises(InputError, match="time stamps are equal"):
+        read_live_link_csv(_write_take(tmp_path, [_row("10:00:00:00.000"), _row("10:00:00:00.000")]))
