@@ -136,3 +136,13 @@ def shipped_checkpoint(name: str = "builtin_motion") -> Path:
         available = sorted(p.name for p in ASSETS.iterdir() if (p / "config.json").is_file()) if ASSETS.is_dir() else []
         raise InputError(f"no shipped motion checkpoint {name!r} in {str(ASSETS)!r}; available: {available}")
     return folder
+
+
+def resolve_checkpoint(spec: str | Path) -> Path:
+    """A checkpoint folder from a recipe/CLI value: ``builtin`` (the shipped one for the built-in head)
+    or a run folder written by ``augment train``."""
+    if str(spec) == "builtin":
+        return shipped_checkpoint("builtin_motion")
+    folder = Path(spec)
+    read_config(folder)  # fails with a clear message when it is not a checkpoint
+    return folder

@@ -116,6 +116,7 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
     face = data.rig.face_region()
     use_bf16 = device.type == "cuda" and cfg.bf16
     started, first_step, losses = time.perf_counter(), step, []
+    seconds_before = curve[-1]["seconds"] if curve else 0.0  # curve times add up over resumed sessions
     with _progress(progress) as bar:
         task = bar.add_task("train", total=cfg.steps, completed=step, loss="-", val="-")
         while step < cfg.steps:
@@ -135,7 +136,7 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
             if step % cfg.val_every == 0 or step == cfg.steps:
                 val = evaluate_mm(model, rig_layer, data.validation, face, device)
                 entry = {"step": step, "loss": float(np.mean(losses[-cfg.val_every:])), **val,
-                         "seconds": time.perf_counter() - started}
+                         "seconds": seconds_before + time.perf_counter() - started}
                 curve.append(entry)
                 bar.update(task, val=f"{val['face_mm']:.3f} mm face / {val['all_mm']:.3f} mm all")
                 save_checkpoint(out, model, data.rig, step, config_to_json(cfg))

@@ -1,0 +1,114 @@
+"""Reconstruction table (the paper's Table 1 protocol) and the styled-vs-Simple ablation.
+
+    # evaluate trained checkpoints on held-out takes × held-out identities
+    python benchmarks/motion_reconstruction.py eval RUN_DIR [RUN_DIR ...] [--windows 16 --identities 8]
+    # train variants at equal size and steps, then plot their validation curves
+    python benchmarks/motion_reconstruction.py ablation --rig builtin --steps 300 --batch-size 8 \
+        --variants styled:basis,simple:basis[,styled:direct] --out /tmp/ablation
+
+Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and the rig's own mesh
+(real take weights on a prior identity), over every frame of ``windows`` 120-frame windows from the
+held-out takes (``facial`` and ``MySlate_3_Jason_Millers_iPhone`` by default) × ``identities``
+held-out prior identities; face region (``rig.face_region()``) and whole mesh. Writes JSON beside
+the output (``eval``: benchmarks/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
+OUT/ablation.png).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
+from augment.motion.loop import plot_curves, train_run  # noqa: E402
+from augment.motion.train import TrainConfig, evaluate_mm, prepare_data, resolve_training_rig  # noqa: E402
+from augment.paths import atomic_path  # noqa: E402
+from augment.rig.torch_rig import RigLayer  # noqa: E402
+
+
+def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
+    meta = read_config(folder)
+    train_cfg = TrainConfig.model_validate(meta["train"])
+    rig = resolve_training_rig(train_cfg.rig)
+    ckpt = load_checkpoint(folder, rig)
+    # another seed than training's: a fresh draw of held-out identities (the seed only feeds that draw here)
+    eval_cfg = train_cfg.model_copy(update={"val_windows": windows, "val_identities": identities, "val_frames": 120,
+                                            "seed": train_cfg.seed + 1000})
+    data = prepare_data(eval_cfg, rig=rig)
+    res = evaluate_mm(ckpt.model, RigLayer(rig), data.validation, rig.face_region(), torch.device("cpu"))
+    return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
+            "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
+            "validation_takes": train_cfg.validation_takes, **res}
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    rows = [evaluate_run(Path(f), args.windows, args.identities) for f in args.runs]
+    print(f"{'run':40} {'kind':7} {'output':7} {'steps':>6} {'face mm':>8} {'whole mm':>9}")
+    for r in rows:
+        print(f"{Path(r['run']).name:40} {r['kind']:7} {r['output']:7} {r['step']:>6} {r['face_mm']:>8.3f} "
+              f"{r['all_mm']:>9.3f}")
+    with atomic_path(args.json) as tmp:
+        tmp.write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+def cmd_ablation(args: argparse.Namespace) -> int:
+    torch.set_num_threads(args.threads)
+    out = Path(args.out)
+    curves, rows = {}, []
+    base = TrainConfig(rig=args.rig, steps=args.steps, batch_size=args.batch_size, val_every=args.val_every,
+                       seed=args.seed, threads=args.threads, latent_windows=64, latent_identities=64)
+    data = prepare_data(base)  # the same takes, split and validation set for every variant
+    for variant in args.variants.split(","):
+        kind, output = variant.split(":")
+        cfg = base.model_copy(update={"model": base.model.model_copy(update={"kind": kind, "output": output})})
+        summary = train_run(cfg, out / f"{kind}_{output}", progress=False, data=data)
+        curve = json.loads((out / f"{kind}_{output}" / "val_curve.json").read_text())
+        curves[f"{kind} ({output})"] = curve
+        rows.append({"variant": variant, "parameters": summary["parameters"], "seconds": summary["seconds"],
+                     **{k: curve[-1][k] for k in ("step", "face_mm", "all_mm")}})
+        print(json.dumps(rows[-1]), flush=True)
+    plot_curves(curves, out / "ablation.png")
+    plot_curves(curves, out / "ablation_whole.png", key="all_mm")
+    ref = rows[0]
+    print(f"\n{'variant':16} {'params':>10} {'steps':>6} {'face mm':>8} {'whole mm':>9} {'face ratio':>10} {'s':>6}")
+    for r in rows:
+        print(f"{r['variant']:16} {r['parameters']:>10,} {r['step']:>6} {r['face_mm']:>8.3f} {r['all_mm']:>9.3f} "
+              f"{r['face_mm'] / ref['face_mm']:>10.2f} {r['seconds']:>6.0f}")
+    with atomic_path(out / "ablation.json") as tmp:
+        tmp.write_text(json.dumps({"config": base.model_dump(mode="json"), "rows": rows, "curves": curves}, indent=2))
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    ev = sub.add_parser("eval")
+    ev.add_argument("runs", nargs="+")
+    ev.add_argument("--windows", type=int, default=16)
+    ev.add_argument("--identities", type=int, default=8)
+    ev.add_argument("--json", default=str(REPO / "benchmarks" / "motion_reconstruction.json"))
+    ab = sub.add_parser("ablation")
+    ab.add_argument("--rig", default="builtin")
+    ab.add_argument("--steps", type=int, default=300)
+    ab.add_argument("--batch-size", type=int, default=8)
+    ab.add_argument("--val-every", type=int, default=50)
+    ab.add_argument("--seed", type=int, default=0)
+    ab.add_argument("--threads", type=int, default=1)
+    ab.add_argument("--variants", default="styled:basis,simple:basis")
+    ab.add_argument("--out", required=True)
+    args = ap.parse_args()
+    np.set_printoptions(precision=3)
+    return cmd_ablation(args) if args.cmd == "ablation" else cmd_eval(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
