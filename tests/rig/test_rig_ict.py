@@ -13,7 +13,7 @@ import pytest
 
 from augment.errors import InputError
 from augment.rig import ict
-from augment.rig.io import load_rig, save_rig
+from augment.rig.io import load_rig
 from augment.rig.model import PART_ID, PART_NAMES
 
 
@@ -124,20 +124,6 @@ def test_parts(imported):
     assert (tile[imported.triangle_parts == PART_ID["lips"]] == 0).all()
     assert (tile[imported.triangle_parts == PART_ID["teeth"]] == 3).all()
     assert (tile[imported.triangle_parts == PART_ID["eyelashes"]] == 6).all()
-
-
-def test_native_round_trip(imported, tmp_path):
-    path = save_rig(imported, tmp_path / "ict.npz")
-    t0 = time.perf_counter()
-    back = load_rig(path)
-    seconds = time.perf_counter() - t0
-    print(f"\nnative ICT rig: {path.stat().st_size / 1e6:.1f} MB, load {seconds:.3f} s")
-    assert back.fingerprint() == imported.fingerprint()
-    for name in ("canonical", "identity_basis", "expression_basis", "triangles", "triangle_uvs", "triangle_parts",
-                 "vertex_parts", "landmarks", "polygon_offsets", "polygon_vertices"):
-        assert np.array_equal(getattr(back, name), getattr(imported, name)), name
-    assert back.expression_names == imported.expression_names
-    assert back.metadata["face_region"] == imported.metadata["face_region"]
 
 
 def _linked_copy(ict_dir: Path, dest: Path, replace: dict[str, bytes]) -> Path:
@@ -258,7 +244,8 @@ def test_cli_import_downloads_via_file_url(ict_archive, tmp_path, monkeypatch, c
     assert info["polygons"] == 26384 and info["triangles"] == 52220
 
 
-def test_ict_rig_cache(imported, ict_dir, tmp_path, monkeypatch):
+def test_ict_rig_cache_and_native_round_trip(imported, ict_dir, tmp_path, monkeypatch):
+    """ict_rig imports once, saves the native .npz in cache_dir()/rigs, then loads it: exactly equal."""
     monkeypatch.setenv("AUGMENT_CACHE", str(tmp_path / "cache"))
     calls = []
 
@@ -269,8 +256,17 @@ def test_ict_rig_cache(imported, ict_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(ict, "import_ict", fake_import)
     first = ict.ict_rig(ict_dir)
     t0 = time.perf_counter()
-    second = ict.ict_rig(ict_dir)
-    print(f"\ncached ICT rig load: {time.perf_counter() - t0:.3f} s")
-    assert calls == [ict_dir]  # imported once, then loaded from cache_dir()/rigs
-    assert first.fingerprint() == second.fingerprint() == imported.fingerprint()
-    assert len(list((tmp_path / "cache" / "rigs").glob("ict-*.npz"))) == 1
+    back = ict.ict_rig(ict_dir)
+    seconds = time.perf_counter() - t0
+    (cached,) = (tmp_path / "cache" / "rigs").glob("ict-*.npz")
+    print(f"\nnative ICT rig: {cached.stat().st_size / 1e6:.1f} MB, cached load {seconds:.3f} s")
+    assert calls == [ict_dir]  # imported once, then loaded from the cache
+    assert first is imported and back is not imported
+    assert back.fingerprint() == imported.fingerprint()
+    for name in ("canonical", "identity_basis", "expression_basis", "triangles", "triangle_uvs", "triangle_parts",
+                 "vertex_parts", "landmarks", "polygon_offsets", "polygon_vertices"):
+        assert np.array_equal(getattr(back, name), getattr(imported, name)), name
+    assert back.expression_names == imported.expression_names
+    assert back.metadata["face_region"] == imported.metadata["face_region"]
+    assert back.metadata["eyes"] == imported.metadata["eyes"]
+    assert load_rig(cached).fingerprint() == imported.fingerprint()
