@@ -1,0 +1,74 @@
+"""Golden images: both real rigs under three templates, 64 px, 8 spp, a real Live Link frame.
+
+Tolerance (stated): after a 4x4 box filter (which averages Monte Carlo noise, so another variant
+or CPU still passes), the 8-bit sRGB image may differ from the reference by a mean of 3 levels and
+at most 40 levels at any filtered pixel; the exact segmentation may differ on at most 0.5 % of pixels.
+``AUGMENT_UPDATE_GOLDEN=1`` rewrites the references; on failure the actual images are written to a
+temporary folder named in the message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from augment.dataset.writers import read_image, write_png
+from augment.render import mitsuba as R
+from augment.scene.templates import load_scene
+
+GOLDEN = Path(__file__).resolve().parents[1] / "golden"
+TEMPLATES = ("studio", "outdoor", "hdri")
+MEAN_TOL, MAX_TOL, SEG_TOL = 3.0, 40.0, 0.005
+
+
+def _small(name: str):
+    sc = load_scene(name)
+    cams = tuple(dataclasses.replace(c, width=64, height=64) for c in sc.cameras[:1])
+    return dataclasses.replace(sc, cameras=cams, spp=8, seed=11)
+
+
+def _box4(img: np.ndarray) -> np.ndarray:
+    h, w = img.shape[0] // 4 * 4, img.shape[1] // 4 * 4
+    x = img[:h, :w].astype(np.float64)
+    return x.reshape(h // 4, 4, w // 4, 4, -1).mean(axis=(1, 3))
+
+
+@pytest.fixture(scope="module")
+def builtin_weights(perf_dir, render_builtin, talking_frames, apfel_take):
+    from augment.perf.livelink import import_take
+
+    take = import_take(perf_dir / "livelinkface-alexdjulin" / "apfel.csv", render_builtin, 30.0)
+    f = int(np.argmax(apfel_take.weights[:, apfel_take.names.index("jawOpen")]))
+    return take.weights[f]
+
+
+@pytest.mark.parametrize("template", TEMPLATES)
+@pytest.mark.parametrize("rig_name", ("ict", "builtin"))
+def test_golden_render(rig_name, template, request, talking_frames):
+    rig = request.getfixturevalue("render_ict" if rig_name == "ict" else "render_builtin")
+    weights = talking_frames[1] if rig_name == "ict" else request.getfixturevalue("builtin_weights")
+    view = R.build_renderer(rig, _small(template)).render_frame(rig.evaluate(None, weights))["cam0"]
+    rgb_path, seg_path = GOLDEN / f"render_{rig_name}_{template}.png", GOLDEN / f"render_{rig_name}_{template}_seg.png"
+    if os.environ.get("AUGMENT_UPDATE_GOLDEN") == "1" or not rgb_path.exists():
+        if os.environ.get("AUGMENT_UPDATE_GOLDEN") != "1":
+            pytest.fail(f"no golden image {rgb_path}; run with AUGMENT_UPDATE_GOLDEN=1 to create it")
+        write_png(rgb_path, view["rgb8"])
+        write_png(seg_path, view["seg"])
+        return
+    ref_rgb, _ = read_image(rgb_path)
+    ref_seg, _ = read_image(seg_path)
+    diff = np.abs(_box4(view["rgb8"]) - _box4(ref_rgb))
+    seg_bad = float((view["seg"] != ref_seg[..., 0]).mean())
+    if diff.mean() > MEAN_TOL or diff.max() > MAX_TOL or seg_bad > SEG_TOL:
+        dump = Path(tempfile.mkdtemp(prefix=f"golden_{rig_name}_{template}_"))
+        write_png(dump / "actual.png", view["rgb8"])
+        write_png(dump / "actual_seg.png", view["seg"])
+        pytest.fail(f"{rig_name}/{template}: filtered mean diff {diff.mean():.2f} (tol {MEAN_TOL}), max {diff.max():.1f} "
+                    f"(tol {MAX_TOL}), seg mismatch {seg_bad:.4f} (tol {SEG_TOL}); actual images in {dump}")
+    # the render is a face, not an empty frame: the reference is meaningful
+    assert (view["seg"] > 0).mean() > 0.2 and view["rgb8"].std() > 10
