@@ -145,3 +145,10 @@ def test_cli_rig_info_json(spec, ict, ict_dir, monkeypatch, capsys):
     assert main(["rig", "info", spec]) == 0
     table = capsys.readouterr().out
     assert f"vertices        {rig.n_vertices}" in table and "parts" in table
+
+
+def test_parse_crlf_obj():
+    text = b"v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nvt 0 0\r\nvt 1 0\r\nvt 1 1\r\nusemtl M\r\nf 1/1 2/2 3/3\r\n"
+    mesh = objio.parse_obj(text, "crlf.obj")
+    assert mesh.vertices.tolist() == [[0, 0, 0], [1, 0, 0], [1, 1, 0]]
+    assert mesh.groups == ("M",) and mesh.polygon_uvs.tolist() == [0, 1, 2]
