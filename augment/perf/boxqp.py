@@ -1,14 +1,19 @@
-"""Exact solvers for box-constrained convex quadratic programs (pure numpy/scipy functions).
+"""Solvers for box-constrained convex quadratic programs (pure numpy/scipy functions).
 
 Both solve ``min_x 0.5 x^T Q x - b^T x  subject to  lo <= x <= hi`` with ``Q`` positive definite, by
-the primal-dual active-set method (Hintermüller, Ito & Kunisch 2003: a semismooth Newton method
-on the KKT conditions). Each step fixes the variables predicted to sit at a bound and solves the
-linear system of the rest exactly; it stops when the predicted sets repeat, which is then an exact
-KKT point (checked). It usually takes a handful of steps; problems where it cycles (possible when
-``Q`` is not an M-matrix) fall back to scipy's exact solvers.
+Bertsekas' projected Newton method (1982): variables at a bound whose gradient pushes outward
+(the epsilon-binding set) take a scaled-gradient step, the others an exact Newton step on their
+block of ``Q``, and an Armijo search runs along the projection arc. Once the binding set is the
+optimal active set the Newton step lands on the exact minimiser, so the methods stop on a KKT
+check (relative violation <= tol, ~1e-10) rather than on an iteration count. The simpler
+primal-dual active-set method was tried first and cycles on ICT's normal equations (they are not
+an M-matrix; cond ~7e4), which is why the line search is there.
 
-- ``solve_frames``: many independent E-dim problems sharing ``Q`` (one per frame), batched.
-- ``solve_banded``: one large problem whose ``Q`` is banded (frames coupled by temporal smoothing).
+- ``solve_frames``: many independent E-dim problems sharing ``Q`` (one per frame), batched; the rare
+  frame not converged in ``_MAX_STEPS`` is re-solved exactly by scipy's BVLS.
+- ``solve_sparse``: one large problem with a sparse ``Q`` (frames coupled by temporal smoothing);
+  each Newton step is one sparse LU solve. Not converged in ``_MAX_STEPS`` → L-BFGS-B polishes it
+  (approximate; reported in the stats as ``fallback``).
 """
 
 from __future__ import annotations
