@@ -144,6 +144,30 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "run", "augment.run.commands:run", "render a recipe into a labelled dataset", run)
 
 
+def _add_dataset(sub: argparse._SubParsersAction) -> None:
+    def inspect(p: argparse.ArgumentParser) -> None:
+        p.add_argument("dataset", help="dataset folder (datasets_out/<name>)")
+        p.add_argument("--plot", default=None, help="coverage histogram PNG (default DATASET/coverage.png)")
+        _json(p)
+
+    def preview(p: argparse.ArgumentParser) -> None:
+        p.add_argument("dataset", help="dataset folder")
+        p.add_argument("--out", default=None, help="folder for contact_sheet.png and the MP4s (default DATASET/preview)")
+        p.add_argument("--frames", type=int, default=4, help="frames per sequence on the contact sheet")
+        p.add_argument("--no-landmarks", action="store_true", help="do not draw the 2D landmarks")
+        p.add_argument("--no-video", action="store_true", help="contact sheet only")
+
+    def export(p: argparse.ArgumentParser) -> None:
+        p.add_argument("format", choices=["webdataset", "coco"], help="webdataset tar shards or COCO keypoints JSON")
+        p.add_argument("dataset", help="dataset folder")
+        p.add_argument("--out", default=None, help="output folder (webdataset) or file (coco)")
+        p.add_argument("--shard-size", type=int, default=1000, help="samples per WebDataset shard")
+
+    _cmd(sub, "inspect", "augment.dataset.inspect:inspect", "counts and coverage histograms of a dataset", inspect)
+    _cmd(sub, "preview", "augment.dataset.inspect:preview", "contact sheet PNG and an MP4 per sequence", preview)
+    _cmd(sub, "export", "augment.dataset.export:export", "WebDataset shards or COCO keypoints", export)
+
+
 def _add_render(sub: argparse._SubParsersAction) -> None:
     def render(p: argparse.ArgumentParser) -> None:
         p.add_argument("--rig", required=True, help="'ict', 'builtin' or a native rig file (.npz)")
@@ -161,7 +185,7 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "render", "augment.render.commands:render", "render a rig driven by a take (images + labels)", render)
 
 
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_render]
+_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -41,12 +41,14 @@ class SequenceWriter:
         self.images, self.geometry, self.labels = list(images), list(geometry), set(labels)
         self.frames: dict[str, dict[str, list[np.ndarray]]] = {}
         self.times: list[float] = []
+        self.sizes: dict[str, list[int]] = {}
 
     def add_frame(self, index: int, time_s: float, outputs: Mapping[str, Mapping[str, np.ndarray]]) -> None:
         """Write frame ``index``'s images for every camera and keep its labels."""
         self.times.append(float(time_s))
         for cam, arrays in outputs.items():
             d = self.folder / cam
+            self.sizes[cam] = [int(arrays["seg"].shape[1]), int(arrays["seg"].shape[0])]
             if "png" in self.images:
                 write_png(d / f"rgb_{index:05d}.png", arrays["rgb8"])
                 depth = np.round(np.asarray(arrays["depth"], np.float64) / DEPTH_PNG_UNIT_M)
@@ -102,5 +104,6 @@ class SequenceWriter:
                 "world_frame": "rig frame (+y up, +z out of the face) centred on the mean of the rest face's "
                                "68 landmarks; head_pose maps that frame into the world",
                 "classes": {str(k): v for k, v in sorted(classes.items())},
+                "image_size": self.sizes,
                 "landmarks": "iBUG 68; visible = in frame and not occluded (eyelash cards are seen through)",
                 "frames": frames}

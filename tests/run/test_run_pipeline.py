@@ -157,3 +157,36 @@ def test_bad_recipe_exits_2_and_writes_nothing(tmp_path, perf_dir, capsys, chang
     err = capsys.readouterr().err
     assert field in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_inspect_preview_and_exports(reference_run, tmp_path):
+    import tarfile
+
+    _, root = reference_run
+    rows = DatasetLayout(root).read_manifest()
+    n_images = sum(r["n_frames"] for r in rows)
+    assert main(["inspect", str(root), "--plot", str(tmp_path / "cov.png"), "--json"]) == 0
+    cov, _ = read_image(tmp_path / "cov.png")
+    assert cov.shape[0] > 100 and cov.std() > 0
+    assert main(["preview", str(root), "--out", str(tmp_path / "pv"), "--frames", "2"]) == 0
+    sheet, _ = read_image(tmp_path / "pv" / "contact_sheet.png")
+    assert sheet.shape[:2] == (48 * 3, 48 * 2)
+    import imageio.v3 as iio
+
+    video = iio.imread(tmp_path / "pv" / "seq_000000_cam0.mp4")
+    assert video.shape[0] == rows[0]["n_frames"] and video.shape[1:3] == (48, 48)
+    assert main(["export", "webdataset", str(root), "--out", str(tmp_path / "wds"), "--shard-size", "2"]) == 0
+    shards = sorted((tmp_path / "wds").glob("shard-*.tar"))
+    assert len(shards) == -(-n_images // 2)
+    names = [m for s in shards for m in tarfile.open(s).getnames()]
+    keys = {n.rsplit(".", 2)[0] if n.endswith(".png") else n[: -len(".json")] for n in names}
+    assert len(keys) == n_images and len(names) == n_images * 4
+    assert main(["export", "coco", str(root), "--out", str(tmp_path / "coco.json")]) == 0
+    coco = json.loads((tmp_path / "coco.json").read_text())
+    assert len(coco["images"]) == len(coco["annotations"]) == n_images
+    ann, img = coco["annotations"][0], coco["images"][0]
+    assert len(ann["keypoints"]) == 68 * 3 and img["width"] == 48 and img["height"] == 48
+    with np.load(root / "seq_000000" / "labels.npz") as lab:
+        vis = lab["cam0.landmarks_visible"][0]
+        assert [v for v in ann["keypoints"][2::3]] == [2 if x else int(f) for x, f in
+                                                       zip(vis, lab["cam0.landmarks_in_frame"][0])]

@@ -1,0 +1,110 @@
+"""``augment export``: WebDataset tar shards and COCO keypoint annotations of a generated dataset."""
+
+from __future__ import annotations
+
+import io
+import json
+import tarfile
+from pathlib import Path
+from itertools import islice
+from typing import Any, Iterator
+
+import numpy as np
+
+from ..errors import InputError
+from ..paths import atomic_path
+from .layout import DatasetLayout
+
+# iBUG 68 skeleton (0-based index pairs): jaw, brows, nose, eyes, outer and inner lips.
+_CHAINS = [range(0, 17), range(17, 22), range(22, 27), range(27, 31), range(31, 36)]
+_LOOPS = [range(36, 42), range(42, 48), range(48, 60), range(60, 68)]
+SKELETON = [[a, a + 1] for c in _CHAINS for a in list(c)[:-1]] + [
+    [list(loop)[k], list(loop)[(k + 1) % len(loop)]] for loop in _LOOPS for k in range(len(loop))]
+
+
+def _frames(root: Path) -> Iterator[tuple[dict[str, Any], str, int, dict[str, Any]]]:
+    """(manifest row, camera, frame index, that frame's labels + image size) over the whole dataset."""
+    for row in DatasetLayout(root).read_manifest():
+        seq = root / f"seq_{int(row['id']):06d}"
+        labels = json.loads((seq / "labels.json").read_text())
+        for cam in row["cameras"]:
+            for f in range(row["n_frames"]):
+                yield row, cam, f, {**labels["frames"][f], "image_size": labels["image_size"][cam]}
+
+
+def _add_sample(tar: tarfile.TarFile, root: Path, row: dict[str, Any], cam: str, f: int, lab: dict[str, Any],
+                passes: tuple[str, ...]) -> None:
+    seq = f"seq_{int(row['id']):06d}"
+    key = f"{seq}.{cam}.{f:05d}"
+    for p in passes:
+        src = root / seq / cam / f"{p}_{f:05d}.png"
+        if not src.is_file():
+            raise InputError(f"{str(src)!r} is missing (was the dataset written with png images?)")
+        tar.add(str(src), arcname=f"{key}.{p}.png")
+    meta = {"sequence": seq, "camera": cam, "frame": f, "time_s": lab["time_s"], **lab["cameras"][cam],
+            "head_pose": lab.get("head_pose")}
+    data = json.dumps(meta).encode()
+    info = tarfile.TarInfo(f"{key}.json")
+    info.size = len(data)
+    tar.addfile(info, io.BytesIO(data))
+
+
+def export_webdataset(root: Path, out: Path, shard_size: int = 1000, passes: tuple[str, ...] = ("rgb", "seg", "depth")
+                      ) -> list[Path]:
+    """Tar shards ``out/shard-000000.tar`` …: one sample per frame and camera, key
+    ``seq_XXXXXX.camN.FFFFF``, members ``<key>.<pass>.png`` and ``<key>.json`` (that frame's labels)."""
+    if shard_size < 1:
+        raise InputError(f"--shard-size must be >= 1, got {shard_size}")
+    samples = _frames(root)
+    shards: list[Path] = []
+    while chunk := list(islice(samples, shard_size)):
+        path = out / f"shard-{len(shards):06d}.tar"
+        with atomic_path(path) as tmp, tarfile.open(tmp, "w") as tar:
+            for row, cam, f, lab in chunk:
+                _add_sample(tar, root, row, cam, f, lab, passes)
+        shards.append(path)
+    return shards
+
+
+def coco_keypoints(root: Path) -> dict[str, Any]:
+    """COCO keypoint annotations of every frame and camera (one face per image).
+
+    Visibility flags follow COCO: 2 visible, 1 in frame but occluded, 0 outside the image.
+    """
+    images, annotations = [], []
+    for row, cam, f, lab in _frames(root):
+        seq = f"seq_{int(row['id']):06d}"
+        c = lab["cameras"][cam]
+        image_id = len(images) + 1
+        images.append({"id": image_id, "file_name": f"{seq}/{cam}/rgb_{f:05d}.png",
+                       "width": int(lab["image_size"][0]), "height": int(lab["image_size"][1]),
+                       "sequence": seq, "camera": cam, "frame": f})
+        uv = np.asarray(c["landmarks_2d"], float)
+        flag = np.where(np.asarray(c["landmarks_visible"]), 2, np.where(np.asarray(c["landmarks_in_frame"]), 1, 0))
+        kps = np.concatenate([uv, flag[:, None]], 1)
+        kps[flag == 0, :2] = 0.0
+        x0, y0, x1, y1 = c["face_bbox"]
+        annotations.append({"id": image_id, "image_id": image_id, "category_id": 1, "iscrowd": 0,
+                            "keypoints": [round(float(v), 3) for v in kps.ravel()],
+                            "num_keypoints": int((flag > 0).sum()),
+                            "bbox": [float(x0), float(y0), float(x1 - x0), float(y1 - y0)],
+                            "area": float(max(0.0, x1 - x0) * max(0.0, y1 - y0))})
+    category = {"id": 1, "name": "face", "supercategory": "person",
+                "keypoints": [f"ibug_{i}" for i in range(68)], "skeleton": [[a + 1, b + 1] for a, b in SKELETON]}
+    return {"info": {"description": f"augment dataset {root.name}"}, "images": images, "annotations": annotations,
+            "categories": [category]}
+
+
+def export(format: str, dataset: str, out: str | None = None, shard_size: int = 1000) -> int:
+    root = Path(dataset)
+    if format == "webdataset":
+        dest = Path(out) if out else root / "webdataset"
+        shards = export_webdataset(root, dest, shard_size)
+        print(f"{len(shards)} shard(s) in {dest}")
+    else:
+        dest = Path(out) if out else root / "coco_keypoints.json"
+        data = coco_keypoints(root)
+        with atomic_path(dest) as tmp:
+            tmp.write_text(json.dumps(data))
+        print(f"{len(data['images'])} image(s), {len(data['annotations'])} annotation(s) in {dest}")
+    return 0
