@@ -121,3 +121,21 @@ def test_cli_train_runs_and_reports_json(tmp_path, perf_dir, ict_dir, motion_rig
     summary = json.loads(capsys.readouterr().out)
     assert summary["step"] == 2 and summary["validation"]["face_mm"] > 0
     assert main(["train", "--out", str(tmp_path / "bad"), "--set", "model.bogus=1", "--show-config"]) == 2
+
+
+def test_performance_files_are_training_data_and_foreign_rigs_are_refused(tmp_path, motion_rig, motion_takes):
+    import dataclasses
+
+    from augment.errors import RigMismatchError
+    from augment.motion.data import load_takes
+    from augment.perf.performance import save_performances
+
+    take = motion_takes["apfel"].window(0, 90)
+    save_performances([take], tmp_path / "fitted.npz")
+    (loaded,) = load_takes([tmp_path / "fitted.npz"], motion_rig, 30.0)
+    np.testing.assert_allclose(loaded.weights, take.weights, atol=1e-6)
+    save_performances([dataclasses.replace(take, rig_fingerprint="0123456789abcdef")], tmp_path / "other.npz")
+    with pytest.raises(RigMismatchError, match="other.npz"):
+        load_takes([tmp_path / "other.npz"], motion_rig, 30.0)
+    with pytest.raises(InputError, match="neither"):
+        load_takes([tmp_path / "missing.csv"], motion_rig, 30.0)
