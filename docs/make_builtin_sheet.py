@@ -93,14 +93,18 @@ def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "docs" / "builtin_head.png"))
-    ap.add_argument("--size", type=int, default=300)
-    ap.add_argument("--spp", type=int, default=24)
+    ap.add_argument("--size", type=int, default=200)
+    ap.add_argument("--spp", type=int, default=64)
     args = ap.parse_args(argv)
     sheet = contact_sheet(args.size, args.spp)
-    import imageio.v3 as iio
+    from PIL import Image
 
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(args.out, (sheet * 255 + 0.5).astype(np.uint8))
+    from augment.paths import atomic_path
+
+    # a 256-colour palette keeps the sheet under 1 MB (render noise defeats plain PNG compression)
+    img = Image.fromarray((sheet * 255 + 0.5).astype(np.uint8)).quantize(colors=256, dither=Image.Dither.NONE)
+    with atomic_path(args.out) as tmp:
+        img.save(tmp, format="PNG", optimize=True)
     print(f"wrote {args.out} ({Path(args.out).stat().st_size / 1e3:.0f} kB)")
     return 0
 
@@ -133,18 +137,25 @@ def contact_sheet(size: int, spp: int) -> np.ndarray:
         (None, expr(browDown_L=1, browDown_R=1, noseSneer_L=1, noseSneer_R=1, mouthFrown_L=1, mouthFrown_R=1), 0, "frown"),
         (None, expr(cheekPuff_L=1, cheekPuff_R=1), 35, "cheekPuff"),
         (None, expr(eyeLookOut_L=1, eyeLookIn_R=1, mouthLeft=1, jawLeft=1), 0, "look left"),
+        (None, expr(mouthPucker=1.0), 60, "mouthPucker"),
+        (None, expr(eyeSquint_L=1, eyeSquint_R=1, cheekSquint_L=1, cheekSquint_R=1, mouthSmile_L=1, mouthSmile_R=1,
+                    jawOpen=0.25), 0, "laugh"),
+        (None, expr(jawOpen=0.5, mouthStretch_L=1, mouthStretch_R=1, mouthLowerDown_L=1, mouthLowerDown_R=1), 20, "stretch"),
+        (None, expr(eyeLookDown_L=1, eyeLookDown_R=1), 0, "eyeLookDown"),
     ]
+    id_names = rig.metadata.get("identity_names", [f"id{k}" for k in range(rig.n_identity)])
     for k in range(rig.n_identity):
-        tiles.append((ident(k, 2.0), None, 25, f"id{k} +2σ"))
-        tiles.append((ident(k, -2.0), None, 25, f"id{k} -2σ"))
+        tiles.append((ident(k, 2.0), None, 25, f"{id_names[k]} +2σ"))
+        tiles.append((ident(k, -2.0), None, 25, f"{id_names[k]} -2σ"))
     images = []
     for a, e, yaw, label in tiles:
         v = rig.evaluate(a, e)
-        img = render(v, rig.triangles, rig.triangle_parts, yaw_deg=yaw, size=size, spp=spp)
+        img = render(v, rig.triangles, rig.triangle_parts, yaw_deg=yaw, size=size, spp=spp, distance=0.62,
+                     target=(0.0, -0.015, 0.03))
         images.append(_label(img, label))
     cols = 6
     rows = -(-len(images) // cols)
-    sheet = np.ones((rows * size, cols * size, 3), np.float32)
+    sheet = np.full((rows * size, cols * size, 3), 0.6, np.float32)
     for i, img in enumerate(images):
         r, c = divmod(i, cols)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = img

@@ -81,9 +81,9 @@ def lip_borders(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def lip_mask(x: np.ndarray, y: np.ndarray, above: np.ndarray) -> np.ndarray:
     """(V,) bool: red of the lips; ``above`` tells upper-lip rows from lower-lip rows at the lip line."""
     border_u, border_l = lip_borders(x)
+    taper = np.sqrt(np.clip(1.0 - (np.abs(x) / (MOUTH_HALF_WIDTH * 0.97)) ** 2, 0.0, 1.0)) ** 0.5
     up = y - MOUTH_Y
-    inside = np.abs(x) < MOUTH_HALF_WIDTH * 1.0
-    return inside & np.where(above, (up > -0.001) & (up < border_u), (up < 0.001) & (-up < border_l))
+    return np.where(above, (up > -0.003) & (up < border_u * taper), (up < 0.003) & (-up < border_l * taper))
 
 
 def _lips(x: np.ndarray, y: np.ndarray) -> np.ndarray:

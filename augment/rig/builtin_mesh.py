@@ -89,10 +89,10 @@ def _mouth_pieces(skin: np.ndarray, grid: SkinGrid) -> tuple[dict[str, Piece], d
     ref = {"lip_z": lip_z, "teeth_front_z": front}
     pieces = {
         "cavity": mouth_cavity(skin, loop, lip_z - 0.002, MOUTH_Y - 0.002),
-        "teeth_upper": teeth_row(front, MOUTH_Y - 0.0012, upper=True),
-        "teeth_lower": teeth_row(front - 0.0025, MOUTH_Y + 0.0008, upper=False),
-        "gums_upper": gum_band(front, MOUTH_Y - 0.0012, 0.0085, upper=True),
-        "gums_lower": gum_band(front - 0.0025, MOUTH_Y + 0.0008, 0.0078, upper=False),
+        "teeth_upper": teeth_row(front, MOUTH_Y - 0.0030, upper=True),
+        "teeth_lower": teeth_row(front - 0.0025, MOUTH_Y - 0.0010, upper=False),
+        "gums_upper": gum_band(front, MOUTH_Y - 0.0030, 0.0085, upper=True),
+        "gums_lower": gum_band(front - 0.0025, MOUTH_Y - 0.0010, 0.0078, upper=False),
         "tongue": tongue(np.array([0.0, MOUTH_Y - 0.0115, front - 0.030]), np.array([0.0205, 0.0085, 0.028])),
     }
     return pieces, ref
@@ -114,7 +114,9 @@ def build_head() -> HeadMesh:
     theta, phi, rows = grid_params(grid)
     above = rows <= grid.mouth_seam
     lips = lip_mask(skin[:, 0], skin[:, 1], above)
-    tri_lips = lips[skin_tris].mean(1) >= 0.5
+    # a quad is red when 3 of its 4 corners are, so both of its triangles agree
+    quad_lips = lips[quads].sum(1) >= 3
+    tri_lips = np.concatenate([quad_lips, quad_lips, lips[pole_tris].all(1)])
     parts = [np.where(tri_lips, PART_ID["lips"], PART_ID["skin"]).astype(np.uint8)]
     polys = [list(q) for q in quads] + [list(t) for t in pole_tris]
     ranges: dict[str, np.ndarray] = {"skin": np.arange(len(skin))}
