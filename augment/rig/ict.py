@@ -16,6 +16,7 @@ Decisions
 
 from __future__ import annotations
 
+import hashlib
 import json
 import lzma
 import os
@@ -150,7 +151,7 @@ def _expected_files(expressions: list[str]) -> list[str]:
 class _Collector:
     """Receives the members as they stream by; checks each OBJ against the neutral as soon as both are known.
 
-    Only vertices and a digest of each file's face section are kept (not the 2.5 MB texts).
+    Only vertices are kept (and, for files that arrive before the neutral, a digest of their faces).
     """
 
     def __init__(self) -> None:
@@ -164,27 +165,32 @@ class _Collector:
         if name == INDICES:
             self.indices = _read_indices(data, where)
             return
-        digest = objio.face_digest(data)
         if name == NEUTRAL:
             self.neutral = objio.parse_obj(data, where)
-            self.neutral_faces = digest
-            for item in self.pending:
-                self._check(*item)
+            self.neutral_faces = objio.face_section(data)
+            for pending_name, pending_where, digest in self.pending:
+                self._check(pending_name, pending_where, digest == _digest(self.neutral_faces))
             self.pending.clear()
             return
-        self.positions[name] = objio.read_vertices(data, where)
-        if self.neutral is None:
-            self.pending.append((name, where, digest))
-        else:
-            self._check(name, where, digest)
+        if self.neutral is None:  # an archive that stores shapes before the neutral: keep a digest only
+            self.positions[name], faces = objio.read_shape(data, where)
+            self.pending.append((name, where, _digest(faces)))
+            return
+        verts, faces = objio.read_shape(data, where, self.neutral.vertices.shape[0])
+        self.positions[name] = verts
+        self._check(name, where, faces == self.neutral_faces)
 
-    def _check(self, name: str, where: str, digest: bytes) -> None:
+    def _check(self, name: str, where: str, same_faces: bool) -> None:
         assert self.neutral is not None
         nv, got = self.neutral.vertices.shape[0], self.positions[name].shape[0]
         if got != nv:
             raise InputError(f"{where}: has {got} vertices, expected {nv} like {NEUTRAL} (truncated or a different mesh)")
-        if digest != self.neutral_faces:  # every ICT OBJ repeats the neutral's polygons byte for byte
+        if not same_faces:  # every ICT OBJ repeats the neutral's polygons byte for byte
             raise InputError(f"{where}: its polygons differ from {NEUTRAL} (truncated or a different topology)")
+
+
+def _digest(data: bytes) -> bytes:
+    return hashlib.blake2b(data, digest_size=16).digest()
 
 
 def import_ict(source: Path | str, n_identity: int | None = None) -> FaceRig:
@@ -324,8 +330,6 @@ def download_ict(url: str, folder: Path | None = None) -> Path:
 
 def _source_key(source: Path) -> str:
     """Cache key: size and mtime of the archive, or of every file in the folder, plus the importer version."""
-    import hashlib
-
     if source.is_dir():
         folder = _folder_of(source)
         stats = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(folder.iterdir()) if p.is_file()]

@@ -115,6 +115,37 @@ def read_vertices(data: bytes, name: str, expected: int | None = None) -> np.nda
     return verts
 
 
+def _face_start(data: bytes, after: int = 0) -> int:
+    """Index of the newline before the first ``usemtl`` or ``f`` line at or after ``after`` (or len(data))."""
+    u = data.find(b"\nusemtl ", after)
+    f = data.find(b"\nf ", after, u if u >= 0 else len(data))
+    return f if f >= 0 else (u if u >= 0 else len(data))
+
+
+def read_shape(data: bytes, name: str, expected: int | None = None) -> tuple[np.ndarray, bytes]:
+    """(V, 3) vertices and the face section (bytes) of a blend-shape OBJ, scanning the text as little as
+    possible: the ``v`` block, then only up to the first face line. The caller compares the face section
+    with the neutral's (equal bytes: same polygons), which is also what proves no ``v`` line hides in it.
+    """
+    start = 0 if data.startswith(b"v ") else data.find(b"\nv ") + 1
+    m = _NOT_VERTEX_LINE.search(data, start)
+    end = len(data) if m is None else m.start() + 1
+    faces_at = _face_start(data, max(end - 1, 0))
+    verts = None
+    if start or data.startswith(b"v "):
+        if data.find(b"\nv ", end - 1, faces_at) < 0:  # contiguous up to the faces
+            block = data[start:end]
+            n_lines = block.count(b"\n") + (0 if block.endswith(b"\n") else 1)
+            numbers = _parse_numbers(block.replace(b"v ", b" "))
+            if numbers is not None and numbers.shape[0] == 3 * n_lines and np.isfinite(numbers).all():
+                verts = numbers.reshape(n_lines, 3)
+    if verts is None:
+        verts = _records(data, b"v", 3, name)
+    if expected is not None and verts.shape[0] != expected:
+        raise InputError(f"{name}: has {verts.shape[0]} vertices, expected {expected} (truncated or a different mesh)")
+    return verts, data[faces_at:] if faces_at < len(data) else b""
+
+
 def _face_section(data: bytes) -> bytes:
     """The bytes from the first ``usemtl`` or ``f`` line to the end (to compare topology cheaply)."""
     cut = [p for p in (data.find(b"\nusemtl "), data.find(b"\nf ")) if p >= 0]
@@ -198,14 +229,6 @@ def check_same_topology(data: bytes, name: str, reference: ObjMesh, reference_fa
 def face_section(data: bytes) -> bytes:
     """Public alias of the face-section slice used by :func:`check_same_topology`."""
     return _face_section(data)
-
-
-def face_digest(data: bytes) -> bytes:
-    """16-byte digest of the face section of OBJ text (equal digests: the same polygons, written alike)."""
-    import hashlib
-
-    cut = [p for p in (data.find(b"\nusemtl "), data.find(b"\nf ")) if p >= 0]
-    return hashlib.blake2b(memoryview(data)[min(cut):] if cut else b"", digest_size=16).digest()
 
 
 def fan_triangulate(offsets: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
