@@ -168,6 +168,8 @@ class _Collector:
         if name == NEUTRAL:
             self.neutral = objio.parse_obj(data, where)
             self.neutral_faces = objio.face_section(data)
+            if b"\nv " in self.neutral_faces:  # read_shape's shortcut needs the ICT layout: v, vt, then faces
+                raise InputError(f"{where}: 'v' lines after the first face; expected the ICT-FaceKit layout")
             for pending_name, pending_where, digest in self.pending:
                 self._check(pending_name, pending_where, digest == _digest(self.neutral_faces))
             self.pending.clear()
