@@ -8,8 +8,11 @@ imported rig as a native ``.npz`` in ``cache_dir()/rigs``.
 Decisions
 ---------
 - Expressions: the 53 shapes of ``vertex_indices.json["expressions"]`` in that order. ``cheekRaiser_L/R``
-  (not in that list) and ``PupilDilate_L/R`` (not a facial expression) are not imported as shapes;
-  ``PupilDilate`` is read only to find the pupil (see ``ict_parts``).
+  (not in that list) and ``PupilDilate_L/R`` (not a facial expression) are not imported as shapes
+  (``metadata["skipped_shapes"]``); they are read and checked like every OBJ of the folder.
+- Parts: ``usemtl`` groups, README vertex ranges, lips from the lip landmarks, pupil from the iris
+  geometry (see ``ict_parts``); ``metadata["eyes"]`` has each eye's centre, axis, pupil and iris radius.
+- UVs are kept as stored: one unit u-tile per material (see ``metadata["uv_layout"]``).
 - Identity k = identity_k − neutral with prior N(0, 1); expression j = expr_j − neutral (cm → m).
 - Polygons are fan-split keeping the OBJ winding, which is counter-clockwise seen from outside.
 """
@@ -247,7 +250,7 @@ def _build_rig(mesh: objio.ObjMesh, positions: dict[str, np.ndarray], expression
         "importer": f"augment.rig.ict v{IMPORTER_VERSION}",
         "face_region": list(range(*NARROW_FACE)),
         "face_region_note": "README 'Narrow face area' vertices [0:6705]",
-        "vertex_ranges": {k: list(v) for k, v in VERTEX_RANGES.items()},
+        "vertex_ranges": {part: list(span) for part, span in VERTEX_RANGES.items()},
         "skipped_shapes": [n[:-4] for n in sorted(positions) if _is_extra_shape(n, expressions)],
         **part_info,
         "uv_layout": "as in the OBJ: v in [0, 1], u in one unit tile per material (UDIM-like: face and eyes 0, "
