@@ -210,13 +210,21 @@ def fit_weights(rig: BlendShapeBasis, vertices: np.ndarray, identity: np.ndarray
 
 def fit_errors(rig: BlendShapeBasis, vertices: np.ndarray, base: np.ndarray, weights: np.ndarray,
                region: np.ndarray | None = None, chunk: int = 256) -> np.ndarray:
-    """(T, n) per-vertex distances in metres between ``base + weights A`` and ``vertices``."""
+    """(T, n) per-vertex distances in metres between ``base + weights A`` and ``vertices``.
+
+    float32 is enough here (the meshes are float32: ~1e-8 m resolution) and twice as fast.
+    """
     sel = slice(None) if region is None else region
-    A = rig.expression_basis[:, sel].astype(np.float64)  # (E, n, 3)
+    basis = rig.expression_basis[:, sel]
+    A = basis.reshape(basis.shape[0], -1).astype(np.float32, copy=False)  # (E, n*3)
+    b = base[sel].reshape(-1).astype(np.float32)
     out = []
     for s in range(0, vertices.shape[0], chunk):
-        posed = base[sel] + np.tensordot(weights[s:s + chunk].astype(np.float64), A, axes=1)
-        out.append(np.linalg.norm(posed - vertices[s:s + chunk][:, sel], axis=-1))
+        diff = weights[s:s + chunk].astype(np.float32) @ A  # (c, n*3)
+        diff += b
+        diff -= vertices[s:s + chunk][:, sel].reshape(diff.shape)
+        np.square(diff, out=diff)
+        out.append(np.sqrt(diff.reshape(diff.shape[0], -1, 3).sum(-1)))
     return np.concatenate(out)
 
 
