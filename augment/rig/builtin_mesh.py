@@ -90,9 +90,9 @@ def _mouth_pieces(skin: np.ndarray, grid: SkinGrid) -> tuple[dict[str, Piece], d
     pieces = {
         "cavity": mouth_cavity(skin, loop, lip_z - 0.002, MOUTH_Y - 0.002),
         "teeth_upper": teeth_row(front, MOUTH_Y - 0.0030, upper=True),
-        "teeth_lower": teeth_row(front - 0.0025, MOUTH_Y - 0.0010, upper=False),
+        "teeth_lower": teeth_row(front - 0.0035, MOUTH_Y - 0.0010, upper=False),
         "gums_upper": gum_band(front, MOUTH_Y - 0.0030, 0.0085, upper=True),
-        "gums_lower": gum_band(front - 0.0025, MOUTH_Y - 0.0010, 0.0078, upper=False),
+        "gums_lower": gum_band(front - 0.0035, MOUTH_Y - 0.0010, 0.0078, upper=False),
         "tongue": tongue(np.array([0.0, MOUTH_Y - 0.0115, front - 0.030]), np.array([0.0205, 0.0085, 0.028])),
     }
     return pieces, ref

@@ -203,3 +203,19 @@ def test_native_round_trip(rig, tmp_path):
     assert back.expression_names == rig.expression_names
     np.testing.assert_array_equal(back.triangle_parts, rig.triangle_parts)
     assert back.metadata["face_region"] == rig.metadata["face_region"]
+
+
+def test_lids_stay_outside_eyeball_in_combinations(rig):
+    """Eyelid skin never sinks into the eyeball for pairs of eye-area shapes (as real takes mix them)."""
+    from itertools import combinations
+
+    from augment.rig.builtin_skin import EYE_CENTRE, EYE_RADIUS, make_grid
+
+    lid_skin = np.arange(make_grid().n_vertices)
+    names = ["eyeBlink_L", "eyeLookDown_L", "eyeLookUp_L", "eyeLookOut_L", "eyeSquint_L", "eyeWide_L",
+             "browDown_L", "browInnerUp_L", "cheekSquint_L"]
+    for a, b in combinations(names, 2):
+        for wa, wb in ((1.0, 1.0), (0.5, 1.0), (1.0, 0.5)):
+            v = rig.evaluate(None, _expr(rig, **{a: wa, b: wb}))
+            gap = np.linalg.norm(v[lid_skin] - EYE_CENTRE, axis=1).min() - EYE_RADIUS
+            assert gap > 0.0003, (a, wa, b, wb, gap)
