@@ -69,6 +69,20 @@ def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.
     return int(state["step"]), rng, curve
 
 
+def train_step(cfg: TrainConfig, data: RunData, model: MotionBase, opt: torch.optim.Optimizer,
+               rng: np.random.Generator, device: torch.device) -> float:
+    """One optimiser step on a fresh batch (bf16 autocast on CUDA when enabled); returns the loss."""
+    tensors = draw_batch(cfg, data, rng).to_torch(device)
+    gen = torch.Generator(device=device).manual_seed(int(rng.integers(2**62)))
+    with torch.autocast(device.type, dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.bf16):
+        loss = reconstruction_loss(model, tensors, gen)
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+    opt.step()
+    return float(loss.detach())
+
+
 def plot_curves(curves: dict[str, list[dict[str, float]]], path: Path, key: str = "face_mm") -> Path:
     """PNG of validation error (mm) against step, one line per named curve."""
     import matplotlib
@@ -114,26 +128,20 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
         step, rng, curve = load_train_state(out, cfg, model, opt)
     rig_layer = RigLayer(data.rig).to(device)
     face = data.rig.face_region()
-    use_bf16 = device.type == "cuda" and cfg.bf16
     started, first_step, losses = time.perf_counter(), step, []
     seconds_before = curve[-1]["seconds"] if curve else 0.0  # curve times add up over resumed sessions
     with _progress(progress) as bar:
         task = bar.add_task("train", total=cfg.steps, completed=step, loss="-", val="-")
         while step < cfg.steps:
+            elapsed = seconds_before + time.perf_counter() - started
+            budget_used = elapsed / (60.0 * cfg.time_budget_min) if cfg.time_budget_min else 0.0
             for group in opt.param_groups:
-                group["lr"] = cfg.lr * lr_factor(step, cfg)
-            tensors = draw_batch(cfg, data, rng).to_torch(device)
-            gen = torch.Generator(device=device).manual_seed(int(rng.integers(2**62)))
-            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=use_bf16):
-                loss = reconstruction_loss(model, tensors, gen)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            opt.step()
+                group["lr"] = cfg.lr * lr_factor(step, cfg, budget_used)
+            losses.append(train_step(cfg, data, model, opt, rng, device))
             step += 1
-            losses.append(float(loss.detach()))
             bar.update(task, completed=step, loss=f"{np.mean(losses[-20:]):.4f}")
-            if step % cfg.val_every == 0 or step == cfg.steps:
+            out_of_time = budget_used >= 1.0
+            if step % cfg.val_every == 0 or step == cfg.steps or out_of_time:
                 val = evaluate_mm(model, rig_layer, data.validation, face, device)
                 entry = {"step": step, "loss": float(np.mean(losses[-cfg.val_every:])), **val,
                          "seconds": seconds_before + time.perf_counter() - started}
@@ -143,6 +151,8 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
                 save_train_state(out, model, opt, step, rng, curve)
                 if on_validate:
                     on_validate(entry)
+            if out_of_time:
+                break
     train_seconds = time.perf_counter() - started
     latents = fit_latents(model, data.train, np.random.default_rng([cfg.seed, 2]), cfg.latent_windows,
                           cfg.latent_identities, cfg.min_frames, cfg.max_frames, device)

@@ -54,6 +54,10 @@ class TrainConfig(BaseModel):
     """Windows per step, each with its own prior identity."""
     steps: int = Field(2000, ge=1)
     """Optimiser steps in total (a resumed run continues up to this number)."""
+    time_budget_min: float | None = Field(None, gt=0)
+    """Wall-clock bound in minutes (summed over resumed sessions): the cosine schedule follows
+    max(step / steps, elapsed / budget) and training stops when the budget is spent. Makes the run's
+    length depend on machine speed, so leave it None where exact reproducibility matters."""
     lr: float = Field(5e-4, gt=0)
     """Peak AdamW learning rate (linear warm-up, cosine decay to 5 %)."""
     warmup_steps: int = Field(100, ge=0)
@@ -98,11 +102,11 @@ def pick_device(choice: str) -> torch.device:
     return torch.device("cuda" if choice == "cuda" or (choice == "auto" and torch.cuda.is_available()) else "cpu")
 
 
-def lr_factor(step: int, cfg: TrainConfig) -> float:
-    """Linear warm-up to 1, then cosine decay to 0.05 at ``cfg.steps``."""
+def lr_factor(step: int, cfg: TrainConfig, time_fraction: float = 0.0) -> float:
+    """Linear warm-up to 1, then cosine decay to 0.05 at ``cfg.steps`` (or at the end of the time budget)."""
     if step < cfg.warmup_steps:
         return (step + 1) / cfg.warmup_steps
-    progress = min(1.0, (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps))
+    progress = min(1.0, max((step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps), time_fraction))
     return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress))
 
 

@@ -139,3 +139,11 @@ def test_performance_files_are_training_data_and_foreign_rigs_are_refused(tmp_pa
         load_takes([tmp_path / "other.npz"], motion_rig, 30.0)
     with pytest.raises(InputError, match="neither"):
         load_takes([tmp_path / "missing.csv"], motion_rig, 30.0)
+
+
+def test_time_budget_bounds_the_run(tmp_path, perf_dir, motion_rig, motion_takes):
+    cfg = _smoke_config(perf_dir, 50).model_copy(update={"time_budget_min": 1e-6})
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    summary = train_run(cfg, tmp_path / "bounded", progress=False, data=data)
+    assert summary["step"] == 1  # the budget was spent after the first step, which still validated and saved
+    assert json.loads((tmp_path / "bounded" / "val_curve.json").read_text())[-1]["step"] == 1
