@@ -56,8 +56,11 @@ class FitReport:
     seconds: float
     """Wall time of the solve (normal equations, QP, error evaluation)."""
     n_frames: int
+    """Frames fitted (T)."""
     n_vertices: int
+    """Vertices fitted and measured per frame (all, or the region)."""
     smooth: float
+    """The smoothing weight used (0 = independent frames)."""
     condition_number: float
     """Condition number of H = A A^T: how nearly collinear the blend shapes are."""
     at_bounds: float
@@ -86,11 +89,13 @@ class ActorBasis:
     """Per-actor blend shapes built from a mesh sequence (no identity modes, no landmarks known)."""
 
     name: str
+    """Actor or sequence name."""
     canonical: np.ndarray
     """(V, 3) the actor's neutral frame, metres."""
     expression_basis: np.ndarray
     """(E, V, 3) extreme frame minus neutral, metres."""
     expression_names: tuple[str, ...]
+    """(E,) the names given in ``extremes``."""
     triangles: np.ndarray
     """(F, 3) int32 triangles of the meshes, or (0, 3) when the source had none."""
     source_frames: tuple[int, ...]
