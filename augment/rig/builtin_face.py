@@ -184,7 +184,16 @@ def skin_surface(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
     return dirs * r[:, None]
 
 
-def skin_points(grid: SkinGrid, pose: LidPose = LidPose()) -> np.ndarray:
-    """(V_skin, 3) skin vertices of ``grid`` with eyelids in ``pose``."""
+def skin_points(grid: SkinGrid, pose: LidPose = LidPose(), neutral: np.ndarray | None = None) -> np.ndarray:
+    """(V_skin, 3) skin vertices of ``grid`` with eyelids in ``pose``.
+
+    With the ``neutral`` points given, only vertices the eyelid warp moves are re-evaluated."""
     theta, phi, _ = grid_params(grid)
-    return skin_surface(theta, warp_lids(grid, theta, warp_mouth(grid, theta, phi), pose))
+    phi = warp_mouth(grid, theta, phi)
+    warped = warp_lids(grid, theta, phi, pose)
+    if neutral is None:
+        return skin_surface(theta, warped)
+    moved = np.flatnonzero(warped != warp_lids(grid, theta, phi, LidPose()))
+    out = neutral.copy()
+    out[moved] = skin_surface(theta[moved], warped[moved])
+    return out

@@ -78,7 +78,7 @@ def rebuild_dependents(mesh: HeadMesh, skin: np.ndarray) -> np.ndarray:
 
 def posed_head(mesh: HeadMesh, pose: LidPose) -> np.ndarray:
     """(V, 3) vertices with the eyelids in ``pose``."""
-    return rebuild_dependents(mesh, skin_points(mesh.grid, pose))
+    return rebuild_dependents(mesh, skin_points(mesh.grid, pose, neutral=mesh.vertices[: mesh.grid.n_vertices]))
 
 
 def _mouth_pieces(skin: np.ndarray, grid: SkinGrid) -> tuple[dict[str, Piece], dict[str, float]]:
