@@ -54,6 +54,7 @@ def summarize(perf: Performance) -> dict[str, Any]:
         "fps": round(perf.fps, 4),
         "blinks": blink_count(perf),
         "clamped": perf.clamped,
+        "out_of_range": int(np.count_nonzero((w < 0) | (w > 1))),  # nonzero only for raw (unclamped) takes
         "skipped_rows": perf.skipped_rows,
         "dropped_channels": list(perf.dropped),
         "absent_channels": list(perf.absent),
@@ -84,7 +85,8 @@ def info(file: str, rig: str | None = None, json: bool = False) -> int:
         return 0
     for s in summaries:
         print(f"{s['source']}: {s['frames']} frames, {s['duration_s']:.2f} s, {s['fps']:g} fps, "
-              f"{s['blinks']} blinks, {s['clamped']} clamped, {s['skipped_rows']} rows skipped")
+              f"{s['blinks']} blinks, {s['clamped']} clamped, {s['out_of_range']} outside [0, 1], "
+              f"{s['skipped_rows']} rows skipped")
         if s["dropped_channels"]:
             print(f"  dropped channels: {', '.join(s['dropped_channels'])}")
         if s["absent_channels"]:

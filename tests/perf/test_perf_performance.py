@@ -105,4 +105,6 @@ def test_perf_cli_import_and_info(live_link_csvs, ict_dir, tmp_path, capsys, mon
     assert apfel["channels"]["jawOpen"]["max"] <= 1.0 and apfel["blinks"] >= 5
     assert main(["perf", "info", csvs[0]]) == 0
     assert "1891 frames" in capsys.readouterr().out
+    assert main(["perf", "info", csvs[0], "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["takes"][0]["out_of_range"] == 52  # raw: not clamped yet
     assert main(["perf", "info", str(tmp_path / "missing.npz")]) == 2
