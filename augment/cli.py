@@ -135,7 +135,11 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     def run(p: argparse.ArgumentParser) -> None:
         common(p)
         p.add_argument("--out", default="datasets_out", help="output folder; the dataset goes to OUT/<recipe name>")
-        p.add_argument("--workers", type=int, default=1, help="worker processes (spawned), one scene each")
+        p.add_argument("--workers", type=int, default=1,
+                       help="worker processes (spawned), one scene each; with a local Ray instance its CPU count")
+        p.add_argument("--backend", choices=["local", "ray"], default="local",
+                       help="local process pool, or Ray tasks (needs the 'ray' extra)")
+        p.add_argument("--ray-address", default=None, help="address of a running Ray cluster (default: start a local one)")
         p.add_argument("--resume", action="store_true", help="keep committed sequences and render the rest")
         p.add_argument("--dry-run", action="store_true", help="plan every sequence and print it; write nothing")
         p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")

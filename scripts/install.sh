@@ -22,5 +22,5 @@ if ! $PY -c "import torch" >/dev/null 2>&1; then
   $PY -m pip install -q "torch==2.13.0"
 fi
 EXTRA=""
-[ "${1:-}" = "--test" ] && EXTRA="[test]"
+[ "${1:-}" = "--test" ] && EXTRA="[test,ray]"
 $PY -m pip install -q -e ".${EXTRA}"

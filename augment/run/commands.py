@@ -29,12 +29,17 @@ def validate(recipe: str, set_values: list[str] | None = None, json: bool = Fals
 
 
 def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
-        resume: bool = False, dry_run: bool = False, no_progress: bool = False) -> int:
+        backend: str = "local", ray_address: str | None = None, resume: bool = False, dry_run: bool = False,
+        no_progress: bool = False) -> int:
     from .plan import sequence_timing
 
     r, text, base = load_recipe(recipe, set_values)
     if workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
+    if backend not in ("local", "ray"):
+        raise InputError(f"--backend must be local or ray, got {backend!r}")
+    if ray_address and backend != "ray":
+        raise InputError("--ray-address needs --backend ray")
     layout = DatasetLayout(Path(out) / r.name)
     resolved = dump_yaml(r)
     if dry_run:
@@ -62,17 +67,22 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers})
     print(f"{r.name}: {len(todo)} of {r.sequences} sequence(s) to render into {layout.root}"
           + (f" ({len(done)} kept, {removed} partial removed)" if resume else ""))
-    from .local import run_local
-
+    frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
     t0 = time.perf_counter()
-    rows = run_local(ctx, layout, todo, workers, lambda i: sequence_timing(r, i)[1].shape[0],
-                     show_progress=not no_progress)
+    if backend == "ray":
+        from .ray_backend import run_ray
+
+        rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress)
+    else:
+        from .local import run_local
+
+        rows = run_local(ctx, layout, todo, workers, frames_of, show_progress=not no_progress)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
     frames = sum(m["n_frames"] * len(m["cameras"]) for m in rows)
     rate = frames / wall * 3600 if wall > 0 else 0.0
     print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
-          f"({rate:.0f} frames/hour, {workers} worker(s))")
+          f"({rate:.0f} frames/hour, {workers} worker(s), {backend} backend)")
     return 0
 
 

@@ -1,0 +1,56 @@
+"""The Ray backend gives the same dataset as the local one, also when a worker is killed mid-task."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from augment.cli import main
+from augment.dataset.layout import DatasetLayout
+
+from test_run_pipeline import _recipe, _same_sequence
+
+ray = pytest.importorskip("ray")
+psutil = pytest.importorskip("psutil")
+
+
+def _task_workers() -> list[psutil.Process]:
+    out = []
+    for p in psutil.process_iter(["name", "cmdline"]):
+        text = " ".join(p.info["cmdline"] or []) + " " + (p.info["name"] or "")
+        if "ray::_sequence_task" in text:
+            out.append(p)
+    return out
+
+
+@pytest.mark.slow
+def test_ray_equals_local_and_survives_a_killed_worker(tmp_path, perf_dir):
+    recipe = _recipe(tmp_path, perf_dir, timing={"duration_s": 0.6, "fps": 20}, sequences=4)
+    assert main(["run", str(recipe), "--out", str(tmp_path / "local"), "--no-progress"]) == 0
+    local = DatasetLayout(tmp_path / "local" / "rigrun")
+
+    out = tmp_path / "ray"
+    layout = DatasetLayout(out / "rigrun")
+    proc = subprocess.Popen([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out),
+                             "--backend", "ray", "--workers", "2", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    killed = None
+    deadline = time.time() + 180
+    while killed is None and time.time() < deadline and proc.poll() is None:
+        busy = layout.root.is_dir() and any(p.name.startswith(".tmp-") for p in layout.root.iterdir())
+        workers = _task_workers() if busy else []
+        if workers:
+            killed = workers[0].pid
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.02)
+    output, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, output
+    assert killed is not None, "no Ray worker was seen mid-sequence to kill"
+    assert layout.committed() == local.committed() == [0, 1, 2, 3]
+    for i in range(4):
+        _same_sequence(local.sequence_dir(i), layout.sequence_dir(i))
