@@ -31,12 +31,14 @@ DEFAULT_ARCHIVE = REPO.parent / "shared" / "ict-facekit" / "ICT-FaceKit-FaceXMod
 DEFAULT_FOLDER = Path.home() / ".cache" / "augment-tests" / "ict" / "FaceXModel"
 
 
-def timed(fn: Callable[[], object], repeat: int) -> tuple[list[float], object]:
+def timed(fn: Callable[[], object], repeat: int) -> tuple[list[tuple[float, float]], object]:
+    """(wall, cpu) seconds per run and the last result. CPU time (all threads of this process) shows the
+    cost on a shared machine, where wall time also counts waiting for a core."""
     times, result = [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = fn()
-        times.append(time.perf_counter() - t0)
+        times.append((time.perf_counter() - t0, time.process_time() - c0))
     return times, result
 
 
@@ -51,7 +53,7 @@ def main() -> int:
         if not p.exists():
             print(f"missing {p}: pass --archive / --folder", file=sys.stderr)
             return 2
-    rows: dict[str, list[float]] = {}
+    rows: dict[str, list[tuple[float, float]]] = {}
     rows["import .tar.xz"], rig = timed(lambda: import_ict(args.archive), args.repeat)
     rows["import folder"], _ = timed(lambda: import_ict(args.folder), args.repeat)
     with tempfile.TemporaryDirectory() as tmp:
@@ -65,15 +67,21 @@ def main() -> int:
     assert back.fingerprint() == rig.fingerprint()
     print(f"ICT Face Model Light: {rig.n_vertices} vertices, {rig.n_identity} identity modes, "
           f"{rig.n_expressions} expressions; native file {size_mb:.1f} MB")
-    print(f"{'step':<22}{'best s':>9}{'median s':>10}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"load average {load:.1f} on {os.cpu_count()} cores (wall times grow with it; CPU times much less)")
+    print(f"{'step':<22}{'wall best':>10}{'wall median':>12}{'cpu best':>10}")
     for name, t in rows.items():
-        print(f"{name:<22}{min(t):>9.3f}{statistics.median(t):>10.3f}")
+        wall, cpu = [w for w, _ in t], [c for _, c in t]
+        print(f"{name:<22}{min(wall):>10.3f}{statistics.median(wall):>12.3f}{min(cpu):>10.3f}")
     figures = {
-        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()},
+        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
+                    "load_average_1min": round(load, 2)},
         "repeat": args.repeat,
         "native_file_mb": round(size_mb, 2),
         "fingerprint": rig.fingerprint(),
-        "seconds": {name: {"best": round(min(t), 4), "median": round(statistics.median(t), 4)} for name, t in rows.items()},
+        "seconds": {name: {"wall_best": round(min(w for w, _ in t), 4),
+                           "wall_median": round(statistics.median(w for w, _ in t), 4),
+                           "cpu_best": round(min(c for _, c in t), 4)} for name, t in rows.items()},
     }
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(figures, indent=2) + "\n")
