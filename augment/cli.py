@@ -39,7 +39,8 @@ def _add_rig(sub: argparse._SubParsersAction) -> None:
         p.add_argument("source", nargs="?", default=None,
                        help="ICT-FaceKit folder or .tar.xz; default: $AUGMENT_ICT_PATH, the user cache, then a download")
         p.add_argument("--out", required=True, help="native rig file to write (.npz)")
-        p.add_argument("--url", default=None, help="download URL used when no local copy is found")
+        p.add_argument("--url", default=None, help="download URL used when no local copy is found "
+                       "(default: $AUGMENT_ICT_URL, else the public GitHub archive of ICT-FaceKit)")
         p.add_argument("--identities", type=int, default=None, help="keep only the first N identity modes")
 
     def objdir(p: argparse.ArgumentParser) -> None:
