@@ -13,6 +13,8 @@ radius, then iris with radial and angular variation and a darker limbal ring.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from matplotlib.path import Path as PolyPath
 
@@ -155,6 +157,7 @@ LASH_MASK_WIDTH = 2048   # texels across one UV tile of the eyelash strand mask
 LASH_STRANDS = 160       # strands across one UV tile (u runs along the eyelid)
 
 
+@lru_cache(maxsize=1)
 def lash_mask() -> np.ndarray:
     """(2, LASH_MASK_WIDTH) 0/1 eyelash strand opacity: row 0 for v >= 0.5 (ICT's upper lashes, dense),
     row 1 for v < 0.5 (lower lashes: sparse and thin).
@@ -166,7 +169,9 @@ def lash_mask() -> np.ndarray:
     phase = (u * LASH_STRANDS + 0.25 * np.sin(u * 2 * np.pi * 7.0)) % 1.0
     upper = phase < 0.4
     lower = (phase < 0.2) & (np.floor(u * LASH_STRANDS) % 3 == 0)
-    return np.stack([upper, lower]).astype(np.float32)
+    mask = np.stack([upper, lower]).astype(np.float32)
+    mask.setflags(write=False)  # cached: shared by every caller
+    return mask
 
 
 def lash_opacity(uv: np.ndarray) -> np.ndarray:

@@ -151,8 +151,9 @@ def sampler_spp(spp: int) -> int:
 
 def _sensor_dict(cam: Camera, scene: Scene) -> dict:
     return {"type": "perspective", "fov": cam.fov_deg, "fov_axis": "x", "near_clip": 0.01, "far_clip": 100.0,
-            "principal_point_offset_x": cam.principal_offset[0] / cam.width,
-            "principal_point_offset_y": cam.principal_offset[1] / cam.height,
+            # Mitsuba moves the principal point against its offset (measured: uv shifts by -offset)
+            "principal_point_offset_x": -cam.principal_offset[0] / cam.width,
+            "principal_point_offset_y": -cam.principal_offset[1] / cam.height,
             "to_world": _mi_to_world(cam.position, cam.target, cam.up),
             # multijitter: about half the error of independent sampling at 32 spp on the studio scene
             "sampler": {"type": "multijitter", "sample_count": sampler_spp(scene.spp)},
@@ -199,6 +200,10 @@ class FaceRenderer:
         self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in self._shapes()])
         self.mesh_of_shape = {sid: i for i, sid in enumerate(self.shape_ids)}
         self.timings: dict[str, float] = {}
+        # rig triangle of (mesh, primitive): _all_triangles[_mesh_offsets[mesh] + prim]
+        self._all_triangles = np.concatenate([m.triangles for m in meshes])
+        self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
+        self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._env_key = "env.to_world" if "env.to_world" in self.params.keys() else None
 
     def _shapes(self) -> list:
@@ -238,6 +243,11 @@ class FaceRenderer:
 
     def _cast(self, origins: np.ndarray, dirs: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 3) rays; returns numpy hit records (t is inf on a miss)."""
+        n = len(origins)
+        if n < 2:  # drjit treats size-1 arrays as scalars, which would compile another kernel
+            pad = self._cast(np.concatenate([origins, origins[:1], origins[:1]])[:2] if n else np.zeros((2, 3)),
+                             np.concatenate([dirs, dirs[:1], dirs[:1]])[:2] if n else np.tile([0.0, 0.0, 1.0], (2, 1)))
+            return {k: v[:n] for k, v in pad.items()}
         ray = mi.Ray3f(mi.Point3f(*[_floats(origins[:, k]) for k in range(3)]),
                        mi.Vector3f(*[_floats(dirs[:, k]) for k in range(3)]))
         si = self.mi_scene.ray_intersect(ray)
@@ -250,12 +260,11 @@ class FaceRenderer:
         lut[self.shape_ids] = np.arange(len(self.shape_ids))
         mesh = np.where(valid, lut[shape], -1)
         prim = np.array(fields[2], dtype=np.int64)
+        ok = valid & (mesh >= 0)
         tri = np.full(len(valid), -1)
-        for i, m in enumerate(self.meshes):
-            sel = mesh == i
-            tri[sel] = m.triangles[prim[sel]]
-        return {"valid": valid & (tri >= 0), "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
-                "p": np.array(fields[4], dtype=np.float64).T, "n": np.array(fields[5], dtype=np.float64).T,
+        tri[ok] = self._all_triangles[self._mesh_offsets[mesh[ok]] + prim[ok]]
+        return {"valid": ok, "t": np.where(ok, np.array(fields[3], dtype=np.float64), np.inf),
+                "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
     def _cast_through_lashes(self, origins: np.ndarray, dirs: np.ndarray, rounds: int = 3) -> dict[str, np.ndarray]:
@@ -279,25 +288,40 @@ class FaceRenderer:
         K = L.intrinsics(cam.width, cam.height, cam.fov_deg, cam.principal_offset)
         R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
         centre = -R.T @ t
-        ys, xs = np.mgrid[0:cam.height, 0:cam.width]
-        pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
-        d_cam = pix @ np.linalg.inv(K).T
-        d_world = d_cam @ R
-        d_world /= np.linalg.norm(d_world, axis=1, keepdims=True)
-        hit = self._cast_through_lashes(np.broadcast_to(centre, d_world.shape).copy(), d_world)
+        origins, d_world = self._rays_through_pixel_centres(cam, K, R, centre)
+        hit = self._cast_through_lashes(origins, d_world)
         ok = hit["valid"]
         H, W = cam.height, cam.width
         cls = np.zeros(len(ok), np.uint8)
-        cls[ok] = self.triangle_class[hit["triangle"][ok]]
-        cls[ok & (np.where(ok, self.triangle_cornea[np.maximum(hit["triangle"], 0)], False))] = PART_ID["iris"] + 1
-        p_cam = L.to_camera(np.where(ok[:, None], hit["p"], 0.0), R, t)
-        out = {"depth": np.where(ok, p_cam[:, 2], 0.0).reshape(H, W).astype(np.float32),
-               "normal": np.where(ok[:, None], hit["n"] @ R.T, 0.0).reshape(H, W, 3).astype(np.float32),
-               "seg": cls.reshape(H, W),
-               "uv": np.where(ok[:, None], hit["uv"], 0.0).reshape(H, W, 2).astype(np.float32),
-               "position": np.where(ok[:, None], hit["p"], 0.0).reshape(H, W, 3).astype(np.float32)}
+        tri = hit["triangle"][ok]
+        cls[ok] = np.where(self.triangle_cornea[tri], PART_ID["iris"] + 1, self.triangle_class[tri])
+        miss = ~ok[:, None]
+        p = hit["p"]
+        p[miss[:, 0]] = 0.0
+        depth = (p - centre.astype(np.float32)) @ R[2].astype(np.float32)  # camera z = forward component
+        depth[~ok] = 0.0
+        normal = hit["n"] @ R.T.astype(np.float32)
+        normal[~ok] = 0.0
+        uv = hit["uv"]
+        uv[~ok] = 0.0
+        out = {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
+               "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
         out.update(self._landmarks(world, K, R, t, centre, cam))
         return out
+
+    def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
+                                    ) -> tuple[np.ndarray, np.ndarray]:
+        """((N, 3) origins, (N, 3) unit world directions) through every pixel centre, cached per pose."""
+        key = (cam.position, cam.target, cam.up, cam.width, cam.height, cam.fov_deg, cam.principal_offset)
+        if key not in self._pixel_rays:
+            ys, xs = np.mgrid[0:cam.height, 0:cam.width]
+            pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
+            d = pix @ np.linalg.inv(K).T @ R
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            if len(self._pixel_rays) > 16:
+                self._pixel_rays.clear()
+            self._pixel_rays[key] = (np.broadcast_to(centre, d.shape).astype(np.float32), d.astype(np.float32))
+        return self._pixel_rays[key]
 
     def _landmarks(self, world, K, R, t, centre, cam: Camera) -> dict[str, np.ndarray]:
         """2D/3D landmarks; visible = in frame and the first non-eyelash hit from the camera is the landmark."""
@@ -451,3 +475,19 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea)
+
+
+def mitsuba_camera_check(renderer: FaceRenderer, index: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mitsuba's own view of camera ``index`` (for tests of K/extrinsics, independent of labels.py):
+    ((H, W) bool hit mask from ``sensor.sample_ray`` at pixel centres, (N, 2) pixel positions of world
+    ``points`` from ``sensor.sample_direction``)."""
+    sensor = renderer.mi_scene.sensors()[index]
+    cam = renderer.scene.cameras[index]
+    ys, xs = np.mgrid[0:cam.height, 0:cam.width]
+    pos = mi.Point2f(_floats((xs.ravel() + 0.5) / cam.width), _floats((ys.ravel() + 0.5) / cam.height))
+    ray, _ = sensor.sample_ray(0.0, 0.5, pos, mi.Point2f(0.5, 0.5))
+    hit = np.array(renderer.mi_scene.ray_intersect(ray).is_valid(), dtype=bool).reshape(cam.height, cam.width)
+    it = dr.zeros(mi.Interaction3f, len(points))
+    it.p = mi.Point3f(*[_floats(points[:, k]) for k in range(3)])
+    ds, _ = sensor.sample_direction(it, mi.Point2f(0.5, 0.5))
+    return hit, np.array(ds.uv, dtype=np.float64).T

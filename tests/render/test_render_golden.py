@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from augment.dataset.writers import read_image, write_png
+from augment.dataset.writers import read_image, read_json, write_json, write_png
 from augment.render import mitsuba as R
 from augment.scene.templates import load_scene
 
@@ -53,13 +53,19 @@ def test_golden_render(rig_name, template, request, talking_frames):
     rig = request.getfixturevalue("render_ict" if rig_name == "ict" else "render_builtin")
     weights = talking_frames[1] if rig_name == "ict" else request.getfixturevalue("builtin_weights")
     view = R.build_renderer(rig, _small(template)).render_frame(rig.evaluate(None, weights))["cam0"]
-    rgb_path, seg_path = GOLDEN / f"render_{rig_name}_{template}.png", GOLDEN / f"render_{rig_name}_{template}_seg.png"
+    stem = GOLDEN / f"render_{rig_name}_{template}"
+    rgb_path, seg_path, meta_path = stem.with_suffix(".png"), Path(f"{stem}_seg.png"), stem.with_suffix(".json")
     if os.environ.get("AUGMENT_UPDATE_GOLDEN") == "1" or not rgb_path.exists():
         if os.environ.get("AUGMENT_UPDATE_GOLDEN") != "1":
             pytest.fail(f"no golden image {rgb_path}; run with AUGMENT_UPDATE_GOLDEN=1 to create it")
         write_png(rgb_path, view["rgb8"])
         write_png(seg_path, view["seg"])
+        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 8, "size": 64})
         return
+    recorded = read_json(meta_path)["rig_fingerprint"] if meta_path.exists() else None
+    if recorded != rig.fingerprint():
+        pytest.fail(f"the {rig_name} rig changed since {rgb_path.name} was made (fingerprint {recorded} -> "
+                    f"{rig.fingerprint()}); look at a new render and rerun with AUGMENT_UPDATE_GOLDEN=1")
     ref_rgb, _ = read_image(rgb_path)
     ref_seg, _ = read_image(seg_path)
     diff = np.abs(_box4(view["rgb8"]) - _box4(ref_rgb))
