@@ -73,20 +73,36 @@ def solve_frames(Q: np.ndarray, B: np.ndarray, lo: float = 0.0, hi: float = 1.0,
             break
         bind = _binding(xt, grad, lo, hi, scale)
         direction = np.where(bind, -grad / diag, _newton_free(Q, grad, bind))
-        trial = np.clip(xt[:, None, :] + alphas[None, :, None] * direction[:, None, :], lo, hi)  # (n, S, E)
-        d = trial - xt[:, None, :]
-        gain = -((grad[:, None, :] + 0.5 * (d @ Q)) * d).sum(-1)  # (n, S) f(x) - f(trial), no cancellation
-        model = np.where(bind[:, None, :], grad[:, None, :] * (xt[:, None, :] - trial),
-                         -alphas[None, :, None] * grad[:, None, :] * direction[:, None, :]).sum(-1)
-        ok = gain >= 1e-4 * model
-        first = np.where(ok.any(axis=1), ok.argmax(axis=1), len(alphas) - 1)
-        x[todo] = trial[np.arange(todo.size), first]
+        x[todo] = _armijo_frames(Q, xt, grad, direction, bind, lo, hi, alphas)
     grad = x @ Q - B
     bad = np.flatnonzero(kkt_violation(x, grad, lo, hi, scale) > tol)
     for i in bad:  # rare: not converged in _MAX_STEPS; bounded least squares on Q = L L^T is exact
         x[i] = _bvls(Q, B[i], lo, hi)
     worst = float(kkt_violation(x, x @ Q - B, lo, hi, scale).max()) if n else 0.0
     return x, {"steps": steps, "fallback_frames": int(bad.size), "kkt_violation": worst}
+
+
+def _armijo_frames(Q: np.ndarray, x: np.ndarray, grad: np.ndarray, direction: np.ndarray, bind: np.ndarray,
+                   lo: float, hi: float, alphas: np.ndarray) -> np.ndarray:
+    """(n, E) next iterates: the first step size in ``alphas`` passing Armijo along the projection arc.
+
+    The full step is tried for every row first; only rows that fail it try all the shorter ones.
+    """
+    def trial_and_ok(xs, gs, ds, bs, steps):  # (m, E) rows × (S,) steps → (m, S, E) trials, (m, S) ok
+        trial = np.clip(xs[:, None, :] + steps[None, :, None] * ds[:, None, :], lo, hi)
+        d = trial - xs[:, None, :]
+        gain = -((gs[:, None, :] + 0.5 * (d @ Q)) * d).sum(-1)  # f(x) - f(trial), free of cancellation
+        model = np.where(bs[:, None, :], -gs[:, None, :] * d, -steps[None, :, None] * gs[:, None, :] * ds[:, None, :])
+        return trial, gain >= 1e-4 * model.sum(-1)
+
+    trial, ok = trial_and_ok(x, grad, direction, bind, alphas[:1])
+    out = trial[:, 0]
+    retry = np.flatnonzero(~ok[:, 0])
+    if retry.size:
+        trial, ok = trial_and_ok(x[retry], grad[retry], direction[retry], bind[retry], alphas[1:])
+        first = np.where(ok.any(axis=1), ok.argmax(axis=1), len(alphas) - 2)
+        out[retry] = trial[np.arange(retry.size), first]
+    return out
 
 
 def _newton_free(Q: np.ndarray, grad: np.ndarray, bind: np.ndarray) -> np.ndarray:
