@@ -13,9 +13,9 @@ from .builtin_skin import (EYE_CANTHUS_REACH, EYE_CENTRE, EYE_OPEN_DOWN, EYE_OPE
 
 # Base volumes: (centre, semi-axes, exponents per axis) of superellipsoids, smooth-unioned.
 CRANIUM = (np.array([0.0, 0.014, -0.010]), np.array([0.0755, 0.100, 0.099]), np.array([2.35, 2.2, 2.2]))
-FACE = (np.array([0.0, -0.048, 0.018]), np.array([0.065, 0.068, 0.075]), np.array([2.4, 4.0, 2.4]))
-NECK = (np.array([0.0, -0.022]), np.array([0.050, 0.050]))   # (x, z) axis centre, (x, z) radii
-NECK_BOTTOM = -0.200
+FACE = (np.array([0.0, -0.048, 0.018]), np.array([0.065, 0.068, 0.075]), np.array([2.15, 4.0, 2.4]))
+NECK = (np.array([0.0, -0.020]), np.array([0.056, 0.053]))   # (x, z) axis centre, (x, z) radii
+NECK_BOTTOM = -0.190
 EYE_Y = float(EYE_CENTRE[1])
 LID_AXES = (EYE_RADIUS + LID_GAP) * np.array([1.35, 1.06, 1.0])   # eyelids lie on this ellipsoid
 LID_CREASE = 0.0025   # smooth-max width where the lids meet the eye socket (the lid crease)
@@ -83,7 +83,8 @@ def lip_mask(x: np.ndarray, y: np.ndarray, above: np.ndarray) -> np.ndarray:
     border_u, border_l = lip_borders(x)
     taper = np.sqrt(np.clip(1.0 - (np.abs(x) / (MOUTH_HALF_WIDTH * 0.97)) ** 2, 0.0, 1.0)) ** 0.5
     up = y - MOUTH_Y
-    return np.where(above, (up > -0.003) & (up < border_u * taper), (up < 0.003) & (-up < border_l * taper))
+    inside = np.abs(x) < MOUTH_HALF_WIDTH * 0.97
+    return inside & np.where(above, (up > -0.003) & (up < border_u * taper), (up < 0.003) & (-up < border_l * taper))
 
 
 def _lips(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -114,7 +115,7 @@ def _brows_cheeks_chin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     fold = -0.0016 * gauss(ax, fold_x, 0.0028) * smoothstep(-0.05, -0.045, -y + EYE_Y - 0.046) * smoothstep(MOUTH_Y - 0.018, MOUTH_Y - 0.004, y)
     cheekbone = cheekbone + apple + fold
     chin = 0.0060 * np.exp(-((x / 0.014) ** 2 + ((y - MOUTH_Y + 0.036) / 0.011) ** 2))
-    socket = -0.017 * np.exp(-(((ax - EYE_CENTRE[0]) / 0.019) ** 2 + ((y - EYE_Y + 0.001) / 0.0135) ** 2))
+    socket = -0.015 * np.exp(-(((ax - EYE_CENTRE[0]) / 0.019) ** 2 + ((y - EYE_Y + 0.001) / 0.0135) ** 2))
     return brow + glabella + cheekbone + hollow + chin + socket
 
 

@@ -138,7 +138,12 @@ def build_head() -> HeadMesh:
         tris.append(g)
         parts.append(np.array([PART_ID[p] for p in piece.parts], np.uint8) if len(piece.parts) == len(g)
                      else np.full(len(g), PART_ID[piece.parts[0]], np.uint8))
-        uvs.append(piece.uvs if len(piece.uvs) == len(g) else _generic_uvs(np.concatenate(verts), g))
+        if len(piece.uvs) == len(g):
+            uvs.append(piece.uvs)
+        elif piece.vertex_uvs is not None:
+            uvs.append(piece.vertex_uvs[g - offset])
+        else:
+            uvs.append(_generic_uvs(np.concatenate(verts), g))
         polys += [list(t) for t in g]
         offset += len(piece.vertices)
     v = np.concatenate(verts)

@@ -20,7 +20,7 @@ class Piece:
     triangles: np.ndarray   # (t, 3) local indices
     parts: list[str]        # (t,) part names
     uvs: np.ndarray         # (t, 3, 2)
-    quads: np.ndarray | None = None  # (q, 4) local indices, when the piece was made of quads
+    vertex_uvs: np.ndarray | None = None  # (n, 2) per-vertex UVs, used when ``uvs`` is empty
 
 
 def orient(vertices: np.ndarray, triangles: np.ndarray, towards: np.ndarray) -> np.ndarray:
@@ -136,7 +136,9 @@ def lashes(skin: np.ndarray, upper: np.ndarray, centre: np.ndarray) -> Piece:
     v = np.concatenate([base, mid, tip])
     n = len(upper)
     q = _strip(np.arange(3 * n).reshape(3, n), closed=False)
-    return Piece(v, q, ["eyelashes"], np.zeros((0, 3, 2), np.float32))
+    # u runs along the lid (about 100 strands of the renderer's lash mask), v from 0.5 (root) to 1 (tip)
+    uv = np.stack([np.tile(np.linspace(0.0, 0.6, n), 3), np.repeat([0.5, 0.75, 1.0], n)], 1)
+    return Piece(v, q, ["eyelashes"], np.zeros((0, 3, 2), np.float32), vertex_uvs=uv.astype(np.float32))
 
 
 # ---- mouth -----------------------------------------------------------------------------------------

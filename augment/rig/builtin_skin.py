@@ -21,7 +21,7 @@ import numpy as np
 N_COLUMNS = 96           # even, so that θ = 0 and θ = π are columns (the mirror plane)
 N_ROWS = 66              # rows between the poles, seams included
 SEAM_GAP = 1.5e-4        # radians between the two rows of a seam
-EYE_CENTRE = np.array([0.0325, 0.006, 0.060])   # left eyeball centre; the right one is mirrored
+EYE_CENTRE = np.array([0.0325, 0.006, 0.0615])   # left eyeball centre; the right one is mirrored
 EYE_RADIUS = 0.0120
 LID_GAP = 0.0014         # lid skin sits this far outside the eyeball
 MOUTH_Y = -0.066         # height of the lip line on the face
@@ -29,7 +29,7 @@ MOUTH_RADIUS = 0.1168    # distance from the origin to the middle of the lip lin
 MOUTH_CORNER_DROP = 0.012  # the lip line dips this much (rad) at the corners, where the face is closer
 MOUTH_HALF_WIDTH = 0.0255
 EYE_CANTHUS_REACH = 0.86  # canthi lie this fraction of the lid sphere's angular radius from its centre
-EYE_OPEN_UP = 0.080      # upper lid warp amplitude (rad) at the middle of the eye
+EYE_OPEN_UP = 0.068      # upper lid warp amplitude (rad) at the middle of the eye
 EYE_OPEN_DOWN = 0.056    # lower lid warp amplitude (rad)
 EYE_TILT = 0.010         # lateral canthus higher than the medial one (rad)
 LID_FALLOFF_UP = 0.20    # rows above the seam follow the upper lid over this many radians
