@@ -219,6 +219,7 @@ def test_resolution_order(ict_dir, ict_archive, tmp_path, monkeypatch):
     assert not left.exists() or not any(left.iterdir())               # nothing half-written
 
 
+@pytest.mark.slow
 def test_cli_import_downloads_via_file_url(ict_archive, tmp_path, monkeypatch, capsys):
     """`augment rig import ict --url file://...`: no local copy → download into the cache → import the .tar.xz."""
     from augment.cli import main
