@@ -219,3 +219,21 @@ def test_lids_stay_outside_eyeball_in_combinations(rig):
             v = rig.evaluate(None, _expr(rig, **{a: wa, b: wb}))
             gap = np.linalg.norm(v[lid_skin] - EYE_CENTRE, axis=1).min() - EYE_RADIUS
             assert gap > 0.0003, (a, wa, b, wb, gap)
+
+
+def test_identity_extremes_keep_lids_off_the_eyeball(rig):
+    from augment.rig.builtin_skin import EYE_CENTRE, EYE_RADIUS, make_grid
+
+    lid_skin = np.arange(make_grid().n_vertices)
+    sclera = rig.part_vertices("sclera", "iris", "pupil")
+    left_eye = sclera[rig.canonical[sclera, 0] > 0]
+    blink = _expr(rig, eyeBlink_L=1.0)
+    for k in range(rig.n_identity):
+        for s in (-2.0, 2.0):
+            a = np.zeros(rig.n_identity, np.float32)
+            a[k] = s
+            for e in (None, blink):
+                v = rig.evaluate(a, e)
+                centre = EYE_CENTRE + (v[left_eye] - rig.canonical[left_eye]).mean(0)   # eyeballs move rigidly
+                gap = np.linalg.norm(v[lid_skin] - centre, axis=1).min() - EYE_RADIUS
+                assert gap > 0.0005, (rig.metadata["identity_names"][k], s, gap)
