@@ -19,6 +19,19 @@ def cache_dir() -> Path:
     return Path(base) / "augment"
 
 
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+FILE_MODE = 0o666 & ~_UMASK
+"""Mode of files we write: what ``open()`` would give (mkstemp's 0600 would hide datasets from other users)."""
+DIR_MODE = 0o777 & ~_UMASK
+"""Mode of folders made with mkdtemp, likewise."""
+
+
 @contextmanager
 def atomic_path(final: Path | str, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``final``; rename it onto ``final`` only if the block succeeds.
@@ -33,6 +46,8 @@ def atomic_path(final: Path | str, suffix: str | None = None) -> Iterator[Path]:
     tmp_path = Path(tmp)
     try:
         yield tmp_path
+        if tmp_path.exists():
+            os.chmod(tmp_path, FILE_MODE)
         os.replace(tmp_path, final)
     except BaseException:
         tmp_path.unlink(missing_ok=True)

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..paths import DIR_MODE, atomic_path
 
 SEQ_PREFIX = "seq_"
 TMP_PREFIX = ".tmp-"
@@ -103,6 +103,7 @@ class DatasetLayout:
         if final.exists():
             raise InputError(f"sequence folder {str(final)!r} exists already (use --resume to keep it)")
         tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}-", dir=self.root))
+        os.chmod(tmp, DIR_MODE)
         try:
             yield tmp
             if not (tmp / "meta.json").is_file():

@@ -46,3 +46,19 @@ def test_inside_refuses_escapes(tmp_path):
     for bad in ("../x", "/etc/passwd", "a/../../x"):
         with pytest.raises(InputError, match="escapes"):
             inside(tmp_path, bad)
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from augment.paths import DIR_MODE, FILE_MODE
+
+    with atomic_path(tmp_path / "f.txt") as tmp:
+        tmp.write_text("x")
+    assert stat.S_IMODE(os.stat(tmp_path / "f.txt").st_mode) == FILE_MODE
+    layout = DatasetLayout(tmp_path / "ds")
+    with layout.sequence_writer(0) as d:
+        (d / "meta.json").write_text("{}")
+    assert stat.S_IMODE(os.stat(layout.sequence_dir(0)).st_mode) == DIR_MODE
+    assert FILE_MODE & 0o044  # readable by others under the usual umask 022

@@ -1,0 +1,66 @@
+"""Memory over a long run: resident set size while one process renders 1,000 frames.
+
+    python benchmarks/run_memory.py [--recipe recipes/regression.yaml] [--frames 1000] [--json benchmarks/run_memory.json]
+
+Renders sequences of the recipe one after another in this process (one Mitsuba scene per sequence,
+as a worker does) until ``--frames`` frames are done, sampling RSS after every sequence. Growth is
+the RSS at the end relative to the RSS after the first sequence (warm-up: kernels compiled, rig
+and model loaded). A leak shows as growth that keeps rising with the frame count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from augment.dataset.layout import DatasetLayout  # noqa: E402
+from augment.recipe.load import apply_overrides, read_yaml, validate  # noqa: E402
+from augment.recipe.schema import Recipe  # noqa: E402
+from augment.run.pipeline import RunContext, run_sequence  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recipe", type=Path, default=REPO / "recipes" / "regression.yaml")
+    ap.add_argument("--frames", type=int, default=1000)
+    ap.add_argument("--set", dest="overrides", action="append",
+                    default=["timing.duration_s=2.0", "timing.fps=25", "sequences=100000"])
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run_memory.json")
+    args = ap.parse_args()
+    recipe = validate(Recipe, apply_overrides(read_yaml(args.recipe), args.overrides), str(args.recipe))
+    proc = psutil.Process()
+    ctx = RunContext.load(recipe, args.recipe.resolve().parent)
+    samples, frames, t0 = [], 0, time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        layout = DatasetLayout(Path(tmp) / recipe.name)
+        index = 0
+        while frames < args.frames:
+            meta = run_sequence(ctx, index, layout)
+            frames += meta["n_frames"]
+            samples.append({"frames": frames, "rss_mb": proc.memory_info().rss / 2**20})
+            print(f"{frames:5d} frames  RSS {samples[-1]['rss_mb']:8.1f} MB", flush=True)
+            index += 1
+    base, end = samples[0]["rss_mb"], samples[-1]["rss_mb"]
+    peak = max(s["rss_mb"] for s in samples)
+    growth = (end - base) / base * 100
+    print(f"\nRSS after first sequence {base:.1f} MB, at {frames} frames {end:.1f} MB, peak {peak:.1f} MB: "
+          f"growth {growth:+.1f} % ({time.perf_counter() - t0:.0f} s)")
+    args.json.write_text(json.dumps({"recipe": str(args.recipe), "overrides": args.overrides, "frames": frames,
+                                     "rss_first_mb": base, "rss_end_mb": end, "rss_peak_mb": peak,
+                                     "growth_percent": growth, "samples": samples,
+                                     "date": time.strftime("%Y-%m-%d")}, indent=2) + "\n")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
