@@ -18,7 +18,8 @@ NECK = (np.array([0.0, -0.020]), np.array([0.056, 0.053]))   # (x, z) axis centr
 NECK_BOTTOM = -0.190
 EYE_Y = float(EYE_CENTRE[1])
 LID_AXES = (EYE_RADIUS + LID_GAP) * np.array([1.35, 1.06, 1.0])   # eyelids lie on this ellipsoid
-LID_CREASE = 0.0025   # smooth-max width where the lids meet the eye socket (the lid crease)
+LID_CREASE = 0.0025   # smooth-max width where the lids meet the eye socket
+LID_FOLD = 0.0009     # depth of the upper-lid crease groove
 
 
 def _superellipsoid(p: np.ndarray, centre: np.ndarray, axes: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -95,10 +96,14 @@ def _lips(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     upper = 0.0042 * gauss(up, 0.45 * border_u, 0.55 * border_u) * (up >= 0)
     lower = 0.0042 * gauss(-up, 0.50 * border_l, 0.60 * border_l) * (up < 0)
     crease = -0.0020 * gauss(up, 0.0, 0.0016)
-    philtrum = 0.0016 * smoothstep(0.022, border_u, up) * (up > border_u) * gauss(x, 0.0, 0.012)
+    above = smoothstep(0.022, border_u, up) * (up > border_u)
+    # philtrum: two soft columns from the cupid's bow up to the nose, a shallow dip between them
+    philtrum = above * (0.0014 * gauss(x, 0.0, 0.012) + 0.0007 * gauss(np.abs(x), 0.0052, 0.0018)
+                        - 0.0005 * gauss(x, 0.0, 0.0022))
+    vermilion_edge = 0.0006 * gauss(up, border_u, 0.0009) * fade   # the white roll along the upper lip
     groove = -0.0022 * gauss(-up, border_l + 0.0075, 0.0045) * gauss(x, 0.0, 0.018)
     modiolus = -0.0018 * np.exp(-(((np.abs(x) - MOUTH_HALF_WIDTH) / 0.005) ** 2 + (up / 0.006) ** 2))
-    return fade * (upper + lower + crease) + philtrum + groove + modiolus
+    return fade * (upper + lower + crease) + philtrum + vermilion_edge + groove + modiolus
 
 
 def _brows_cheeks_chin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -164,6 +169,15 @@ def lid_band(theta: np.ndarray, phi: np.ndarray, side: float) -> np.ndarray:
     return smoothstep(1.0, 0.55, q) * (side * theta > 0)
 
 
+def _lid_fold(theta: np.ndarray, phi: np.ndarray, side: float) -> np.ndarray:
+    """(V,) 0..1 groove of the upper-lid crease, an arc a little above the lid band."""
+    th_e, ph_e = eye_centre_direction()
+    reach = EYE_CANTHUS_REACH * np.arcsin(LID_AXES[0] / np.hypot(EYE_CENTRE[0], EYE_CENTRE[2]))
+    s = (side * theta - th_e) / (reach * 1.05)
+    arc = ph_e + (EYE_OPEN_UP + 0.050) * np.sqrt(np.clip(1.0 - s * s, 0.0, 1.0))
+    return gauss(phi, arc, 0.018) * smoothstep(1.0, 0.6, np.abs(s)) * (side * theta > 0)
+
+
 def _smooth_max(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
     return -_smooth_union(-a, -b, k)
 
@@ -181,7 +195,8 @@ def skin_surface(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
         near = w > 0
         lid = _lid_radius(dirs[near], EYE_CENTRE * np.array([side, 1.0, 1.0])) - 0.03 * (1.0 - w[near])
         band = lid_band(theta[near], phi[near], side)
-        r[near] = band * lid + (1.0 - band) * _smooth_max(r[near], lid, LID_CREASE)
+        r[near] = band * lid + (1.0 - band) * _smooth_max(r[near], lid, LID_CREASE) - LID_FOLD * _lid_fold(
+            theta[near], phi[near], side)
     return dirs * r[:, None]
 
 
