@@ -33,13 +33,16 @@ class Batch:
     """(B, T) bool, True at padded frames."""
     identity: np.ndarray
     """(B, K) identity weights of the rig prior."""
+    time_shift: np.ndarray | None = None
+    """(B,) seconds added to the decoder's output times (training augmentation), or None."""
 
     @property
     def lengths(self) -> np.ndarray:
         return (~self.padding).sum(1)
 
     def to_torch(self, device: torch.device | str) -> dict[str, torch.Tensor]:
-        return {k: torch.from_numpy(getattr(self, k)).to(device) for k in ("weights", "times", "padding", "identity")}
+        names = ("weights", "times", "padding", "identity") + (("time_shift",) if self.time_shift is not None else ())
+        return {k: torch.from_numpy(getattr(self, k)).to(device) for k in names}
 
 
 def load_takes(sources: Sequence[str | Path], rig: FaceRig, fps: float) -> list[Performance]:
@@ -95,12 +98,17 @@ def pad_windows(windows: Sequence[Performance], identity: np.ndarray) -> Batch:
 
 
 def sample_batch(takes: Sequence[Performance], rng: np.random.Generator, batch_size: int, min_frames: int,
-                 max_frames: int, n_identity: int) -> Batch:
-    """Random windows (takes drawn in proportion to their length) with prior identities N(0, I)."""
+                 max_frames: int, n_identity: int, time_shift_max_s: float = 0.0) -> Batch:
+    """Random windows (takes drawn in proportion to their length) with prior identities N(0, I) and,
+    when ``time_shift_max_s`` > 0, decoder time shifts uniform in [0, time_shift_max_s]."""
     frames = np.array([p.n_frames for p in takes], float)
     picks = rng.choice(len(takes), size=batch_size, p=frames / frames.sum())
     windows = [random_window(takes[i], rng, min_frames, max_frames) for i in picks]
-    return pad_windows(windows, rng.standard_normal((batch_size, n_identity)))
+    batch = pad_windows(windows, rng.standard_normal((batch_size, n_identity)))
+    if time_shift_max_s > 0:
+        shift = rng.uniform(0.0, time_shift_max_s, batch_size).astype(np.float32)
+        batch = Batch(batch.weights, batch.times, batch.padding, batch.identity, shift)
+    return batch
 
 
 def validation_set(takes: Sequence[Performance], rng: np.random.Generator, n_windows: int, n_identities: int,

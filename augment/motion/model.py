@@ -9,6 +9,11 @@ longest training window), never a per-sequence normalisation. So:
 - retiming = the same duration with more (or fewer, or unevenly spaced) frames: ``t = linspace(0, D, n)``;
 - extrapolation = times beyond the trained window: ``t = arange(0, 4 * D, 1 / fps)``.
 
+Training may shift the decoder's times by a random offset per window (``TrainConfig.time_shift_max_s``;
+the encoder's ALiBi distances are shift-invariant anyway): the decoder then learns that only time
+differences matter and has seen every γ(t) up to the shift plus the window length, which is what
+extrapolating to several times the window needs.
+
 Normalising each window to [0, 1] was rejected: a 2 s and an 8 s request would then map to the
 same inputs, so extrapolation could not be expressed and playback speed would depend on length.
 
@@ -288,15 +293,18 @@ class MotionBase(nn.Module, abc.ABC):
         return self.space.canonical + self.space.decode(self.decode_coeffs(z_id, z_perf, times, padding))
 
     def reconstruct(self, neutral_coeffs: torch.Tensor, weights: torch.Tensor, times: torch.Tensor,
-                    padding: torch.Tensor, generator: torch.Generator | None = None
-                    ) -> tuple[torch.Tensor, torch.Tensor]:
+                    padding: torch.Tensor, generator: torch.Generator | None = None,
+                    decode_times: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Training forward: (B, T, C) coefficients and a (scalar) regulariser (0 for ``styled``).
 
         ``generator`` feeds the variational sampling of ``simple``; the styled model draws nothing.
+        ``decode_times`` (B, T): the output times, when they differ from the input's (time-shift
+        augmentation); default ``times``.
         """
         z_id = self.encode_identity(neutral_coeffs)
         z_perf = self.encode_performance(weights, times, padding)
-        return self.decode_coeffs(z_id, z_perf, times, padding), z_perf.new_zeros(())
+        out_times = times if decode_times is None else decode_times
+        return self.decode_coeffs(z_id, z_perf, out_times, padding), z_perf.new_zeros(())
 
 
 def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> dict[str, nn.Module]:

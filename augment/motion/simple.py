@@ -110,7 +110,8 @@ class SimpleModel(MotionBase):
             padding = torch.zeros(times.shape, dtype=torch.bool, device=times.device)
         return self.shape_decoder(self.decoder(z_id, z_perf, times, padding))
 
-    def reconstruct(self, neutral_coeffs, weights, times, padding, generator: torch.Generator | None = None):
+    def reconstruct(self, neutral_coeffs, weights, times, padding, generator: torch.Generator | None = None,
+                    decode_times: torch.Tensor | None = None):
         """Reparameterised sample of z_perf while training; returns (coefficients, weighted KL)."""
         z_id = self.encode_identity(neutral_coeffs)
         mu, log_sigma = self._posterior(weights, times, padding)
@@ -119,7 +120,8 @@ class SimpleModel(MotionBase):
             eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
             z_perf = mu + log_sigma.exp() * eps
         kl = 0.5 * (mu.square() + (2 * log_sigma).exp() - 1 - 2 * log_sigma).sum(-1).mean()
-        return self.decode_coeffs(z_id, z_perf, times, padding), self.config.simple_kl_weight * kl
+        out_times = times if decode_times is None else decode_times
+        return self.decode_coeffs(z_id, z_perf, out_times, padding), self.config.simple_kl_weight * kl
 
 
 def build_model(cfg: MotionConfig, rig: FaceRig) -> MotionBase:

@@ -50,6 +50,9 @@ class TrainConfig(BaseModel):
     """Shortest training window, frames."""
     max_frames: int = Field(120, ge=2)
     """Longest training window, frames."""
+    time_shift_max_s: float = Field(12.0, ge=0)
+    """Decoder output times are shifted by U(0, this) seconds per window while training, so that
+    γ(t) up to this + the window length is seen (extrapolation); 0 turns the augmentation off."""
     batch_size: int = Field(16, ge=1)
     """Windows per step, each with its own prior identity."""
     steps: int = Field(2000, ge=1)
@@ -116,7 +119,10 @@ def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], gen
     space = model.space
     neutral = tensors["identity"] @ space.identity_coeffs  # (B, C)
     target = neutral[:, None] + tensors["weights"] @ space.expression_coeffs  # (B, T, C)
-    pred, reg = model.reconstruct(neutral, tensors["weights"], tensors["times"], tensors["padding"], generator)
+    shift = tensors.get("time_shift")
+    decode_times = None if shift is None else tensors["times"] + shift[:, None]
+    pred, reg = model.reconstruct(neutral, tensors["weights"], tensors["times"], tensors["padding"], generator,
+                                  decode_times)
     real = (~tensors["padding"]).float()
     return (space.sq_error(pred, target) * real).sum() / real.sum() + reg
 
@@ -168,7 +174,8 @@ def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | Non
 
 
 def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Batch:
-    return sample_batch(data.train, rng, cfg.batch_size, cfg.min_frames, cfg.max_frames, data.rig.n_identity)
+    return sample_batch(data.train, rng, cfg.batch_size, cfg.min_frames, cfg.max_frames, data.rig.n_identity,
+                        cfg.time_shift_max_s)
 
 
 def config_to_json(cfg: TrainConfig) -> dict[str, Any]:

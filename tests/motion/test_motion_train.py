@@ -53,6 +53,10 @@ def test_batches_split_by_take_and_pad(motion_takes):
     np.testing.assert_allclose(np.diff(batch.times, axis=1), 1 / 30, atol=1e-5)  # resampled to 30 fps
     again = sample_batch(train, np.random.default_rng(1), 8, 30, 120, 100)
     np.testing.assert_array_equal(batch.weights, again.weights)  # seeded
+    assert batch.time_shift is None
+    shifted = sample_batch(train, np.random.default_rng(1), 8, 30, 120, 100, time_shift_max_s=12.0)
+    assert shifted.time_shift.shape == (8,) and 0 <= shifted.time_shift.min() and shifted.time_shift.max() <= 12.0
+    assert shifted.time_shift.std() > 1.0
 
 
 def _smoke_config(perf_dir, steps, kind="styled"):
