@@ -267,13 +267,18 @@ class FaceRenderer:
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
-    def _cast_through_lashes(self, origins: np.ndarray, dirs: np.ndarray, rounds: int = 3) -> dict[str, np.ndarray]:
-        """Like ``_cast`` but continues rays through transparent eyelash texels (as the RGB pass sees them)."""
+    def _cast_through_lashes(self, origins: np.ndarray, dirs: np.ndarray, see_all: np.ndarray | None = None,
+                             rounds: int = 3) -> dict[str, np.ndarray]:
+        """Like ``_cast`` but continues rays through transparent eyelash texels (as the RGB pass sees
+        them), and through every eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays)."""
         hit = self._cast(origins, dirs)
         lashes = PART_ID["eyelashes"]
         for _ in range(rounds):
             tri = np.maximum(hit["triangle"], 0)
-            clear = hit["valid"] & (self.rig.triangle_parts[tri] == lashes) & (lash_opacity(hit["uv"]) < 0.5)
+            on_lash = hit["valid"] & (self.rig.triangle_parts[tri] == lashes)
+            clear = on_lash & (lash_opacity(hit["uv"]) < 0.5)
+            if see_all is not None:
+                clear |= on_lash & see_all
             if not clear.any():
                 break
             idx = np.flatnonzero(clear)
@@ -285,19 +290,29 @@ class FaceRenderer:
         return hit
 
     def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
+        """Exact labels: one ray per pixel centre plus one per landmark, traced together (one launch
+        per eyelash layer) because on the CPU every launch costs as much as thousands of rays."""
         K = L.intrinsics(cam.width, cam.height, cam.fov_deg, cam.principal_offset)
         R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
         centre = -R.T @ t
         origins, d_world = self._rays_through_pixel_centres(cam, K, R, centre)
-        hit = self._cast_through_lashes(origins, d_world)
+        lm = world[self.rig.landmarks]
+        lm_dist = np.linalg.norm(lm - centre, axis=1)
+        lm_dirs = ((lm - centre) / lm_dist[:, None]).astype(np.float32)
+        n_pix = len(origins)
+        see_all = np.zeros(n_pix + len(lm), bool)
+        see_all[n_pix:] = True
+        both = self._cast_through_lashes(np.concatenate([origins, np.broadcast_to(centre, lm.shape).astype(np.float32)]),
+                                         np.concatenate([d_world, lm_dirs]), see_all)
+        hit = {k: v[:n_pix] for k, v in both.items()}
+        lm_hit = {k: v[n_pix:] for k, v in both.items()}
         ok = hit["valid"]
         H, W = cam.height, cam.width
         cls = np.zeros(len(ok), np.uint8)
         tri = hit["triangle"][ok]
         cls[ok] = np.where(self.triangle_cornea[tri], PART_ID["iris"] + 1, self.triangle_class[tri])
-        miss = ~ok[:, None]
         p = hit["p"]
-        p[miss[:, 0]] = 0.0
+        p[~ok] = 0.0
         depth = (p - centre.astype(np.float32)) @ R[2].astype(np.float32)  # camera z = forward component
         depth[~ok] = 0.0
         normal = hit["n"] @ R.T.astype(np.float32)
@@ -306,7 +321,8 @@ class FaceRenderer:
         uv[~ok] = 0.0
         out = {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
                "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
-        out.update(self._landmarks(world, K, R, t, centre, cam))
+        blocked = lm_hit["valid"] & (lm_hit["t"] < lm_dist - OCCLUSION_EPS_M)
+        out.update(self._landmarks(lm, blocked, K, R, t, cam))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
@@ -323,28 +339,10 @@ class FaceRenderer:
             self._pixel_rays[key] = (np.broadcast_to(centre, d.shape).astype(np.float32), d.astype(np.float32))
         return self._pixel_rays[key]
 
-    def _landmarks(self, world, K, R, t, centre, cam: Camera) -> dict[str, np.ndarray]:
-        """2D/3D landmarks; visible = in frame and the first non-eyelash hit from the camera is the landmark."""
-        lm = world[self.rig.landmarks]
+    def _landmarks(self, lm: np.ndarray, blocked: np.ndarray, K, R, t, cam: Camera) -> dict[str, np.ndarray]:
+        """2D/3D landmarks; visible = in frame and not ``blocked`` (first non-eyelash hit before the landmark)."""
         uv, z = L.project(lm, K, R, t)
         frame = L.in_frame(uv, z, cam.width, cam.height)
-        dist = np.linalg.norm(lm - centre, axis=1)
-        dirs = (lm - centre) / dist[:, None]
-        origin, travelled = np.broadcast_to(centre, lm.shape).copy(), np.zeros(len(lm))
-        blocked = np.zeros(len(lm), bool)
-        pending = np.ones(len(lm), bool)
-        lashes = PART_ID["eyelashes"]
-        for _ in range(4):  # see through eyelash cards
-            hit = self._cast(origin, dirs)
-            t_hit = travelled + hit["t"]
-            near = hit["valid"] & (t_hit < dist - OCCLUSION_EPS_M)
-            lash = near & (self.rig.triangle_parts[np.maximum(hit["triangle"], 0)] == lashes)
-            blocked |= pending & near & ~lash
-            pending &= lash
-            if not pending.any():
-                break
-            origin = np.where(lash[:, None], hit["p"] + dirs * 1e-5, origin)
-            travelled = np.where(lash, t_hit + 1e-5, travelled)
         ext = np.eye(4)
         ext[:3, :3], ext[:3, 3] = R, t
         return {"landmarks_2d": uv.astype(np.float32), "landmarks_visible": frame & ~blocked,
