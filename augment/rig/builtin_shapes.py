@@ -172,7 +172,7 @@ def left_expressions() -> dict[str, Callable[[Fields], np.ndarray]]:
         "eyeBlink_L": lambda f: _lids(f, L(upper_l=1.0)),
         "eyeWide_L": lambda f: _lids(f, L(upper_l=-0.32, lower_l=-0.12)),
         "eyeSquint_L": lambda f: _lids(f, L(upper_l=0.0, lower_l=0.45)),
-        "eyeLookUp_L": lambda f: _eye_look(f, 22.0, 0.0, L(upper_l=-0.22, lower_l=-0.05)),
+        "eyeLookUp_L": lambda f: _eye_look(f, 22.0, 0.0, L(lower_l=-0.05)),
         "eyeLookDown_L": lambda f: _eye_look(f, -24.0, 0.0, L(lower_l=-0.08)),
         "eyeLookIn_L": lambda f: _eye_look(f, 0.0, -26.0, L()),
         "eyeLookOut_L": lambda f: _eye_look(f, 0.0, 26.0, L()),
