@@ -64,7 +64,7 @@ def _nose(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     profile = profile * smoothstep(top + 0.022, top - 0.004, y) + 0.0035 * gauss(y, tip - 0.001, 0.006)
     width = 0.0085 + 0.0035 * t + 0.006 * smoothstep(tip + 0.008, base, y)
     u = np.clip(np.abs(x) / width, 0.0, 1.0)
-    body = profile * (1.0 - u * u) ** 2
+    body = profile * (1.0 - u ** 2.4) ** 2.2   # rounded dorsum, soft shoulders
     alar = 0.0075 * np.exp(-(((np.abs(x) - 0.0165) / 0.0062) ** 2 + ((y - base - 0.0045) / 0.0062) ** 2))
     groove = -0.0012 * np.exp(-((np.hypot(np.abs(x) - 0.0165, (y - base - 0.0045) * 1.1) - 0.0068) / 0.0018) ** 2)
     nostril = -0.0035 * np.exp(-(((np.abs(x) - 0.0068) / 0.0028) ** 2 + ((y - base - 0.0012) / 0.0022) ** 2))
