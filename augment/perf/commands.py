@@ -115,8 +115,8 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
     if neutral_frame is not None and rig is None:
         raise InputError("--neutral-frame applies with --rig (with --extremes frame 0 is the neutral)")
     vertices, triangles = read_mesh_sequence(meshes, units, with_triangles=True)
-    if rig is not None:
-        basis = _rig(rig)
+    if rig is not None:  # a native rig, or blend shapes an earlier --extremes run wrote with --rig-out
+        basis = fitlib.load_actor_basis(rig) if fitlib.is_actor_basis(rig) else _rig(rig)
     elif extremes is not None:
         try:
             chosen = jsonlib.loads(Path(extremes).read_text())

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, Sequence
@@ -287,3 +288,31 @@ def save_actor_basis(basis: ActorBasis, path: Path | str) -> Path:
                                 triangles=basis.triangles,
                                 header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8))
     return path
+
+
+def load_actor_basis(path: Path | str) -> ActorBasis:
+    """An ActorBasis written by ``save_actor_basis``; errors name the file and what is wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        header = json.loads(bytes(data["header"]).decode())
+    except KeyError:
+        raise InputError(f"actor basis file {str(path)!r} has no header; not written by augment fit") from None
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+        raise InputError(f"actor basis file {str(path)!r} is not a readable .npz ({exc})") from exc
+    if header.get("format") != "augment-actor-basis" or header.get("version") != 1:
+        raise InputError(f"actor basis file {str(path)!r}: expected augment-actor-basis version 1, "
+                         f"got {header.get('format')!r} version {header.get('version')!r}")
+    return ActorBasis(name=header["name"], canonical=data["canonical"], expression_basis=data["expression_basis"],
+                      expression_names=tuple(header["expression_names"]), triangles=data["triangles"],
+                      source_frames=tuple(header["source_frames"]))
+
+
+def is_actor_basis(path: Path | str) -> bool:
+    """Whether ``path`` is an ``.npz`` written by ``save_actor_basis`` (rather than a native rig)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return "header" in z.files and b"augment-actor-basis" in bytes(z["header"])
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError):
+        return False

@@ -162,7 +162,14 @@ def test_fit_cli(ict_rig, ict_dir, apfel, tmp_path, capsys, monkeypatch):
     extremes.write_text(json.dumps({"jawOpen": 1, "mouthSmile_L": 2}))
     assert main(["fit", str(frames), "--extremes", str(extremes), "--units", "cm", "--out", str(out),
                  "--rig-out", str(tmp_path / "actor.npz")]) == 0
-    assert (tmp_path / "actor.npz").is_file()
+    capsys.readouterr()
+    assert main(["fit", str(frames), "--rig", str(tmp_path / "actor.npz"), "--units", "cm", "--out", str(out),
+                 "--json"]) == 0  # the built blend shapes fit the sequence again
+    again = json.loads(capsys.readouterr().out)
+    assert again["rig"] == "frames" and again["n_frames"] == 4
+    (perf,) = load_performances(out)
+    assert perf.names == ("jawOpen", "mouthSmile_L")
+    np.testing.assert_allclose(perf.weights[:3], [[0, 0], [1, 0], [0, 1]], atol=1e-4)  # frames 0-2 by construction
     assert main(["fit", str(tmp_path / "nothing"), "--rig", "ict", "--out", str(out)]) == 2
 
 
