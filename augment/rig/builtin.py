@@ -27,6 +27,12 @@ from .names import ARKIT_SHAPES
 SOURCE = "augment builtin"
 VERSION = 1
 MIRROR = np.array([-1.0, 1.0, 1.0])
+GRID_M = 1e-7   # geometry is rounded to 0.1 µm so last-bit differences between CPUs keep the fingerprint
+
+
+def _quantise(a: np.ndarray) -> np.ndarray:
+    """float32 copy of ``a`` (metres) rounded to the ``GRID_M`` lattice."""
+    return (np.round(np.asarray(a, np.float64) / GRID_M) * GRID_M).astype(np.float32)
 
 
 def mirror_map(vertices: np.ndarray, tol: float = 1e-7) -> np.ndarray:
@@ -162,9 +168,9 @@ def builtin_rig() -> FaceRig:
     id_names, id_basis = _identity(fields, mesh, mirror)
     return FaceRig(
         name="builtin",
-        canonical=mesh.vertices.astype(np.float32),
-        identity_basis=id_basis.astype(np.float32),
-        expression_basis=np.stack(list(expressions.values())).astype(np.float32),
+        canonical=_quantise(mesh.vertices),
+        identity_basis=_quantise(id_basis),
+        expression_basis=_quantise(np.stack(list(expressions.values()))),
         expression_names=tuple(expressions),
         triangles=mesh.triangles,
         triangle_uvs=mesh.triangle_uvs,
