@@ -143,6 +143,7 @@ def contact_sheet(size: int, spp: int) -> np.ndarray:
         (None, expr(jawOpen=0.5, mouthStretch_L=1, mouthStretch_R=1, mouthLowerDown_L=1, mouthLowerDown_R=1), 20, "stretch"),
         (None, expr(eyeLookDown_L=1, eyeLookDown_R=1), 0, "eyeLookDown"),
     ]
+    tiles += _take_tiles(rig)
     id_names = rig.metadata.get("identity_names", [f"id{k}" for k in range(rig.n_identity)])
     for k in range(rig.n_identity):
         tiles.append((ident(k, 2.0), None, 25, f"{id_names[k]} +2σ"))
@@ -160,6 +161,23 @@ def contact_sheet(size: int, spp: int) -> np.ndarray:
         r, c = divmod(i, cols)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = img
     return sheet
+
+
+TAKE = REPO.parent / "shared" / "performances" / "livelinkface-alexdjulin" / "apfel.csv"
+
+
+def _take_tiles(rig, n: int = 6) -> list:
+    """Frames of a real Live Link take (the most expressive ones, spread over the take), if it is here."""
+    if not TAKE.is_file():
+        return []
+    from augment.perf.livelink import import_take
+
+    take = import_take(TAKE, rig, 30.0)
+    w = take.weights
+    activity = w.sum(1)
+    chunks = np.array_split(np.arange(len(w)), n)
+    frames = [int(c[np.argmax(activity[c])]) for c in chunks]
+    return [(None, w[f], 15, f"{TAKE.stem}.csv frame {f}") for f in frames]
 
 
 def _label(img: np.ndarray, text: str) -> np.ndarray:
