@@ -1,0 +1,248 @@
+"""Projection by optimisation: codes (and optionally a time shift) whose decoding matches observations.
+
+The model is frozen; Adam moves z_id, z_perf (and a scalar time shift) to minimise
+
+    mean over observed (frame, vertex) of |decode(z_id, z_perf, t + shift)_tv - target_tv|²   (cm²)
+    + prior_weight * (mahalanobis²(z_perf) + mahalanobis²(z_id)) / D
+
+where the Mahalanobis terms use the checkpoint's fitted Gaussians (the codes stay where the model
+was trained). A mask over frames and/or vertices says what is observed; the same routine then does
+key-frame in-betweening (sparse frames), gap completion (missing frames or vertex regions),
+denoising (every frame observed, noisy) and blending (two sequences stacked with a free transition).
+
+Initialisation matters: the identity comes from a joint least-squares fit of the rig's identity and
+expression modes to the observed frames (or given rig identity weights), z_perf from encoding the
+blend weights fitted to the observed frames, linearly interpolated over the unobserved ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from ..perf.fit import fit_weights
+from ..rig.model import FaceRig
+from .edit import encode_identities, encode_performance
+from .latents import Gaussian
+from .model import MotionBase
+
+
+@dataclass(frozen=True)
+class ProjectionConfig:
+    """Optimiser settings of ``project``."""
+
+    steps: int = 150
+    """Adam steps."""
+    lr: float = 0.02
+    """Adam learning rate on the codes (they are O(1))."""
+    prior_weight: float = 1e-3
+    """Weight of the Mahalanobis pull towards the fitted Gaussians (per code dimension)."""
+    optimise_identity: bool = True
+    """Also move z_id (False keeps the initial identity code)."""
+    optimise_time_shift: bool = False
+    """Also fit one time offset in seconds added to every decode time."""
+    time_shift_lr: float = 0.01
+    """Adam learning rate of the time shift (seconds)."""
+
+
+@dataclass(frozen=True, eq=False)
+class ProjectionResult:
+    """What ``project`` found."""
+
+    vertices: np.ndarray
+    """(T, V, 3) float32 decoding of the final codes at the observation times (+ shift)."""
+    z_id: np.ndarray
+    """(D,) float32 identity code."""
+    z_perf: np.ndarray
+    """(D,) float32 performance code."""
+    time_shift_s: float
+    """Fitted time offset (0 unless ``optimise_time_shift``)."""
+    observed_rms_mm: float
+    """Root-mean-square distance on the observed entries at the end, millimetres."""
+    losses: list[float] = field(default_factory=list)
+    """Total loss per step."""
+
+
+# ---- masks ----------------------------------------------------------------------------------------
+def keyframe_mask(n_frames: int, every: int) -> np.ndarray:
+    """(T,) bool: frames 0, every, 2·every, ... and the last frame observed."""
+    if every < 1:
+        raise InputError(f"key-frame spacing must be >= 1, got {every}")
+    mask = np.zeros(n_frames, bool)
+    mask[::every] = True
+    mask[-1] = True
+    return mask
+
+
+def gap_mask(n_frames: int, start: int, length: int) -> np.ndarray:
+    """(T,) bool: every frame observed except ``start .. start + length - 1``."""
+    if start < 0 or length < 1 or start + length > n_frames:
+        raise InputError(f"gap [{start}, {start + length}) is outside the {n_frames} frames")
+    mask = np.ones(n_frames, bool)
+    mask[start:start + length] = False
+    return mask
+
+
+def linear_fill(values: np.ndarray, times: np.ndarray, frame_mask: np.ndarray) -> np.ndarray:
+    """(T, ...) values with unobserved frames replaced by linear interpolation in time between the
+    observed ones (held constant beyond the first/last observed frame): the classic baseline."""
+    obs = np.flatnonzero(frame_mask)
+    if obs.size == 0:
+        raise InputError("linear_fill: no frame is observed")
+    flat = values[obs].reshape(obs.size, -1).astype(np.float64)
+    t = np.asarray(times, np.float64)
+    out = np.stack([np.interp(t, t[obs], flat[:, j]) for j in range(flat.shape[1])], axis=1)
+    return out.reshape((len(t),) + values.shape[1:]).astype(np.float32)
+
+
+def blend_target(first: np.ndarray, second: np.ndarray, transition: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two sequences stacked with ``transition`` free frames between them: (target (T, ...), frame mask (T,)).
+
+    The free frames are NaN in the target and False in the mask, for ``project`` to fill.
+    """
+    if transition < 0 or first.shape[1:] != second.shape[1:]:
+        raise InputError(f"blend: need transition >= 0 and matching frame shapes, got {transition}, "
+                         f"{first.shape[1:]} vs {second.shape[1:]}")
+    gap = np.full((transition,) + first.shape[1:], np.nan, np.float32)
+    target = np.concatenate([first.astype(np.float32), gap, second.astype(np.float32)])
+    mask = np.concatenate([np.ones(len(first), bool), np.zeros(transition, bool), np.ones(len(second), bool)])
+    return target, mask
+
+
+# ---- initialisation ----------------------------------------------------------------------------------
+def estimate_identity(rig: FaceRig, frames: np.ndarray, vertex_idx: np.ndarray) -> np.ndarray:
+    """(K,) rig identity weights from (F, V, 3) frames: joint least squares on identity and expression
+    modes per frame over ``vertex_idx``, median over frames (robust to a badly fitted frame)."""
+    k = rig.n_identity
+    basis = np.concatenate([rig.identity_basis, rig.expression_basis])[:, vertex_idx].reshape(k + rig.n_expressions, -1)
+    rhs = (frames[:, vertex_idx] - rig.canonical[vertex_idx]).reshape(len(frames), -1).T  # (n*3, F)
+    sol, *_ = np.linalg.lstsq(basis.T.astype(np.float64), rhs.astype(np.float64), rcond=None)
+    return np.median(sol[:k], axis=1).astype(np.float32)
+
+
+def initial_codes(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarray, frame_mask: np.ndarray,
+                  vertex_mask: np.ndarray, identity_weights: np.ndarray | None = None,
+                  weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(z_id (D,), z_perf (D,)) to start the projection from (see the module docstring).
+
+    weights: (T, E) observed blend weights (only rows where ``frame_mask`` is True are used); when
+    absent they are fitted to the observed vertices of the observed frames.
+    """
+    obs = np.flatnonzero(frame_mask)
+    vidx = np.flatnonzero(vertex_mask)
+    if identity_weights is None:
+        pick = obs[np.linspace(0, obs.size - 1, min(obs.size, 16)).round().astype(int)]
+        identity_weights = estimate_identity(rig, target[pick], vidx)
+    if weights is None:
+        fitted, _ = fit_weights(rig, target[obs], identity=identity_weights, region=vidx)
+        weights = np.zeros((len(times), rig.n_expressions), np.float32)
+        weights[obs] = fitted
+    filled = np.clip(linear_fill(np.asarray(weights, np.float32), times, frame_mask), 0.0, 1.0)
+    z_id = encode_identities(model, np.asarray(identity_weights, np.float32)[None])[0]
+    return z_id, encode_performance(model, filled, times)
+
+
+# ---- the optimisation ---------------------------------------------------------------------------------
+def _precision(g: Gaussian | None, dim: int, rel_floor: float = 1e-4) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean (D,), precision (D, D)) of a Gaussian, eigenvalues floored at ``rel_floor`` × the largest."""
+    if g is None:
+        return torch.zeros(dim), torch.eye(dim)
+    vals, vecs = np.linalg.eigh(g.cov)
+    vals = np.maximum(vals, rel_floor * max(vals.max(), 1e-12))
+    prec = (vecs / vals) @ vecs.T
+    return torch.as_tensor(g.mean, dtype=torch.float32), torch.as_tensor(prec, dtype=torch.float32)
+
+
+def _observed_offsets(model: MotionBase, coeffs: torch.Tensor, vertex_idx: torch.Tensor | None) -> torch.Tensor:
+    """(T, C) coefficients → (T, n, 3) offsets in network units at the observed vertices only."""
+    space = model.space
+    if space.mode == "basis":
+        basis = space.basis.view(space.basis.shape[0], space.n_vertices, 3)
+        if vertex_idx is not None:
+            basis = basis[:, vertex_idx]
+        flat = coeffs.float() @ basis.reshape(basis.shape[0], -1)  # (T, n*3), coeffs / gain * offset_scale
+        return (flat / space.coeff_gain * space.offset_scale).unflatten(-1, (-1, 3))
+    out = coeffs.float().unflatten(-1, (space.n_vertices, 3))
+    return out if vertex_idx is None else out[:, vertex_idx]
+
+
+def project(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarray,
+            frame_mask: np.ndarray | None = None, vertex_mask: np.ndarray | None = None,
+            latents: dict[str, Gaussian] | None = None, config: ProjectionConfig = ProjectionConfig(),
+            init: tuple[np.ndarray, np.ndarray] | None = None, identity_weights: np.ndarray | None = None,
+            weights: np.ndarray | None = None) -> ProjectionResult:
+    """Fit codes to ``target`` (T, V, 3) metres at (T,) times where both masks are True.
+
+    frame_mask (T,) / vertex_mask (V,): observed frames / vertices (default all); unobserved
+    entries of ``target`` may be NaN. init: (z_id, z_perf) to start from, else ``initial_codes``
+    (using ``identity_weights`` (K,) and observed ``weights`` (T, E) when given).
+    """
+    target = np.asarray(target, np.float32)
+    t_n, v_n = len(times), model.space.n_vertices
+    if target.shape != (t_n, v_n, 3):
+        raise InputError(f"project: target must be ({t_n}, {v_n}, 3) for {t_n} times, got {target.shape}")
+    frame_mask = np.ones(t_n, bool) if frame_mask is None else np.asarray(frame_mask, bool)
+    vertex_mask = np.ones(v_n, bool) if vertex_mask is None else np.asarray(vertex_mask, bool)
+    if frame_mask.shape != (t_n,) or vertex_mask.shape != (v_n,) or not frame_mask.any() or not vertex_mask.any():
+        raise InputError(f"project: masks must be ({t_n},) and ({v_n},) with at least one True each")
+    obs_f, obs_v = np.flatnonzero(frame_mask), np.flatnonzero(vertex_mask)
+    observed = target[obs_f][:, obs_v]
+    if not np.isfinite(observed).all():
+        raise InputError("project: target has NaN or infinite values where the masks say observed")
+    z_id0, z_perf0 = init if init is not None else initial_codes(model, rig, target, times, frame_mask, vertex_mask,
+                                                                 identity_weights, weights)
+    space = model.space
+    scale = space.offset_scale
+    goal = torch.as_tensor((observed - rig.canonical[obs_v]) * scale)  # (F, n, 3) network units
+    f_idx = torch.as_tensor(obs_f)
+    v_idx = None if obs_v.size == v_n else torch.as_tensor(obs_v)
+    t_in = torch.as_tensor(np.asarray(times, np.float32) - float(times[0]))[None]
+    z_id = torch.nn.Parameter(torch.as_tensor(z_id0, dtype=torch.float32)[None].clone())
+    z_perf = torch.nn.Parameter(torch.as_tensor(z_perf0, dtype=torch.float32)[None].clone())
+    shift = torch.nn.Parameter(torch.zeros(()))
+    groups = [{"params": [z_perf], "lr": config.lr}]
+    if config.optimise_identity:
+        groups.append({"params": [z_id], "lr": config.lr})
+    if config.optimise_time_shift:
+        groups.append({"params": [shift], "lr": config.time_shift_lr})
+    opt = torch.optim.Adam(groups)
+    dim = z_perf.shape[1]
+    mean_p, prec_p = _precision((latents or {}).get("z_perf"), dim)
+    mean_i, prec_i = _precision((latents or {}).get("z_id"), dim)
+    was_training = model.training
+    model.eval()
+    grad_flags = [p.requires_grad for p in model.parameters()]
+    for p in model.parameters():
+        p.requires_grad_(False)
+    losses: list[float] = []
+    try:
+        for _ in range(config.steps):
+            opt.zero_grad()
+            fit = _data_term(model, z_id, z_perf, t_in + shift, f_idx, v_idx, goal)
+            dp, di = z_perf[0] - mean_p, z_id[0] - mean_i
+            prior = (dp @ prec_p @ dp + di @ prec_i @ di) / dim
+            loss = fit + config.prior_weight * prior
+            loss.backward()
+            opt.step()
+            losses.append(float(loss))
+        with torch.no_grad():
+            fit = _data_term(model, z_id, z_perf, t_in + shift, f_idx, v_idx, goal)
+            vertices = model.decode(z_id, z_perf, t_in + shift)[0].float().cpu().numpy()
+    finally:
+        for p, flag in zip(model.parameters(), grad_flags):
+            p.requires_grad_(flag)
+        model.train(was_training)
+    return ProjectionResult(vertices=vertices, z_id=z_id.detach()[0].numpy().copy(),
+                            z_perf=z_perf.detach()[0].numpy().copy(), time_shift_s=float(shift),
+                            observed_rms_mm=float(np.sqrt(float(fit))) * 1000.0 / scale, losses=losses)
+
+
+def _data_term(model: MotionBase, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor,
+               f_idx: torch.Tensor, v_idx: torch.Tensor | None, goal: torch.Tensor) -> torch.Tensor:
+    """Mean squared per-vertex distance (network units²) on the observed frames and vertices."""
+    coeffs = model.decode_coeffs(z_id, z_perf, times)[0]  # (T, C)
+    pred = _observed_offsets(model, coeffs[f_idx], v_idx)  # (F, n, 3)
+    return (pred - goal).square().sum(-1).mean()
