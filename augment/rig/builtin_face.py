@@ -35,7 +35,7 @@ def _smooth_union(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
 
 def head_sdf(p: np.ndarray) -> np.ndarray:
     """(...,) pseudo signed distance of the featureless head + neck (negative inside)."""
-    d = _smooth_union(_superellipsoid(p, *CRANIUM), _superellipsoid(p, *FACE), 0.022)
+    d = _smooth_union(_superellipsoid(p, *CRANIUM), _superellipsoid(p, *FACE), 0.030)
     (cx, cz), (rx, rz) = NECK
     neck = (np.hypot(p[..., 0] / rx, (p[..., 2] - cz) / rz) - 1.0) * rz
     neck = np.maximum(neck, p[..., 1] + 0.02)
