@@ -164,7 +164,12 @@ def lid_band(theta: np.ndarray, phi: np.ndarray, side: float) -> np.ndarray:
     th_e, ph_e = eye_centre_direction()
     reach = EYE_CANTHUS_REACH * np.arcsin(LID_AXES[0] / np.hypot(EYE_CENTRE[0], EYE_CENTRE[2]))
     s = (side * theta - th_e) / (reach * 1.12)
-    t = np.where(phi > ph_e, (phi - ph_e) / (EYE_OPEN_UP + 0.045), (ph_e - phi) / (EYE_OPEN_DOWN + 0.035))
+    # the band hugs the almond: tall over the middle of the eye, thin at the canthi, where the face
+    # stands far in front of the lid ellipsoid (a tall band there would sink the closed lid into a pit)
+    inside = np.clip(1.0 - (s * 1.12) ** 2, 0.0, 1.0)
+    up = EYE_OPEN_UP * inside ** 0.62 + 0.045 * (1.0 - 0.75 * np.clip(s * s, 0, 1))
+    down = EYE_OPEN_DOWN * inside ** 0.85 + 0.035 * (1.0 - 0.75 * np.clip(s * s, 0, 1))
+    t = np.where(phi > ph_e, (phi - ph_e) / up, (ph_e - phi) / down)
     q = s ** 4 + t ** 2
     return smoothstep(1.0, 0.55, q) * (side * theta > 0)
 
