@@ -87,7 +87,7 @@ def power_warp(power: float) -> Callable[[np.ndarray], np.ndarray]:
 
 # ---- codes -----------------------------------------------------------------------------------------
 def _tensor(x: np.ndarray, model: MotionBase) -> torch.Tensor:
-    return torch.as_tensor(np.asarray(x, np.float32), device=model.space.canonical.device)
+    return torch.as_tensor(np.array(x, np.float32), device=model.space.canonical.device)  # a copy: inputs may be read-only views
 
 
 @torch.no_grad()

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from ..perf.fit import fit_weights
+from ..perf.fit import solve_weights
 from ..rig.model import FaceRig
 from .edit import encode_identities, encode_performance
 from .latents import Gaussian
@@ -123,6 +123,22 @@ def estimate_identity(rig: FaceRig, frames: np.ndarray, vertex_idx: np.ndarray) 
     return np.median(sol[:k], axis=1).astype(np.float32)
 
 
+def fit_expression_weights(rig: FaceRig, frames: np.ndarray, identity_weights: np.ndarray,
+                           vertex_idx: np.ndarray, ridge: float = 1e-6) -> np.ndarray:
+    """(F, E) weights in [0, 1] reproducing (F, V, 3) frames over ``vertex_idx`` for a known identity.
+
+    Bounded least squares (``perf.fit.solve_weights``) with a tiny ridge (``ridge`` × mean diagonal),
+    because a rig's expression shapes can be linearly dependent (the built-in head's are).
+    """
+    base = rig.canonical + np.tensordot(np.asarray(identity_weights, np.float32), rig.identity_basis, axes=1)
+    A = rig.expression_basis[:, vertex_idx].reshape(rig.n_expressions, -1).astype(np.float64)  # (E, n*3)
+    H = A @ A.T
+    H += ridge * float(np.diag(H).mean()) * np.eye(len(H))
+    G = (frames[:, vertex_idx] - base[vertex_idx]).reshape(len(frames), -1).astype(np.float64) @ A.T  # (F, E)
+    weights, _ = solve_weights(H, G, 0.0, (0.0, 1.0))
+    return weights.astype(np.float32)
+
+
 def initial_codes(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarray, frame_mask: np.ndarray,
                   vertex_mask: np.ndarray, identity_weights: np.ndarray | None = None,
                   weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +153,7 @@ def initial_codes(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np
         pick = obs[np.linspace(0, obs.size - 1, min(obs.size, 16)).round().astype(int)]
         identity_weights = estimate_identity(rig, target[pick], vidx)
     if weights is None:
-        fitted, _ = fit_weights(rig, target[obs], identity=identity_weights, region=vidx)
+        fitted = fit_expression_weights(rig, target[obs], identity_weights, vidx)
         weights = np.zeros((len(times), rig.n_expressions), np.float32)
         weights[obs] = fitted
     filled = np.clip(linear_fill(np.asarray(weights, np.float32), times, frame_mask), 0.0, 1.0)
@@ -236,7 +252,7 @@ def project(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarr
             p.requires_grad_(flag)
         model.train(was_training)
     return ProjectionResult(vertices=vertices, z_id=z_id.detach()[0].numpy().copy(),
-                            z_perf=z_perf.detach()[0].numpy().copy(), time_shift_s=float(shift),
+                            z_perf=z_perf.detach()[0].numpy().copy(), time_shift_s=float(shift.detach()),
                             observed_rms_mm=float(np.sqrt(float(fit))) * 1000.0 / scale, losses=losses)
 
 
