@@ -39,7 +39,7 @@ def mirror_map(vertices: np.ndarray, tol: float = 1e-7) -> np.ndarray:
     """(V,) index of each vertex's mirror image across x = 0; the head is built exactly symmetric."""
     dist, idx = cKDTree(vertices).query(vertices * MIRROR)
     if dist.max() > tol or not np.array_equal(idx[idx], np.arange(len(idx))):
-        raise AssertionError(f"builtin head is not mirror-symmetric (worst {dist.max():.2e} m)")
+        raise RuntimeError(f"builtin head is not mirror-symmetric (worst {dist.max():.2e} m)")
     return idx
 
 

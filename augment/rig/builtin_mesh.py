@@ -120,19 +120,9 @@ def build_head() -> HeadMesh:
     parts = [np.where(tri_lips, PART_ID["lips"], PART_ID["skin"]).astype(np.uint8)]
     polys = [list(q) for q in quads] + [list(t) for t in pole_tris]
     ranges: dict[str, np.ndarray] = {"skin": np.arange(len(skin))}
-    offset = len(skin)
     for name, piece in pieces.items():
-        local = piece.triangles
-        if local.shape[1] == 4:
-            local = np.concatenate([local[:, [0, 1, 2]], local[:, [0, 2, 3]]])
-        g = np.where(local < 0, 0, local + offset)
-        if name.startswith(("rim_", "lashes_", "cavity")):
-            loop = mouth_loop(grid) if name == "cavity" else eye_loop(grid, 1.0 if name.endswith("L") else -1.0)
-            if name.startswith("lashes_"):
-                g = local + offset
-            else:
-                g = np.where(local < 0, loop[np.clip(-1 - local, 0, None)], local + offset)
-            g = orient(np.concatenate(verts + [piece.vertices]), g, _facing(name, np.concatenate(verts + [piece.vertices])[g].mean(1)))
+        offset = sum(len(x) for x in verts)
+        g = _piece_triangles(name, piece, offset, grid, np.concatenate(verts + [piece.vertices]))
         ranges[name] = offset + np.arange(len(piece.vertices))
         verts.append(piece.vertices)
         tris.append(g)
@@ -145,7 +135,6 @@ def build_head() -> HeadMesh:
         else:
             uvs.append(_generic_uvs(np.concatenate(verts), g))
         polys += [list(t) for t in g]
-        offset += len(piece.vertices)
     v = np.concatenate(verts)
     t = np.concatenate(tris)
     tp = np.concatenate(parts)
@@ -158,6 +147,21 @@ def build_head() -> HeadMesh:
     offs = np.concatenate([[0], np.cumsum([len(p) for p in polys])]).astype(np.int32)
     return HeadMesh(grid, v.astype(np.float64), t.astype(np.int32), tp, np.concatenate(uvs).astype(np.float32),
                     offs, np.concatenate(polys).astype(np.int32), vp, ranges, loops, ref)
+
+
+def _piece_triangles(name: str, piece: Piece, offset: int, grid: SkinGrid, vertices: np.ndarray) -> np.ndarray:
+    """(t, 3) global triangles of ``piece`` placed at ``offset``; hanging pieces index skin loops by -1 - k."""
+    local = piece.triangles
+    if local.shape[1] == 4:
+        local = np.concatenate([local[:, [0, 1, 2]], local[:, [0, 2, 3]]])
+    if not name.startswith(("rim_", "lashes_", "cavity")):
+        return local + offset
+    if name.startswith("lashes_"):
+        g = local + offset
+    else:
+        loop = mouth_loop(grid) if name == "cavity" else eye_loop(grid, 1.0 if name.endswith("L") else -1.0)
+        g = np.where(local < 0, loop[np.clip(-1 - local, 0, None)], local + offset)
+    return orient(vertices, g, _facing(name, vertices[g].mean(1)))
 
 
 def _facing(name: str, centroids: np.ndarray) -> np.ndarray:

@@ -202,9 +202,6 @@ def identity_fields(f: Fields) -> list[tuple[str, np.ndarray]]:
     front = smoothstep(0.0, 0.05, z)
     ex = float(EYE_CENTRE[1])
 
-    def field(d: np.ndarray) -> np.ndarray:
-        return d
-
     eyes = np.zeros_like(p)
     for sign in (1.0, -1.0):
         eyes[:, 0] += sign * 0.0022 * _blob(p * np.array([sign, 1, 1]), EYE_CENTRE, (0.016, 0.016, 0.05)) * (sign * x > 0)
@@ -212,7 +209,7 @@ def identity_fields(f: Fields) -> list[tuple[str, np.ndarray]]:
     cheek = sum(_blob(p, (s * 0.047, ex - 0.026, 0.06), (0.016, 0.014, 0.04)) for s in (1.0, -1.0))
     outward = p * np.array([1.0, 0.0, 0.5]) / np.maximum(np.linalg.norm(p * np.array([1, 0, 0.5]), axis=1, keepdims=True), 1e-9)
     modes = [
-        ("head_width", field(np.stack([0.040 * x, 0 * x, 0 * x], 1))),
+        ("head_width", np.stack([0.040 * x, 0 * x, 0 * x], 1)),
         ("head_length", np.stack([0 * x, 0 * x, 0.07 * z * smoothstep(0.02, -0.04, z)], 1)),
         ("cranium_height", np.stack([0 * x, 0.10 * np.clip(y - 0.03, 0, None), 0 * x], 1)),
         ("face_length", np.stack([0 * x, -0.055 * np.clip(ex - y, 0, 0.125) * smoothstep(-0.02, 0.03, z), 0 * x], 1)),

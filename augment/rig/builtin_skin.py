@@ -177,14 +177,16 @@ def warp_mouth(grid: SkinGrid, theta: np.ndarray, phi: np.ndarray) -> np.ndarray
 # ---- eyelid warp -----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class LidPose:
-    """Closure of each lid: 0 = neutral, 1 = upper lid shut onto the lower one, < 0 = wider open.
-
-    ``lower`` raises the lower lid by that fraction of its neutral opening (squint)."""
+    """Eyelid pose of both eyes (``_l`` = subject's left, +x)."""
 
     upper_l: float = 0.0
+    """Upper lid closure: 0 neutral, 1 shut onto the lower lid, < 0 opened wider."""
     lower_l: float = 0.0
+    """Lower lid rise as a fraction of its neutral opening (squint); < 0 lowers it."""
     upper_r: float = 0.0
+    """As ``upper_l`` for the right eye."""
     lower_r: float = 0.0
+    """As ``lower_l`` for the right eye."""
 
 
 def _eye_span(grid: SkinGrid) -> tuple[float, float]:
