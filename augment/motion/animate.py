@@ -1,0 +1,260 @@
+"""Handlers of ``augment animate sample|retarget|interpolate|extrapolate|retime|inpaint|denoise``.
+
+Each takes the parsed options as keyword arguments and returns an exit code; the outputs are
+described in ``edit_output``. Takes are shown on a prior identity drawn with ``--seed`` (or the
+mean face with ``--mean-face``), so every input has a ground-truth rig evaluation to plot against.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from . import edit
+from .edit_output import OutputSequence, finish, load_take, open_context, take_identity
+
+_COMMON = ("rig", "checkpoint", "out", "fps", "seed", "mesh_format", "preview", "plot_vertex")
+
+
+def _context(opts: dict[str, Any]):
+    return open_context(**{k: opts[k] for k in _COMMON})
+
+
+def _code_take(ctx, take, mean_face: bool):
+    """(identity weights (K,), z_id (D,), z_perf (D,), times (T,), rig truth (T, V, 3)) of a take window."""
+    ident = take_identity(ctx, mean_face)
+    model = ctx.checkpoint.model
+    times = take.times.astype(np.float32)
+    z_id = edit.encode_identities(model, ident[None])[0]
+    z_perf = edit.encode_performance(model, take.weights, times)
+    return ident, z_id, z_perf, times, ctx.rig.evaluate(ident, take.weights)
+
+
+def sample(count: int, seconds: float, temperature: float, identity: str, json: bool = False, **opts: Any) -> int:
+    """Random performances from the z_perf Gaussian on sampled identities."""
+    if count < 1 or seconds <= 0:
+        raise InputError(f"--count must be >= 1 and --seconds > 0, got {count}, {seconds}")
+    ctx = _context(opts)
+    model = ctx.checkpoint.model
+    z_perf = edit.sample_performance_codes(ctx.checkpoint.latents, ctx.rng, count, temperature)
+    z_id, _ = edit.sample_identity_codes(model, ctx.rng, count, identity, 1.0, ctx.checkpoint.latents)
+    times = edit.frame_times(int(round(seconds * ctx.fps)) + 1, ctx.fps)
+    verts = edit.decode_many(model, z_id, z_perf, times)
+    seqs = [OutputSequence(f"sample_{i:03d}", times, verts[i], z_id[i], z_perf[i]) for i in range(count)]
+    return finish(ctx, "sample", seqs, json, temperature=temperature, identity=identity)
+
+
+def retarget(take: str, frames: str, identities: int, mean_face: bool, json: bool = False, **opts: Any) -> int:
+    """One take on its own identity and on ``identities`` other prior identities (same z_perf)."""
+    if identities < 1:
+        raise InputError(f"--identities must be >= 1, got {identities}")
+    ctx = _context(opts)
+    perf = load_take(take, ctx.rig, ctx.fps, frames)
+    _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
+    others, _ = edit.sample_identity_codes(ctx.checkpoint.model, ctx.rng, identities, "prior")
+    z_ids = np.concatenate([z_id[None], others])
+    verts = edit.retarget(ctx.checkpoint.model, perf.weights, times, z_ids)
+    names = ["source"] + [f"identity_{i:03d}" for i in range(identities)]
+    seqs = [OutputSequence(n, times, verts[i], z_ids[i], z_perf, perf.weights, [("input (rig)", times, truth)])
+            for i, n in enumerate(names)]
+    return finish(ctx, "retarget", seqs, json, take=take)
+
+
+def interpolate(take_a: str, take_b: str, frames_a: str, frames_b: str, alphas: str, seconds: float | None,
+                mean_face: bool, json: bool = False, **opts: Any) -> int:
+    """Code interpolation between two takes (any lengths) for each α in ``alphas``."""
+    try:
+        alpha_values = [float(a) for a in alphas.split(",")]
+    except ValueError:
+        raise InputError(f"--alphas {alphas!r}: expected comma-separated numbers, e.g. 0,0.5,1") from None
+    ctx = _context(opts)
+    a = load_take(take_a, ctx.rig, ctx.fps, frames_a, "--take-a")
+    b = load_take(take_b, ctx.rig, ctx.fps, frames_b, "--take-b")
+    duration = seconds if seconds is not None else max(a.duration, b.duration)
+    if duration <= 0:
+        raise InputError(f"--seconds must be > 0, got {duration}")
+    ident = take_identity(ctx, mean_face)
+    model = ctx.checkpoint.model
+    z_id = edit.encode_identities(model, ident[None])[0]
+    times = edit.frame_times(int(round(duration * ctx.fps)) + 1, ctx.fps)
+    verts = edit.interpolate(model, (a.weights, a.times), (b.weights, b.times), alpha_values, times, z_id)
+    za, zb = (edit.encode_performance(model, p.weights, p.times) for p in (a, b))
+    codes = edit.interpolate_codes(za, zb, alpha_values)
+    seqs = [OutputSequence(f"alpha_{al:.2f}", times, verts[i], z_id, codes[i], extra={"alpha": al})
+            for i, al in enumerate(alpha_values)]
+    return finish(ctx, "interpolate", seqs, json, take_a=take_a, take_b=take_b)
+
+
+def extrapolate(take: str, frames: str, factor: float, mean_face: bool, json: bool = False, **opts: Any) -> int:
+    """Decode ``factor`` × the take window's length from its code."""
+    ctx = _context(opts)
+    perf = load_take(take, ctx.rig, ctx.fps, frames)
+    _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
+    out_times, verts = edit.extrapolate(ctx.checkpoint.model, z_id, z_perf, perf.duration, factor, ctx.fps)
+    seq = OutputSequence(f"extrapolate_x{factor:g}", out_times, verts, z_id, z_perf,
+                         inputs=[("input (rig)", times, truth)], extra={"factor": factor})
+    return finish(ctx, "extrapolate", [seq], json, take=take)
+
+
+def retime(take: str, frames: str, speed: float, warp_power: float | None, mean_face: bool, json: bool = False,
+           **opts: Any) -> int:
+    """Speed up / slow down (``speed``) and optionally warp (``u ** warp_power``) a take through time."""
+    ctx = _context(opts)
+    perf = load_take(take, ctx.rig, ctx.fps, frames)
+    _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
+    warp = edit.power_warp(warp_power) if warp_power is not None else None
+    playback, source, verts = edit.retime(ctx.checkpoint.model, z_id, z_perf, perf.duration, ctx.fps, speed, warp)
+    weights = np.stack([np.interp(source, perf.times, perf.weights[:, j]) for j in range(perf.weights.shape[1])], 1)
+    # Inputs are drawn at the playback time at which the retimed output shows them.
+    inv = np.interp(times, source, playback) if np.all(np.diff(source) > 0) else times / speed
+    seq = OutputSequence("retimed", playback, verts, z_id, z_perf, weights, [("input (rig)", inv, truth)],
+                         extra={"speed": speed, "warp_power": warp_power})
+    return finish(ctx, "retime", [seq], json, take=take)
+
+
+# ---- projection commands ---------------------------------------------------------------------------
+def _read_observation(path: str, rig, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``--input`` NPZ: (vertices (T, V, 3) with NaN where missing, times, frame mask, vertex mask)."""
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"--input {path!r} does not exist")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            verts = np.asarray(z["vertices"], np.float32)
+            times = np.asarray(z["times"], np.float32) if "times" in z.files else None
+    except KeyError:
+        raise InputError(f"--input {path!r}: no 'vertices' array (T, V, 3)") from None
+    except (ValueError, OSError, EOFError) as exc:
+        raise InputError(f"--input {path!r} is not a readable .npz ({exc})") from exc
+    if verts.ndim != 3 or verts.shape[1:] != (rig.n_vertices, 3) or len(verts) < 2:
+        raise InputError(f"--input {path!r}: vertices must be (T >= 2, {rig.n_vertices}, 3), got {verts.shape}")
+    times = edit.frame_times(len(verts), fps) if times is None else times
+    if times.shape != (len(verts),) or not (np.diff(times) > 0).all():
+        raise InputError(f"--input {path!r}: times must be ({len(verts)},) and increasing")
+    finite = np.isfinite(verts).all(-1)  # (T, V)
+    frame_mask = finite.any(1)
+    vertex_mask = finite[frame_mask].all(0)
+    if not vertex_mask.any():
+        raise InputError(f"--input {path!r}: no vertex is observed in every observed frame")
+    return verts, times - times[0], frame_mask, vertex_mask
+
+
+def _projection_config(steps: int, prior_weight: float, time_shift: bool):
+    from .edit_project import ProjectionConfig
+
+    if steps < 0 or prior_weight < 0:
+        raise InputError(f"--steps and --prior-weight must be >= 0, got {steps}, {prior_weight}")
+    return ProjectionConfig(steps=steps, prior_weight=prior_weight, optimise_time_shift=time_shift)
+
+
+def _face_error_mm(rig, a: np.ndarray, b: np.ndarray, frames: np.ndarray) -> float:
+    face = rig.face_region()
+    return float(np.linalg.norm(a[frames][:, face] - b[frames][:, face], axis=-1).mean() * 1e3)
+
+
+def _inpaint_masks(n_frames: int, rig, keyframes_every: int | None, gap: list[str] | None, hide_part: list[str] | None):
+    from ..rig.model import PART_ID
+    from .edit_project import gap_mask, keyframe_mask
+
+    frame_mask = keyframe_mask(n_frames, keyframes_every) if keyframes_every else np.ones(n_frames, bool)
+    for g in gap or []:
+        try:
+            start, length = (int(x) for x in g.split(":"))
+        except ValueError:
+            raise InputError(f"--gap {g!r}: expected START:LENGTH frames, e.g. 50:20") from None
+        frame_mask &= gap_mask(n_frames, start, length)
+    vertex_mask = np.ones(rig.n_vertices, bool)
+    for part in hide_part or []:
+        if part not in PART_ID:
+            raise InputError(f"--hide-part {part!r}: expected one of {sorted(PART_ID)}")
+        vertex_mask[rig.part_vertices(part)] = False
+    return frame_mask, vertex_mask
+
+
+def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: int | None, gap: list[str] | None,
+            hide_part: list[str] | None, blend_with: str | None, blend_frames: str, transition: int, steps: int,
+            prior_weight: float, time_shift: bool, exact_keys: bool, mean_face: bool, json: bool = False,
+            **opts: Any) -> int:
+    """Key-frame in-betweening, gap / region completion and blending by projection onto the model."""
+    from .edit_project import blend_target, linear_fill, project
+
+    if (take is None) == (input is None):
+        raise InputError("inpaint: give exactly one of --take and --input")
+    config = _projection_config(steps, prior_weight, time_shift)
+    ctx = _context(opts)
+    ident, truth, weights = None, None, None
+    if input is not None:
+        target, times, frame_mask, vertex_mask = _read_observation(input, ctx.rig, ctx.fps)
+    else:
+        perf = load_take(take, ctx.rig, ctx.fps, frames)
+        ident = take_identity(ctx, mean_face)
+        truth, weights = ctx.rig.evaluate(ident, perf.weights), perf.weights
+        if blend_with is not None:
+            second = load_take(blend_with, ctx.rig, ctx.fps, blend_frames, "--blend-with")
+            truth, frame_mask = blend_target(truth, ctx.rig.evaluate(ident, second.weights), transition)
+            weights, _ = blend_target(perf.weights, second.weights, transition)
+            truth_is_real = False
+        else:
+            frame_mask, truth_is_real = np.ones(len(truth), bool), True
+        times = edit.frame_times(len(truth), ctx.fps)
+        masks = _inpaint_masks(len(truth), ctx.rig, keyframes_every, gap, hide_part)
+        frame_mask, vertex_mask = frame_mask & masks[0], masks[1]
+        target = truth.copy()
+        target[~frame_mask] = np.nan
+        target[:, ~vertex_mask] = np.nan
+        truth = truth if truth_is_real else None
+    res = project(ctx.checkpoint.model, ctx.rig, target, times, frame_mask, vertex_mask, ctx.checkpoint.latents,
+                  config, identity_weights=ident)
+    out = res.vertices
+    if exact_keys and vertex_mask.all():
+        out = out + linear_fill(np.nan_to_num(target - out), times, frame_mask)
+    linear = linear_fill(np.nan_to_num(target), times, frame_mask)
+    observed = np.where(frame_mask[:, None, None] & vertex_mask[None, :, None], target, np.nan)
+    extra = {"observed_frames": int(frame_mask.sum()), "observed_vertices": int(vertex_mask.sum()),
+             "observed_rms_mm": res.observed_rms_mm, "time_shift_s": res.time_shift_s}
+    if truth is not None and (~frame_mask).any():
+        extra["error_mm"] = _face_error_mm(ctx.rig, out, truth, ~frame_mask)
+        extra["linear_error_mm"] = _face_error_mm(ctx.rig, linear, truth, ~frame_mask)
+    seqs = [OutputSequence("inpainted", times, out, res.z_id, res.z_perf, weights, [("observed", times, observed)],
+                           extra=extra)]
+    if vertex_mask.all():
+        seqs.append(OutputSequence("linear", times, linear, weights=weights, inputs=[("observed", times, observed)]))
+    return finish(ctx, "inpaint", seqs, json, steps=steps)
+
+
+def denoise(take: str | None, frames: str, input: str | None, noise_mm: float, noise_weights: float, steps: int,
+            prior_weight: float, time_shift: bool, mean_face: bool, json: bool = False, **opts: Any) -> int:
+    """Project a noisy sequence (``--input``, or a take with added noise) onto the model."""
+    from .edit_project import project
+
+    if (take is None) == (input is None):
+        raise InputError("denoise: give exactly one of --take and --input")
+    if noise_mm < 0 or noise_weights < 0:
+        raise InputError(f"--noise-mm and --noise-weights must be >= 0, got {noise_mm}, {noise_weights}")
+    config = _projection_config(steps, prior_weight, time_shift)
+    ctx = _context(opts)
+    ident, truth, weights = None, None, None
+    if input is not None:
+        noisy, times, frame_mask, vertex_mask = _read_observation(input, ctx.rig, ctx.fps)
+    else:
+        perf = load_take(take, ctx.rig, ctx.fps, frames)
+        ident = take_identity(ctx, mean_face)
+        truth, weights = ctx.rig.evaluate(ident, perf.weights), perf.weights
+        noisy_w = np.clip(perf.weights + noise_weights * ctx.rng.standard_normal(perf.weights.shape), 0, 1)
+        noisy = ctx.rig.evaluate(ident, noisy_w) + noise_mm * 1e-3 * ctx.rng.standard_normal(truth.shape)
+        noisy = noisy.astype(np.float32)
+        times, frame_mask, vertex_mask = edit.frame_times(len(truth), ctx.fps), None, None
+    res = project(ctx.checkpoint.model, ctx.rig, noisy, times, frame_mask, vertex_mask, ctx.checkpoint.latents,
+                  config, identity_weights=ident)
+    extra = {"observed_rms_mm": res.observed_rms_mm, "time_shift_s": res.time_shift_s}
+    if truth is not None:
+        every = np.ones(len(truth), bool)
+        extra["error_before_mm"] = _face_error_mm(ctx.rig, noisy, truth, every)
+        extra["error_after_mm"] = _face_error_mm(ctx.rig, res.vertices, truth, every)
+    seq = OutputSequence("denoised", times, res.vertices, res.z_id, res.z_perf, weights, [("noisy input", times, noisy)],
+                         extra=extra)
+    return finish(ctx, "denoise", [seq], json, steps=steps, noise_mm=noise_mm, noise_weights=noise_weights)
