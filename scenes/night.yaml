@@ -1,5 +1,6 @@
 # Night / low light: a dim warm street lamp from above-side, faint blue moonlit sky, dark background.
 spp: 48
+denoise: true
 exposure_ev: 0.5
 cameras:
   - {name: cam0, distance: 0.6, yaw_deg: 5, pitch_deg: 2, fov_deg: 26, width: 256, height: 256}

@@ -1,5 +1,6 @@
 # Office by a window: a large cool window on one side, warm ceiling light, dim interior bounce.
 spp: 32
+denoise: true
 cameras:
   - {name: cam0, distance: 0.6, yaw_deg: -10, pitch_deg: 6, fov_deg: 28, width: 256, height: 256}
 lights:

@@ -1,6 +1,7 @@
 # Outdoor: procedural sun and sky (Mitsuba sunsky), sun high to the side; a soft foliage-like backdrop
 # (sunsky has no ground, so a visible sky would be black below the horizon).
 spp: 32
+denoise: true
 cameras:
   - {name: cam0, distance: 0.6, yaw_deg: 15, pitch_deg: 0, fov_deg: 26, width: 256, height: 256}
 lights:

@@ -1,5 +1,6 @@
 # Studio three-point lighting: warm key, cool fill, rim from behind; grey seamless backdrop.
 spp: 32
+denoise: true
 cameras:
   - {name: cam0, distance: 0.55, yaw_deg: 0, pitch_deg: 3, fov_deg: 26, width: 256, height: 256}
 lights:

@@ -9,6 +9,7 @@ reused (``kernel_counts`` reports it). One Mitsuba mesh per rig part, each with 
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -24,8 +25,11 @@ from .materials import lash_mask, lash_opacity, vertex_appearance, vertex_normal
 from .variant import load_mitsuba
 
 mi, dr = load_mitsuba()
+log = logging.getLogger(__name__)
 
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
+SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
 OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
 
 
@@ -116,17 +120,19 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
     if light.kind == "envmap":
         env = read_image(resolve_image(light.filename, "envmap"), "envmap")
         scale = gain / max(env_mean_radiance(env), 1e-6)
-        return "env", {"type": "envmap", "bitmap": mi.Bitmap(env), "scale": scale,
+        mean_rgb = env.reshape(-1, 3).mean(axis=0)
+        return "env", {"_tint": gain * mean_rgb / max(float(mean_rgb @ _LUMA), 1e-9),
+                       "type": "envmap", "bitmap": mi.Bitmap(env), "scale": scale,
                        "to_world": mi.ScalarTransform4f(_rotation_y(light.rotation_deg).tolist())}
     if light.kind == "sunsky":
         el, az = math.radians(light.sun_elevation_deg), math.radians(light.sun_azimuth_deg + light.rotation_deg)
         d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
         # sunsky's sky is z-up in its local frame; rotate it to the world's +y up (sun_direction is world)
-        return "env", {"type": "sunsky", "sun_direction": d, "turbidity": light.turbidity,
+        return "env", {"_tint": gain * SUNLIGHT_TINT, "type": "sunsky", "sun_direction": d, "turbidity": light.turbidity,
                        "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90),
                        "sun_scale": SUNSKY_CALIBRATION * gain, "sky_scale": SUNSKY_CALIBRATION * gain}
     if light.kind == "constant":
-        return "env", {"type": "constant", "radiance": {"type": "rgb", "value": (tint * gain).tolist()}}
+        return "env", {"_tint": gain * tint, "type": "constant", "radiance": {"type": "rgb", "value": (tint * gain).tolist()}}
     dist = float(np.linalg.norm(np.subtract(light.position, light.target)))
     key = f"light_{index}"
     if light.kind == "area":
@@ -134,12 +140,12 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
         to_world = _mi_to_world(light.position, light.target, (0, 1, 0) if abs(
             np.subtract(light.target, light.position)[1]) < 0.99 * dist else (0, 0, 1)) @ mi.ScalarTransform4f().scale(
             [light.size / 2, light.size / 2, 1])
-        return key, {"type": "rectangle", "to_world": to_world,
+        return key, {"_tint": gain * tint, "type": "rectangle", "to_world": to_world,
                      "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance.tolist()}}}
     intensity = {"type": "rgb", "value": (tint * gain * math.pi * dist**2).tolist()}
     if light.kind == "point":
-        return key, {"type": "point", "position": list(light.position), "intensity": intensity}
-    return key, {"type": "spot", "cutoff_angle": light.cutoff_deg, "intensity": intensity,
+        return key, {"_tint": gain * tint, "type": "point", "position": list(light.position), "intensity": intensity}
+    return key, {"_tint": gain * tint, "type": "spot", "cutoff_angle": light.cutoff_deg, "intensity": intensity,
                  "to_world": _mi_to_world(light.position, light.target, (0, 1, 0))}
 
 
@@ -158,7 +164,17 @@ def _sensor_dict(cam: Camera, scene: Scene) -> dict:
             # multijitter: about half the error of independent sampling at 32 spp on the studio scene
             "sampler": {"type": "multijitter", "sample_count": sampler_spp(scene.spp)},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
-                     "rfilter": {"type": "gaussian"}}}
+                     "rfilter": {"type": "box"}}}  # uncorrelated pixel noise (what OIDN expects)
+
+
+def white_balance_gains(scene: Scene, tints: list[np.ndarray]) -> np.ndarray:
+    """(3,) RGB gains of the camera's white balance: ``scene.white_balance`` of the way from none to
+    neutralising the power-weighted mean light colour (as a camera's auto white balance does)."""
+    mean = np.sum(tints, axis=0)
+    mean = mean / max(float(mean @ _LUMA), 1e-9)
+    gains = 1.0 / np.maximum(mean, 1e-3)
+    gains = gains / float(gains @ _LUMA)
+    return (1.0 + scene.white_balance * (gains - 1.0)).astype(np.float32)
 
 
 def kernel_counts(history: list[dict]) -> dict[str, int]:
@@ -176,12 +192,15 @@ def take_kernel_history() -> list[dict]:
     return list(dr.kernel_history())
 
 
-def _denoise(rgb: np.ndarray) -> np.ndarray:
-    """OIDN (``pyoidn``) on linear RGB; raises AugmentError when the package is missing."""
+def _denoise(rgb: np.ndarray) -> np.ndarray | None:
+    """OIDN (``pyoidn``) on linear HDR RGB (box-filtered film, so pixel noise is uncorrelated as OIDN
+    expects); None with a warning when the optional package is missing."""
     try:
         import pyoidn
-    except ImportError as exc:
-        raise AugmentError("scene.denoise needs the optional package pyoidn (pip install pyoidn)") from exc
+    except ImportError:
+        log.warning("scene.denoise is set but the optional package pyoidn is missing (pip install pyoidn); "
+                    "writing noisy RGB")
+        return None
     out = pyoidn.denoise(np.ascontiguousarray(rgb, dtype=np.float32), hdr=True)
     return np.asarray(out, dtype=np.float32).reshape(rgb.shape)
 
@@ -190,8 +209,10 @@ class FaceRenderer:
     """One sequence's Mitsuba scene; ``render_frame`` updates it and returns named arrays per camera."""
 
     def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], anchor: np.ndarray,
-                 backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray):
+                 backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray,
+                 white_balance: np.ndarray | None = None):
         self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
+        self.white_balance = np.ones(3, np.float32) if white_balance is None else white_balance  # (3,) RGB gains
         self.anchor = anchor                  # (3,) rig-space face centre = world origin
         self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
         self.triangle_class = triangle_class  # (F,) uint8 segmentation class per rig triangle
@@ -244,10 +265,13 @@ class FaceRenderer:
     def _cast(self, origins: np.ndarray, dirs: np.ndarray) -> dict[str, np.ndarray]:
         """Cast (N, 3) rays; returns numpy hit records (t is inf on a miss)."""
         n = len(origins)
-        if n < 2:  # drjit treats size-1 arrays as scalars, which would compile another kernel
-            pad = self._cast(np.concatenate([origins, origins[:1], origins[:1]])[:2] if n else np.zeros((2, 3)),
-                             np.concatenate([dirs, dirs[:1], dirs[:1]])[:2] if n else np.tile([0.0, 0.0, 1.0], (2, 1)))
-            return {k: v[:n] for k, v in pad.items()}
+        if n < 16 or n % 16:
+            # drjit compiles separate kernels for size 1 (scalar) and for sizes that are or are not a
+            # multiple of the 16-wide vector; padding every cast to a multiple of 16 keeps one kernel
+            m = max(16, -(-n // 16) * 16)
+            o_pad, d_pad = np.zeros((m, 3), np.float32), np.tile(np.float32([0.0, 0.0, 1.0]), (m, 1))
+            o_pad[:n], d_pad[:n] = origins, dirs
+            return {k: v[:n] for k, v in self._cast(o_pad, d_pad).items()}
         ray = mi.Ray3f(mi.Point3f(*[_floats(origins[:, k]) for k in range(3)]),
                        mi.Vector3f(*[_floats(dirs[:, k]) for k in range(3)]))
         si = self.mi_scene.ray_intersect(ray)
@@ -400,11 +424,14 @@ class FaceRenderer:
             arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
             if rgb:
                 lin = accum[i].copy()
-                lin[..., :3] *= 2.0 ** scene.exposure_ev
+                lin[..., :3] *= (2.0 ** scene.exposure_ev) * self.white_balance
+                if scene.denoise:
+                    clean = _denoise(lin[..., :3])
+                    arrays["denoised"] = np.bool_(clean is not None)
+                    if clean is not None:
+                        lin[..., :3] = clean
                 if scene.background.kind != "env":
                     lin[..., :3] = composite(lin, self.backgrounds[scene.cameras[i].name])
-                if scene.denoise:
-                    lin[..., :3] = _denoise(lin[..., :3])
                 arrays["rgb"] = np.ascontiguousarray(lin[..., :3])
                 arrays["alpha"] = np.ascontiguousarray(lin[..., 3])
                 arrays["rgb8"] = L.linear_to_srgb8(lin[..., :3])
@@ -446,8 +473,10 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
                                                    "hide_emitters": scene.background.kind != "env"}}
     for i, cam in enumerate(scene.cameras):
         sdict[cam.name] = _sensor_dict(cam, scene)
+    tints = []
     for i, light in enumerate(scene.lights):
         key, d = _light_dict(light, i)
+        tints.append(d.pop("_tint"))
         # Lights are calibrated to the irradiance they give the face, so 2**ev is their share of it:
         # sampling them in that proportion (instead of uniformly) cuts noise several-fold.
         (d["emitter"] if "emitter" in d else d)["sampling_weight"] = 2.0 ** light.ev
@@ -472,7 +501,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
-    return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea)
+    return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
+                        white_balance_gains(scene, tints))
 
 
 def mitsuba_camera_check(renderer: FaceRenderer, index: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

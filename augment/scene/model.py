@@ -203,6 +203,8 @@ class Scene:
     """Number of sub-frames averaged when ``shutter`` > 0 (spp is split between them)."""
     exposure_ev: float = 0.0
     """Camera exposure: linear RGB is multiplied by 2**exposure_ev before writing."""
+    white_balance: float = 0.7
+    """Camera white balance: 0 keeps the lights' colour cast, 1 fully neutralises the mean light colour."""
     denoise: bool = False
     """Denoise RGB (never labels) with OIDN when the optional ``pyoidn`` package is installed."""
     name: str = "scene"
@@ -222,5 +224,7 @@ class Scene:
             raise InputError(f"scene spp must be in [1, 65536], got {self.spp}")
         if not (0.0 <= self.shutter <= 1.0):
             raise InputError(f"scene shutter must be in [0, 1], got {self.shutter}")
+        if not (0.0 <= self.white_balance <= 1.0):
+            raise InputError(f"scene white_balance must be in [0, 1], got {self.white_balance}")
         if self.blur_steps < 1:
             raise InputError(f"scene blur_steps must be >= 1, got {self.blur_steps}")

@@ -100,8 +100,11 @@ def sample_background(bg: Background, rng: np.random.Generator) -> Background:
     """Keep the kind; new colours for colour/gradient/noise backgrounds."""
     if bg.kind not in ("color", "gradient", "noise"):
         return bg
-    c1 = tuple(float(x) for x in rng.uniform(0.02, 0.6, 3))
-    c2 = tuple(float(x) for x in rng.uniform(0.01, 0.4, 3))
+    def colour() -> tuple[float, ...]:  # mostly muted, like real walls and backdrops
+        level = float(np.exp(rng.uniform(np.log(0.02), np.log(0.5))))
+        return tuple(float(x) for x in np.clip(level * (1 + 0.3 * rng.normal(size=3)), 0.0, 1.0))
+
+    c1, c2 = colour(), colour()
     return dataclasses.replace(bg, color=c1, color2=c2, noise_scale=float(rng.uniform(3, 12)))
 
 

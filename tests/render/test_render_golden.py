@@ -29,7 +29,7 @@ MEAN_TOL, MAX_TOL, SEG_TOL = 3.0, 40.0, 0.005
 def _small(name: str):
     sc = load_scene(name)
     cams = tuple(dataclasses.replace(c, width=64, height=64) for c in sc.cameras[:1])
-    return dataclasses.replace(sc, cameras=cams, spp=8, seed=11)
+    return dataclasses.replace(sc, cameras=cams, spp=8, seed=11, denoise=False)  # test the renderer, not OIDN
 
 
 def _box4(img: np.ndarray) -> np.ndarray:
