@@ -125,15 +125,19 @@ def _brows_cheeks_chin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _ears(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Radial relief of the ears: a shell that stands out most towards its back rim, a helix rim,
+    a concha bowl in front and a tragus; the back slopes down to the head (no overhang is possible)."""
     a = (np.abs(theta) - 1.64) * 0.078                 # towards the back of the head
     b = (phi + 0.10) * 0.078                           # up
     a, b = a * 0.966 - b * 0.259, a * 0.259 + b * 0.966   # tilt the ear back by 15°
-    q = np.hypot(a / 0.0165, b / 0.031)
-    out = 0.005 + 0.013 * np.clip(0.5 + 0.5 * a / 0.0165, 0.0, 1.0)
-    rim = 0.003 * gauss(q, 0.86, 0.08)
-    concha = -0.007 * np.exp(-(((a + 0.002) / 0.007) ** 2 + ((b + 0.004) / 0.010) ** 2))
-    lobe = 0.002 * np.exp(-((a / 0.008) ** 2 + ((b + 0.024) / 0.006) ** 2))
-    return smoothstep(1.0, 0.7, q) * (out + rim + concha + lobe)
+    u, w = a / 0.0165, b / 0.031
+    q = np.hypot(u, w)
+    shell = 0.004 + 0.012 * smoothstep(-0.9, 0.55, u) * smoothstep(-1.0, -0.55, w)
+    edge = np.where(u > 0.0, smoothstep(1.05, 0.55, q), smoothstep(1.0, 0.75, q))
+    rim = 0.0025 * gauss(q, 0.80, 0.09) * smoothstep(-0.6, 0.0, u + w)
+    concha = -0.0050 * np.exp(-(((u + 0.15) / 0.38) ** 2 + ((w + 0.06) / 0.30) ** 2))
+    tragus = 0.0030 * np.exp(-(((u + 0.78) / 0.16) ** 2 + ((w + 0.05) / 0.15) ** 2))
+    return edge * np.maximum(shell + rim + concha + tragus, 0.0)
 
 
 def _lid_radius(dirs: np.ndarray, centre: np.ndarray) -> np.ndarray:
