@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import AugmentError
+from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene
 from . import labels as L
@@ -287,7 +287,7 @@ class FaceRenderer:
         ok = valid & (mesh >= 0)
         tri = np.full(len(valid), -1)
         tri[ok] = self._all_triangles[self._mesh_offsets[mesh[ok]] + prim[ok]]
-        return {"valid": ok, "t": np.where(ok, np.array(fields[3], dtype=np.float64), np.inf),
+        return {"valid": ok, "any": valid, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
@@ -345,7 +345,7 @@ class FaceRenderer:
         uv[~ok] = 0.0
         out = {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
                "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
-        blocked = lm_hit["valid"] & (lm_hit["t"] < lm_dist - OCCLUSION_EPS_M)
+        blocked = lm_hit["any"] & (lm_hit["t"] < lm_dist - OCCLUSION_EPS_M)  # the head or environment geometry
         out.update(self._landmarks(lm, blocked, K, R, t, cam))
         return out
 
@@ -453,6 +453,23 @@ def _blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     return m
 
 
+def _add_environment_xml(sdict: dict, path: str) -> None:
+    """Add the shapes (with their BSDFs and area lights) and other emitters of a Mitsuba XML scene."""
+    from pathlib import Path
+
+    if not Path(path).is_file():
+        raise InputError(f"scene environment_xml {path!r} does not exist")
+    try:
+        env = mi.load_file(str(path))
+    except RuntimeError as exc:
+        raise InputError(f"scene environment_xml {path!r}: not a loadable Mitsuba scene ({exc})") from exc
+    for i, shape in enumerate(env.shapes()):
+        sdict[f"xml_shape_{i}"] = shape
+    for i, emitter in enumerate(env.emitters()):
+        if emitter.get_shape() is None:  # area lights come with their shapes
+            sdict[f"xml_emitter_{i}"] = emitter
+
+
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
                    rng: np.random.Generator | None = None) -> FaceRenderer:
     """Build the Mitsuba scene for one sequence.
@@ -497,7 +514,12 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mesh.add_attribute("vertex_color", 3, mi.Float(color[m.source].ravel()))
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
         sdict[m.key] = mesh
-    mi_scene = mi.load_dict(sdict)
+    if scene.environment_xml:
+        _add_environment_xml(sdict, scene.environment_xml)
+    try:
+        mi_scene = mi.load_dict(sdict)
+    except RuntimeError as exc:
+        raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)

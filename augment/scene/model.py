@@ -207,6 +207,9 @@ class Scene:
     """Camera white balance: 0 keeps the lights' colour cast, 1 fully neutralises the mean light colour."""
     denoise: bool = False
     """Denoise RGB (never labels) with OIDN when the optional ``pyoidn`` package is installed."""
+    environment_xml: str = ""
+    """Optional Mitsuba 3 XML scene whose shapes and emitters surround the head (its sensors and
+    integrator are ignored); labels treat its geometry as background that can hide landmarks."""
     name: str = "scene"
     """Template name."""
 
