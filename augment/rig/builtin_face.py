@@ -40,7 +40,7 @@ def head_sdf(p: np.ndarray) -> np.ndarray:
     neck = (np.hypot(p[..., 0] / rx, (p[..., 2] - cz) / rz) - 1.0) * rz
     neck = np.maximum(neck, p[..., 1] + 0.02)
     d = _smooth_union(d, neck, 0.018)
-    return np.maximum(d, NECK_BOTTOM - p[..., 1])
+    return -_smooth_union(-d, p[..., 1] - NECK_BOTTOM, 0.02)   # rounded cut at the bottom of the neck
 
 
 def base_radius(dirs: np.ndarray, iters: int = 26) -> np.ndarray:

@@ -98,7 +98,8 @@ def eye_centre_direction() -> tuple[float, float]:
 def _row_elevations(phi_eye: float, phi_mouth: float) -> tuple[np.ndarray, int, int]:
     grid = np.linspace(np.pi / 2, -np.pi / 2, 4001)[1:-1]
     dens = (1.0 + 2.6 * np.exp(-(((grid + 0.26) / 0.68) ** 4)) + 1.6 * gauss(grid, phi_mouth, 0.12)
-            + 1.0 * gauss(grid, phi_eye, 0.10) + 1.0 * gauss(grid, phi_mouth + 0.17, 0.06))
+            + 1.0 * gauss(grid, phi_eye, 0.10) + 1.0 * gauss(grid, phi_mouth + 0.17, 0.06)
+            + 1.2 * gauss(grid, -1.22, 0.16))   # the rounded cut at the bottom of the neck
     segments = [(np.pi / 2, phi_eye), (phi_eye, phi_mouth), (phi_mouth, -np.pi / 2)]
     weights = []
     for a, b in segments:
