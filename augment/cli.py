@@ -215,7 +215,7 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
         take(p, required=False)
         p.add_argument("--input", default=None, help="instead of --take: NPZ with vertices (T, V, 3), NaN = missing")
         p.add_argument("--steps", type=int, default=150, help="Adam steps of the projection")
-        p.add_argument("--prior-weight", type=float, default=1e-3, help="pull of the codes towards their Gaussians")
+        p.add_argument("--prior-weight", type=float, default=1e-4, help="pull of the codes towards their Gaussians")
         p.add_argument("--time-shift", action="store_true", help="also fit a time offset")
 
     def sample(p: argparse.ArgumentParser) -> None:

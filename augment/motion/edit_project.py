@@ -36,9 +36,9 @@ class ProjectionConfig:
 
     steps: int = 150
     """Adam steps."""
-    lr: float = 0.02
-    """Adam learning rate on the codes (they are O(1))."""
-    prior_weight: float = 1e-3
+    lr: float = 0.01
+    """Peak Adam learning rate on the codes (they are O(1)); cosine decay to 0 over ``steps``."""
+    prior_weight: float = 1e-4
     """Weight of the Mahalanobis pull towards the fitted Gaussians (per code dimension)."""
     optimise_identity: bool = True
     """Also move z_id (False keeps the initial identity code)."""
@@ -63,7 +63,7 @@ class ProjectionResult:
     observed_rms_mm: float
     """Root-mean-square distance on the observed entries at the end, millimetres."""
     losses: list[float] = field(default_factory=list)
-    """Total loss per step."""
+    """Total loss before each step and after the last (steps + 1 values); the result is the best."""
 
 
 # ---- masks ----------------------------------------------------------------------------------------
@@ -234,25 +234,34 @@ def project(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarr
     for p in model.parameters():
         p.requires_grad_(False)
     losses: list[float] = []
+    best: tuple[float, torch.Tensor, torch.Tensor, torch.Tensor] | None = None
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(config.steps, 1), eta_min=0.0)
     try:
-        for _ in range(config.steps):
+        for _ in range(config.steps + 1):  # the extra pass only scores the last step
             opt.zero_grad()
             fit = _data_term(model, z_id, z_perf, t_in + shift, f_idx, v_idx, goal)
             dp, di = z_perf[0] - mean_p, z_id[0] - mean_i
-            prior = (dp @ prec_p @ dp + di @ prec_i @ di) / dim
-            loss = fit + config.prior_weight * prior
+            loss = fit + config.prior_weight * (dp @ prec_p @ dp + di @ prec_i @ di) / dim
+            value = float(loss.detach())
+            losses.append(value)
+            if best is None or value < best[0]:  # Adam can overshoot: keep the best iterate seen
+                best = (value, z_id.detach().clone(), z_perf.detach().clone(), shift.detach().clone())
+            if len(losses) > config.steps:
+                break
             loss.backward()
             opt.step()
-            losses.append(float(loss))
+            schedule.step()
+        _, z_id_best, z_perf_best, shift_best = best
         with torch.no_grad():
-            fit = _data_term(model, z_id, z_perf, t_in + shift, f_idx, v_idx, goal)
-            vertices = model.decode(z_id, z_perf, t_in + shift)[0].float().cpu().numpy()
+            times_best = t_in + shift_best
+            fit = _data_term(model, z_id_best, z_perf_best, times_best, f_idx, v_idx, goal)
+            vertices = model.decode(z_id_best, z_perf_best, times_best)[0].float().cpu().numpy()
     finally:
         for p, flag in zip(model.parameters(), grad_flags):
             p.requires_grad_(flag)
         model.train(was_training)
-    return ProjectionResult(vertices=vertices, z_id=z_id.detach()[0].numpy().copy(),
-                            z_perf=z_perf.detach()[0].numpy().copy(), time_shift_s=float(shift.detach()),
+    return ProjectionResult(vertices=vertices, z_id=z_id_best[0].numpy().copy(),
+                            z_perf=z_perf_best[0].numpy().copy(), time_shift_s=float(shift_best),
                             observed_rms_mm=float(np.sqrt(float(fit))) * 1000.0 / scale, losses=losses)
 
 
