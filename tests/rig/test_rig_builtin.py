@@ -237,3 +237,17 @@ def test_identity_extremes_keep_lids_off_the_eyeball(rig):
                 centre = EYE_CENTRE + (v[left_eye] - rig.canonical[left_eye]).mean(0)   # eyeballs move rigidly
                 gap = np.linalg.norm(v[lid_skin] - centre, axis=1).min() - EYE_RADIUS
                 assert gap > 0.0005, (rig.metadata["identity_names"][k], s, gap)
+
+
+def test_torch_and_numpy_agree(rig):
+    import torch
+
+    from augment.rig.torch_rig import RigLayer
+
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((2, 1, rig.n_identity)).astype(np.float32)
+    e = rng.uniform(0.0, 1.0, (2, 3, rig.n_expressions)).astype(np.float32)
+    ref = rig.evaluate(a, e)
+    out = RigLayer(rig)(torch.from_numpy(a), torch.from_numpy(e)).numpy()
+    assert out.shape == (2, 3, rig.n_vertices, 3)
+    np.testing.assert_allclose(out, ref, atol=2e-6)
