@@ -14,7 +14,7 @@ import numpy as np
 from .builtin_face import lid_weight
 from .builtin_mesh import HeadMesh, posed_head
 from .builtin_parts import loop_angle
-from .builtin_skin import EYE_CENTRE, MOUTH_HALF_WIDTH, MOUTH_Y, SEAM_GAP, LidPose, grid_params, smoothstep
+from .builtin_skin import EYE_CENTRE, MOUTH_HALF_WIDTH, MOUTH_Y, LidPose, grid_params, smoothstep
 
 JAW_HINGE = np.array([0.0, -0.016, -0.002])
 JAW_OPEN_DEG = 21.0
