@@ -3,7 +3,8 @@
 Full pipeline per frame = rig evaluation of a real Live Link frame + vertex/normal upload (BVH
 rebuild) + path-traced RGB + the exact label pass (pixel-centre ray casts, landmarks with
 visibility) + compositing/sRGB. Bare = ``mi.render`` of the same scene state at the same spp.
-Also reports kernels launched/compiled per frame after the first, and the label-pass time.
+Also reports kernels launched/compiled per frame after the first, the label-pass time, the upload
+time and the post-processing time (compositing, sRGB, and OIDN when ``denoise``), with and without OIDN.
 
     python benchmarks/render_pipeline.py [--frames 3] [--out benchmarks/render_pipeline.json]
 """
@@ -22,12 +23,12 @@ import numpy as np
 CONFIGS = ((256, 16), (512, 64))
 
 
-def bench(rig, take, size: int, spp: int, frames: int) -> dict:
+def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
     from augment.render import mitsuba as R
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
-    sc = dataclasses.replace(sc, spp=spp, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
+    sc = dataclasses.replace(sc, spp=spp, denoise=denoise, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
     renderer = R.build_renderer(rig, sc)
     start = int(np.argmax(take.weights[:, take.names.index("jawOpen")])) - frames
     idx = list(range(max(0, start), max(0, start) + frames + 1))
@@ -35,7 +36,7 @@ def bench(rig, take, size: int, spp: int, frames: int) -> dict:
     renderer.bare_render(0, seed=1)
     R.enable_kernel_history(True)
     R.take_kernel_history()
-    full, bare, labels, upload, kernels = [], [], [], [], []
+    full, bare, labels, upload, post, kernels = [], [], [], [], [], []
     for f in idx[1:]:
         t0 = time.perf_counter()
         verts = rig.evaluate(None, take.weights[f])
@@ -44,13 +45,14 @@ def bench(rig, take, size: int, spp: int, frames: int) -> dict:
         kernels.append(R.kernel_counts(R.take_kernel_history()))
         labels.append(renderer.timings["labels"])
         upload.append(renderer.timings["upload"])
+        post.append(renderer.timings["post"])
         t0 = time.perf_counter()
         renderer.bare_render(0, seed=f)
         bare.append(time.perf_counter() - t0)
         R.take_kernel_history()
     R.enable_kernel_history(False)
     med = lambda x: float(np.median(x))  # noqa: E731
-    return {"size": size, "spp": spp, "frames": len(full), "full_s": med(full), "bare_s": med(bare),
+    return {"size": size, "spp": spp, "denoise": denoise, "frames": len(full), "post_s": med(post), "full_s": med(full), "bare_s": med(bare),
             "ratio": med(full) / med(bare), "label_pass_s": med(labels), "upload_s": med(upload),
             "kernels_launched_per_frame": kernels[-1]["launched"],
             "kernels_compiled_after_first": int(sum(k["compiled"] for k in kernels))}
@@ -71,18 +73,18 @@ def main() -> None:
 
     rig = ict_rig(args.ict)
     take = import_take(args.take, rig, 30.0)
-    rows = [bench(rig, take, size, spp, args.frames) for size, spp in CONFIGS]
+    rows = [bench(rig, take, size, spp, args.frames, denoise) for size, spp in CONFIGS for denoise in (False, True)]
     result = {"rig": "ict", "take": Path(args.take).name, "scene": "studio", "variant": choose_variant(),
               "machine": platform.processor() or platform.machine(), "configs": rows}
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps(result, indent=2))
     print(f"variant {result['variant']}, ICT, studio template, median of {args.frames} frames")
-    print(f"{'size':>5} {'spp':>4} {'full s/f':>9} {'bare s/f':>9} {'ratio':>6} {'labels s':>9} {'upload s':>9} "
-          f"{'kernels/f':>9} {'recompiled':>10}")
+    print(f"{'size':>5} {'spp':>4} {'oidn':>5} {'full s/f':>9} {'bare s/f':>9} {'ratio':>6} {'labels s':>9} "
+          f"{'upload s':>9} {'post s':>7} {'kernels/f':>9} {'recompiled':>10}")
     for r in rows:
-        print(f"{r['size']:>5} {r['spp']:>4} {r['full_s']:>9.3f} {r['bare_s']:>9.3f} {r['ratio']:>6.3f} "
-              f"{r['label_pass_s']:>9.3f} {r['upload_s']:>9.3f} {r['kernels_launched_per_frame']:>9} "
-              f"{r['kernels_compiled_after_first']:>10}")
+        print(f"{r['size']:>5} {r['spp']:>4} {str(r['denoise']):>5} {r['full_s']:>9.3f} {r['bare_s']:>9.3f} "
+              f"{r['ratio']:>6.3f} {r['label_pass_s']:>9.3f} {r['upload_s']:>9.3f} {r['post_s']:>7.3f} "
+              f"{r['kernels_launched_per_frame']:>9} {r['kernels_compiled_after_first']:>10}")
 
 
 if __name__ == "__main__":

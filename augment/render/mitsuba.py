@@ -417,10 +417,13 @@ class FaceRenderer:
                 t_rgb += time.perf_counter() - ta
         if blur:
             self._upload(world)
-        ta = time.perf_counter()
+        t_lab, t_post = 0.0, 0.0
         out = {}
         for i, cam in enumerate(cameras):
+            ta = time.perf_counter()
             arrays = self._label_pass(cam, world)
+            t_lab += time.perf_counter() - ta
+            ta = time.perf_counter()
             arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
             if rgb:
                 lin = accum[i].copy()
@@ -436,8 +439,8 @@ class FaceRenderer:
                 arrays["alpha"] = np.ascontiguousarray(lin[..., 3])
                 arrays["rgb8"] = L.linear_to_srgb8(lin[..., :3])
             out[cam.name] = arrays
-        t_lab = time.perf_counter() - ta
-        self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "total": time.perf_counter() - t0}
+            t_post += time.perf_counter() - ta
+        self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "post": t_post, "total": time.perf_counter() - t0}
         return out
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
