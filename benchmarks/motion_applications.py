@@ -1,0 +1,253 @@
+"""Motion applications measured on real held-out takes (issue 4): in-betweening, gaps, denoising,
+extrapolation, sampling. Prints a table and writes JSON.
+
+    python benchmarks/motion_applications.py [--checkpoint builtin] [--rig builtin] [--windows 2] [--steps 150]
+
+Protocol. Windows of 121 frames (4 s at 30 fps) evenly spread over the held-out takes ``facial`` and
+``MySlate_3_Jason_Millers_iPhone`` (never trained on), each on its own prior identity; ground truth
+is the rig's mesh of the real weights. Errors are mean per-vertex Euclidean distances in mm over the
+face region (``rig.face_region()``) on the frames that were not observed.
+
+- key-frames: every 10th frame observed (and the last); linear = per-vertex linear interpolation
+  of the key-frames; ours = projection (``edit_project.project``) of the key-frames, and ours+keys
+  = the same plus the key-frame residuals interpolated linearly (exact at the keys).
+- gap: 20 missing frames (50..69) in each window; same three.
+- denoising: Gaussian noise on vertices (1 mm per axis) or on weights (σ 0.1, clipped to [0, 1]);
+  error of the input vs of the projection, every frame.
+- extrapolation: each window's z_perf decoded for 4× its length (16 s); fraction of vertex
+  coordinates outside the range of the training takes' offsets (same identity, ±1 mm), largest
+  excess, and mean frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
+- sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity;
+  diversity = mean pairwise distance between sequences (vs the same for real windows);
+  plausibility = blink rate (per minute) and jawOpen 5-95 % range of weights recovered from the
+  decoded meshes with ``perf.fit.fit_weights`` vs the real takes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from augment.motion import edit  # noqa: E402
+from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
+from augment.motion.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
+                                         keyframe_mask, linear_fill, project)
+from augment.paths import atomic_path  # noqa: E402
+from augment.perf.livelink import load_shared_takes  # noqa: E402
+from augment.perf.performance import split_by_take  # noqa: E402
+from augment.rig.io import resolve_rig  # noqa: E402
+
+HELD_OUT = ["facial", "MySlate_3_Jason_Millers_iPhone"]
+FRAMES = 121
+FPS = 30.0
+
+
+def face_mm(rig, a, b, frames=None):
+    face = rig.face_region()
+    sel = slice(None) if frames is None else frames
+    return float(np.linalg.norm(a[sel][:, face] - b[sel][:, face], axis=-1).mean() * 1e3)
+
+
+def speed_mm(rig, verts):
+    face = rig.face_region()
+    return float(np.linalg.norm(np.diff(verts[:, face], axis=0), axis=-1).mean() * 1e3)
+
+
+def masked_case(ck, rig, truth, times, mask, ident, cfg):
+    """(linear, ours, ours+keys) errors on the unobserved frames."""
+    target = truth.copy()
+    target[~mask] = np.nan
+    res = project(ck.model, rig, target, times, frame_mask=mask, latents=ck.latents, config=cfg)
+    keys = res.vertices + linear_fill(np.nan_to_num(target - res.vertices), times, mask)
+    lin = linear_fill(truth, times, mask)
+    return face_mm(rig, lin, truth, ~mask), face_mm(rig, res.vertices, truth, ~mask), face_mm(rig, keys, truth, ~mask)
+
+
+def offset_range(rig, takes, chunk=400):
+    """Per-vertex-coordinate (min, max) of the expression offsets over every training frame: (V, 3) each."""
+    flat = rig.expression_basis.reshape(rig.n_expressions, -1)
+    lo, hi = np.full(flat.shape[1], np.inf, np.float32), np.full(flat.shape[1], -np.inf, np.float32)
+    for take in takes:
+        for s in range(0, take.n_frames, chunk):
+            off = take.weights[s:s + chunk] @ flat
+            lo, hi = np.minimum(lo, off.min(0)), np.maximum(hi, off.max(0))
+    return lo.reshape(-1, 3), hi.reshape(-1, 3)
+
+
+def blink_rate(weights, names, fps):
+    """Blinks per minute: rising crossings of 0.5 by the mean of eyeBlink_L and eyeBlink_R."""
+    blink = 0.5 * (weights[:, names.index("eyeBlink_L")] + weights[:, names.index("eyeBlink_R")])
+    closed = blink >= 0.5
+    return float(np.count_nonzero(closed[1:] & ~closed[:-1]) / (len(blink) / fps / 60.0))
+
+
+def jaw_range(weights, names):
+    jaw = weights[:, names.index("jawOpen")]
+    return float(np.percentile(jaw, 95) - np.percentile(jaw, 5))
+
+
+def recover_weights(rig, verts, ident):
+    """Weights from decoded meshes: ``perf.fit.fit_weights``; the ridge fit where the rig's shapes are
+    linearly dependent and the exact solver refuses (the built-in head)."""
+    from augment.perf.fit import fit_weights
+
+    try:
+        return fit_weights(rig, verts, identity=ident)[0], "perf.fit.fit_weights"
+    except np.linalg.LinAlgError:
+        return fit_expression_weights(rig, verts, ident, np.arange(rig.n_vertices)), "edit_project.fit_expression_weights"
+
+
+def windows_of(takes, per_take):
+    out = []
+    for take in takes:
+        for i in range(per_take):
+            start = int(round((take.n_frames - FRAMES) * (i + 0.5) / per_take))
+            out.append(take.window(start, FRAMES))
+    return out
+
+
+def run(args) -> dict:
+    torch.set_num_threads(args.threads)
+    rig = resolve_rig(args.rig)
+    ck = load_checkpoint(resolve_checkpoint(args.checkpoint), rig)
+    takes = load_shared_takes(Path(args.performances), rig, FPS)
+    train, held = split_by_take(takes, HELD_OUT)
+    wins = windows_of(held, args.windows)
+    rng = np.random.default_rng(args.seed)
+    idents = rng.standard_normal((len(wins), rig.n_identity)).astype(np.float32)
+    cfg = ProjectionConfig(steps=args.steps)
+    times = edit.frame_times(FRAMES, FPS)
+    rows: dict[str, list] = {k: [] for k in ("recon", "key", "gap", "noise_v", "noise_w", "extrap", "speed_real")}
+    lo, hi = offset_range(rig, train)
+    for w, ident in zip(wins, idents):
+        truth = rig.evaluate(ident, w.weights)
+        z_id = edit.encode_identities(ck.model, ident[None])[0]
+        z_perf = edit.encode_performance(ck.model, w.weights, times)
+        rows["recon"].append(face_mm(rig, edit.decode(ck.model, z_id, z_perf, times), truth))
+        rows["speed_real"].append(speed_mm(rig, truth))
+        rows["key"].append(masked_case(ck, rig, truth, times, keyframe_mask(FRAMES, 10), ident, cfg))
+        rows["gap"].append(masked_case(ck, rig, truth, times, gap_mask(FRAMES, 50, 20), ident, cfg))
+        noisy = truth + 1e-3 * rng.standard_normal(truth.shape).astype(np.float32)
+        res = project(ck.model, rig, noisy, times, latents=ck.latents, config=cfg)
+        rows["noise_v"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))
+        noisy = rig.evaluate(ident, np.clip(w.weights + 0.1 * rng.standard_normal(w.weights.shape), 0, 1))
+        res = project(ck.model, rig, noisy, times, latents=ck.latents, config=cfg)
+        rows["noise_w"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))
+        rows["extrap"].append(extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi))
+        print(f"  window {len(rows['recon'])}/{len(wins)} done", flush=True)
+    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples)
+    return summarise(rows, sampling, ck, rig, args, len(wins))
+
+
+def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
+    t4, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
+    off = v4 - rig.evaluate(ident, None)
+    excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
+    quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
+    return {"outside_fraction": float((excess > 0).mean()), "max_excess_mm": float(excess.max() * 1e3),
+            "speed_quarters_mm": quarters, "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
+
+
+def sampling_rows(ck, rig, rng, held, wins, n):
+    ident = rng.standard_normal(rig.n_identity).astype(np.float32)
+    z_id = edit.encode_identities(ck.model, ident[None])[0]
+    times = edit.frame_times(int(10 * FPS) + 1, FPS)
+    z_perf = edit.sample_performance_codes(ck.latents, rng, n, 1.0)
+    verts = edit.decode_many(ck.model, z_id[None], z_perf, times)  # (n, T, V, 3)
+    real = np.stack([rig.evaluate(ident, w.weights) for w in wins])
+    pair = lambda x: float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
+    names = list(rig.expression_names)
+    recovered, how = zip(*[recover_weights(rig, v, ident) for v in verts])
+    all_w = np.concatenate(recovered)
+    real_w = np.concatenate([t.weights for t in held])
+    return {"samples": n, "seconds": 10.0, "diversity_mm": pair(verts[:, :FRAMES]), "real_diversity_mm": pair(real),
+            "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
+            "blinks_per_min": blink_rate(all_w, names, FPS), "real_blinks_per_min": blink_rate(real_w, names, FPS),
+            "jaw_open_range": jaw_range(all_w, names), "real_jaw_open_range": jaw_range(real_w, names),
+            "weights_recovered_with": how[0]}
+
+
+def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
+    key, gap = np.array(rows["key"]), np.array(rows["gap"])
+    nv, nw = np.array(rows["noise_v"]), np.array(rows["noise_w"])
+    ex = rows["extrap"]
+    real_speed = float(np.mean(rows["speed_real"]))
+    ex_speed = float(np.mean([np.mean(r["speed_quarters_mm"]) for r in ex]))
+    return {
+        "checkpoint": str(ck.folder), "step": ck.step, "rig": rig.name, "rig_fingerprint": rig.fingerprint(),
+        "windows": n_windows, "frames": FRAMES, "steps": args.steps, "seed": args.seed,
+        "reconstruction_mm": float(np.mean(rows["recon"])),
+        "keyframes_every_10": {"linear_mm": float(key[:, 0].mean()), "ours_mm": float(key[:, 1].mean()),
+                               "ours_exact_keys_mm": float(key[:, 2].mean()),
+                               "ratio": float(key[:, 1].mean() / key[:, 0].mean()),
+                               "ratio_exact_keys": float(key[:, 2].mean() / key[:, 0].mean()), "goal_ratio": 0.7},
+        "gap_20_frames": {"linear_mm": float(gap[:, 0].mean()), "ours_mm": float(gap[:, 1].mean()),
+                          "ours_exact_keys_mm": float(gap[:, 2].mean()),
+                          "ratio": float(gap[:, 1].mean() / gap[:, 0].mean()),
+                          "ratio_exact_keys": float(gap[:, 2].mean() / gap[:, 0].mean())},
+        "denoise_vertices_1mm": {"before_mm": float(nv[:, 0].mean()), "after_mm": float(nv[:, 1].mean()),
+                                 "ratio": float(nv[:, 1].mean() / nv[:, 0].mean())},
+        "denoise_weights_0.1": {"before_mm": float(nw[:, 0].mean()), "after_mm": float(nw[:, 1].mean()),
+                                "ratio": float(nw[:, 1].mean() / nw[:, 0].mean())},
+        "extrapolate_4x": {"outside_fraction": float(np.mean([r["outside_fraction"] for r in ex])),
+                           "max_excess_mm": float(max(r["max_excess_mm"] for r in ex)),
+                           "max_offset_mm": float(max(r["max_offset_mm"] for r in ex)),
+                           "speed_mm": ex_speed, "real_speed_mm": real_speed, "speed_ratio": ex_speed / real_speed,
+                           "speed_quarters_mm": np.mean([r["speed_quarters_mm"] for r in ex], 0).tolist()},
+        "sampling": sampling,
+    }
+
+
+def print_table(res: dict) -> None:
+    print(f"checkpoint {res['checkpoint']} (step {res['step']}, rig {res['rig']} {res['rig_fingerprint']}), "
+          f"{res['windows']} held-out windows x {res['frames']} frames, {res['steps']} projection steps")
+    print(f"  reconstruction (encode true weights, decode)      {res['reconstruction_mm']:.3f} mm")
+    for name in ("keyframes_every_10", "gap_20_frames"):
+        r = res[name]
+        print(f"  {name:<22} linear {r['linear_mm']:.3f}  ours {r['ours_mm']:.3f} (x{r['ratio']:.2f})  "
+              f"ours+keys {r['ours_exact_keys_mm']:.3f} (x{r['ratio_exact_keys']:.2f}) mm")
+    for name in ("denoise_vertices_1mm", "denoise_weights_0.1"):
+        r = res[name]
+        print(f"  {name:<22} before {r['before_mm']:.3f}  after {r['after_mm']:.3f} mm (x{r['ratio']:.2f})")
+    e = res["extrapolate_4x"]
+    print(f"  extrapolate 4x          outside range {100 * e['outside_fraction']:.3f} % (max excess "
+          f"{e['max_excess_mm']:.2f} mm), speed {e['speed_mm']:.3f} vs real {e['real_speed_mm']:.3f} mm/frame "
+          f"(x{e['speed_ratio']:.2f}), quarters {[round(q, 3) for q in e['speed_quarters_mm']]}")
+    s = res["sampling"]
+    print(f"  sampling ({s['samples']} x {s['seconds']:.0f} s)     diversity {s['diversity_mm']:.3f} mm (real "
+          f"{s['real_diversity_mm']:.3f}), blinks {s['blinks_per_min']:.1f}/min (real {s['real_blinks_per_min']:.1f}), "
+          f"jawOpen range {s['jaw_open_range']:.3f} (real {s['real_jaw_open_range']:.3f})")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--checkpoint", default="builtin", help="'builtin' (shipped) or a run folder")
+    p.add_argument("--rig", default="builtin", help="the checkpoint's rig")
+    p.add_argument("--performances", default=str(REPO.parent / "shared" / "performances"))
+    p.add_argument("--windows", type=int, default=2, help="windows per held-out take")
+    p.add_argument("--steps", type=int, default=150, help="projection steps")
+    p.add_argument("--samples", type=int, default=8, help="sampled sequences")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", default=str(REPO / "benchmarks" / "motion_applications.json"))
+    args = p.parse_args()
+    started = time.perf_counter()
+    res = run(args)
+    res["seconds"] = time.perf_counter() - started
+    print_table(res)
+    with atomic_path(Path(args.out)) as tmp:
+        tmp.write_text(json.dumps(res, indent=2) + "\n")
+    print(f"wrote {args.out} ({res['seconds']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
