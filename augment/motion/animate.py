@@ -175,38 +175,50 @@ def _inpaint_masks(n_frames: int, rig, keyframes_every: int | None, gap: list[st
     return frame_mask, vertex_mask
 
 
+def _take_observation(ctx, take: str, frames: str, mean_face: bool, blend_with: str | None, blend_frames: str,
+                      transition: int, keyframes_every: int | None, gap: list[str] | None,
+                      hide_part: list[str] | None) -> dict[str, Any]:
+    """Target, masks and ground truth of ``inpaint --take`` (with ``--blend-with``: two takes stacked)."""
+    from .edit_project import blend_target
+
+    perf = load_take(take, ctx.rig, ctx.fps, frames)
+    ident = take_identity(ctx, mean_face)
+    truth, weights = ctx.rig.evaluate(ident, perf.weights), perf.weights
+    frame_mask = np.ones(len(truth), bool)
+    real_truth = True
+    if blend_with is not None:
+        second = load_take(blend_with, ctx.rig, ctx.fps, blend_frames, "--blend-with")
+        truth, frame_mask = blend_target(truth, ctx.rig.evaluate(ident, second.weights), transition)
+        weights, _ = blend_target(perf.weights, second.weights, transition)
+        real_truth = False  # the transition has no ground truth
+    observed_frames, vertex_mask = _inpaint_masks(len(truth), ctx.rig, keyframes_every, gap, hide_part)
+    frame_mask = frame_mask & observed_frames
+    target = truth.copy()
+    target[~frame_mask] = np.nan
+    target[:, ~vertex_mask] = np.nan
+    return {"target": target, "times": edit.frame_times(len(truth), ctx.fps), "frame_mask": frame_mask,
+            "vertex_mask": vertex_mask, "identity": ident, "truth": truth if real_truth else None, "weights": weights}
+
+
 def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: int | None, gap: list[str] | None,
             hide_part: list[str] | None, blend_with: str | None, blend_frames: str, transition: int, steps: int,
             prior_weight: float, time_shift: bool, exact_keys: bool, mean_face: bool, json: bool = False,
             **opts: Any) -> int:
     """Key-frame in-betweening, gap / region completion and blending by projection onto the model."""
-    from .edit_project import blend_target, linear_fill, project
+    from .edit_project import linear_fill, project
 
     if (take is None) == (input is None):
         raise InputError("inpaint: give exactly one of --take and --input")
     config = _projection_config(steps, prior_weight, time_shift)
     ctx = _context(opts)
-    ident, truth, weights = None, None, None
     if input is not None:
         target, times, frame_mask, vertex_mask = _read_observation(input, ctx.rig, ctx.fps)
+        ident, truth, weights = None, None, None
     else:
-        perf = load_take(take, ctx.rig, ctx.fps, frames)
-        ident = take_identity(ctx, mean_face)
-        truth, weights = ctx.rig.evaluate(ident, perf.weights), perf.weights
-        if blend_with is not None:
-            second = load_take(blend_with, ctx.rig, ctx.fps, blend_frames, "--blend-with")
-            truth, frame_mask = blend_target(truth, ctx.rig.evaluate(ident, second.weights), transition)
-            weights, _ = blend_target(perf.weights, second.weights, transition)
-            truth_is_real = False
-        else:
-            frame_mask, truth_is_real = np.ones(len(truth), bool), True
-        times = edit.frame_times(len(truth), ctx.fps)
-        masks = _inpaint_masks(len(truth), ctx.rig, keyframes_every, gap, hide_part)
-        frame_mask, vertex_mask = frame_mask & masks[0], masks[1]
-        target = truth.copy()
-        target[~frame_mask] = np.nan
-        target[:, ~vertex_mask] = np.nan
-        truth = truth if truth_is_real else None
+        obs = _take_observation(ctx, take, frames, mean_face, blend_with, blend_frames, transition, keyframes_every,
+                                gap, hide_part)
+        target, times, frame_mask, vertex_mask = obs["target"], obs["times"], obs["frame_mask"], obs["vertex_mask"]
+        ident, truth, weights = obs["identity"], obs["truth"], obs["weights"]
     res = project(ctx.checkpoint.model, ctx.rig, target, times, frame_mask, vertex_mask, ctx.checkpoint.latents,
                   config, identity_weights=ident)
     out = res.vertices
@@ -218,7 +230,8 @@ def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: i
              "observed_rms_mm": res.observed_rms_mm, "time_shift_s": res.time_shift_s}
     if truth is not None and (~frame_mask).any():
         extra["error_mm"] = _face_error_mm(ctx.rig, out, truth, ~frame_mask)
-        extra["linear_error_mm"] = _face_error_mm(ctx.rig, linear, truth, ~frame_mask)
+        if vertex_mask.all():  # the linear baseline has nothing to offer where whole regions are missing
+            extra["linear_error_mm"] = _face_error_mm(ctx.rig, linear, truth, ~frame_mask)
     seqs = [OutputSequence("inpainted", times, out, res.z_id, res.z_perf, weights, [("observed", times, observed)],
                            extra=extra)]
     if vertex_mask.all():
