@@ -62,7 +62,7 @@ def speed_mm(rig, verts):
     return float(np.linalg.norm(np.diff(verts[:, face], axis=0), axis=-1).mean() * 1e3)
 
 
-def masked_case(ck, rig, truth, times, mask, ident, cfg):
+def masked_case(ck, rig, truth, times, mask, cfg):
     """(linear, ours, ours+keys) errors on the unobserved frames."""
     target = truth.copy()
     target[~mask] = np.nan
@@ -134,8 +134,8 @@ def run(args) -> dict:
         z_perf = edit.encode_performance(ck.model, w.weights, times)
         rows["recon"].append(face_mm(rig, edit.decode(ck.model, z_id, z_perf, times), truth))
         rows["speed_real"].append(speed_mm(rig, truth))
-        rows["key"].append(masked_case(ck, rig, truth, times, keyframe_mask(FRAMES, 10), ident, cfg))
-        rows["gap"].append(masked_case(ck, rig, truth, times, gap_mask(FRAMES, 50, 20), ident, cfg))
+        rows["key"].append(masked_case(ck, rig, truth, times, keyframe_mask(FRAMES, 10), cfg))
+        rows["gap"].append(masked_case(ck, rig, truth, times, gap_mask(FRAMES, 50, 20), cfg))
         noisy = truth + 1e-3 * rng.standard_normal(truth.shape).astype(np.float32)
         res = project(ck.model, rig, noisy, times, latents=ck.latents, config=cfg)
         rows["noise_v"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))

@@ -185,6 +185,21 @@ def _observed_offsets(model: MotionBase, coeffs: torch.Tensor, vertex_idx: torch
     return out if vertex_idx is None else out[:, vertex_idx]
 
 
+def _checked_masks(model: MotionBase, target: np.ndarray, times: np.ndarray, frame_mask: np.ndarray | None,
+                   vertex_mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(T,) and (V,) bool masks (default all observed); errors name what does not fit."""
+    t_n, v_n = len(times), model.space.n_vertices
+    if target.shape != (t_n, v_n, 3):
+        raise InputError(f"project: target must be ({t_n}, {v_n}, 3) for {t_n} times, got {target.shape}")
+    frame_mask = np.ones(t_n, bool) if frame_mask is None else np.asarray(frame_mask, bool)
+    vertex_mask = np.ones(v_n, bool) if vertex_mask is None else np.asarray(vertex_mask, bool)
+    if frame_mask.shape != (t_n,) or vertex_mask.shape != (v_n,) or not frame_mask.any() or not vertex_mask.any():
+        raise InputError(f"project: masks must be ({t_n},) and ({v_n},) with at least one True each")
+    if not np.isfinite(target[frame_mask][:, vertex_mask]).all():
+        raise InputError("project: target has NaN or infinite values where the masks say observed")
+    return frame_mask, vertex_mask
+
+
 def project(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarray,
             frame_mask: np.ndarray | None = None, vertex_mask: np.ndarray | None = None,
             latents: dict[str, Gaussian] | None = None, config: ProjectionConfig = ProjectionConfig(),
@@ -197,72 +212,69 @@ def project(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np.ndarr
     (using ``identity_weights`` (K,) and observed ``weights`` (T, E) when given).
     """
     target = np.asarray(target, np.float32)
-    t_n, v_n = len(times), model.space.n_vertices
-    if target.shape != (t_n, v_n, 3):
-        raise InputError(f"project: target must be ({t_n}, {v_n}, 3) for {t_n} times, got {target.shape}")
-    frame_mask = np.ones(t_n, bool) if frame_mask is None else np.asarray(frame_mask, bool)
-    vertex_mask = np.ones(v_n, bool) if vertex_mask is None else np.asarray(vertex_mask, bool)
-    if frame_mask.shape != (t_n,) or vertex_mask.shape != (v_n,) or not frame_mask.any() or not vertex_mask.any():
-        raise InputError(f"project: masks must be ({t_n},) and ({v_n},) with at least one True each")
-    obs_f, obs_v = np.flatnonzero(frame_mask), np.flatnonzero(vertex_mask)
-    observed = target[obs_f][:, obs_v]
-    if not np.isfinite(observed).all():
-        raise InputError("project: target has NaN or infinite values where the masks say observed")
+    frame_mask, vertex_mask = _checked_masks(model, target, times, frame_mask, vertex_mask)
     z_id0, z_perf0 = init if init is not None else initial_codes(model, rig, target, times, frame_mask, vertex_mask,
                                                                  identity_weights, weights)
-    space = model.space
-    scale = space.offset_scale
-    goal = torch.as_tensor((observed - rig.canonical[obs_v]) * scale)  # (F, n, 3) network units
-    f_idx = torch.as_tensor(obs_f)
-    v_idx = None if obs_v.size == v_n else torch.as_tensor(obs_v)
-    t_in = torch.as_tensor(np.asarray(times, np.float32) - float(times[0]))[None]
-    z_id = torch.nn.Parameter(torch.as_tensor(z_id0, dtype=torch.float32)[None].clone())
-    z_perf = torch.nn.Parameter(torch.as_tensor(z_perf0, dtype=torch.float32)[None].clone())
-    shift = torch.nn.Parameter(torch.zeros(()))
+    obs_f, obs_v = np.flatnonzero(frame_mask), np.flatnonzero(vertex_mask)
+    dev = model.space.canonical.device
+    scale = model.space.offset_scale
+    goal = torch.as_tensor((target[obs_f][:, obs_v] - rig.canonical[obs_v]) * scale, device=dev)  # (F, n, 3)
+    observed = (torch.as_tensor(obs_f, device=dev),
+                None if obs_v.size == len(vertex_mask) else torch.as_tensor(obs_v, device=dev), goal)
+    t_in = torch.as_tensor(np.asarray(times, np.float32) - float(times[0]), device=dev)[None]
+    was_training = model.training
+    grad_flags = [p.requires_grad for p in model.parameters()]
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    try:
+        z_id, z_perf, shift, losses = _optimise(model, z_id0, z_perf0, t_in, observed, latents, config)
+        with torch.no_grad():
+            fit = _data_term(model, z_id, z_perf, t_in + shift, *observed)
+            vertices = model.decode(z_id, z_perf, t_in + shift)[0].float().cpu().numpy()
+    finally:
+        for p, flag in zip(model.parameters(), grad_flags):
+            p.requires_grad_(flag)
+        model.train(was_training)
+    return ProjectionResult(vertices=vertices, z_id=z_id[0].cpu().numpy().copy(),
+                            z_perf=z_perf[0].cpu().numpy().copy(), time_shift_s=float(shift),
+                            observed_rms_mm=float(np.sqrt(float(fit))) * 1000.0 / scale, losses=losses)
+
+
+def _optimise(model: MotionBase, z_id0: np.ndarray, z_perf0: np.ndarray, t_in: torch.Tensor, observed: tuple,
+              latents: dict[str, Gaussian] | None, config: ProjectionConfig
+              ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list[float]]:
+    """Adam on the codes (model frozen by the caller): best (z_id (1, D), z_perf (1, D), shift ()) and losses."""
+    dev = t_in.device
+    z_id = torch.nn.Parameter(torch.as_tensor(z_id0, dtype=torch.float32, device=dev)[None].clone())
+    z_perf = torch.nn.Parameter(torch.as_tensor(z_perf0, dtype=torch.float32, device=dev)[None].clone())
+    shift = torch.nn.Parameter(torch.zeros((), device=dev))
     groups = [{"params": [z_perf], "lr": config.lr}]
     if config.optimise_identity:
         groups.append({"params": [z_id], "lr": config.lr})
     if config.optimise_time_shift:
         groups.append({"params": [shift], "lr": config.time_shift_lr})
     opt = torch.optim.Adam(groups)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(config.steps, 1), eta_min=0.0)
     dim = z_perf.shape[1]
-    mean_p, prec_p = _precision((latents or {}).get("z_perf"), dim)
-    mean_i, prec_i = _precision((latents or {}).get("z_id"), dim)
-    was_training = model.training
-    model.eval()
-    grad_flags = [p.requires_grad for p in model.parameters()]
-    for p in model.parameters():
-        p.requires_grad_(False)
+    mean_p, prec_p = (x.to(dev) for x in _precision((latents or {}).get("z_perf"), dim))
+    mean_i, prec_i = (x.to(dev) for x in _precision((latents or {}).get("z_id"), dim))
     losses: list[float] = []
     best: tuple[float, torch.Tensor, torch.Tensor, torch.Tensor] | None = None
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(config.steps, 1), eta_min=0.0)
-    try:
-        for _ in range(config.steps + 1):  # the extra pass only scores the last step
-            opt.zero_grad()
-            fit = _data_term(model, z_id, z_perf, t_in + shift, f_idx, v_idx, goal)
-            dp, di = z_perf[0] - mean_p, z_id[0] - mean_i
-            loss = fit + config.prior_weight * (dp @ prec_p @ dp + di @ prec_i @ di) / dim
-            value = float(loss.detach())
-            losses.append(value)
-            if best is None or value < best[0]:  # Adam can overshoot: keep the best iterate seen
-                best = (value, z_id.detach().clone(), z_perf.detach().clone(), shift.detach().clone())
-            if len(losses) > config.steps:
-                break
-            loss.backward()
-            opt.step()
-            schedule.step()
-        _, z_id_best, z_perf_best, shift_best = best
-        with torch.no_grad():
-            times_best = t_in + shift_best
-            fit = _data_term(model, z_id_best, z_perf_best, times_best, f_idx, v_idx, goal)
-            vertices = model.decode(z_id_best, z_perf_best, times_best)[0].float().cpu().numpy()
-    finally:
-        for p, flag in zip(model.parameters(), grad_flags):
-            p.requires_grad_(flag)
-        model.train(was_training)
-    return ProjectionResult(vertices=vertices, z_id=z_id_best[0].numpy().copy(),
-                            z_perf=z_perf_best[0].numpy().copy(), time_shift_s=float(shift_best),
-                            observed_rms_mm=float(np.sqrt(float(fit))) * 1000.0 / scale, losses=losses)
+    for _ in range(config.steps + 1):  # the extra pass only scores the last step
+        opt.zero_grad()
+        fit = _data_term(model, z_id, z_perf, t_in + shift, *observed)
+        dp, di = z_perf[0] - mean_p, z_id[0] - mean_i
+        loss = fit + config.prior_weight * (dp @ prec_p @ dp + di @ prec_i @ di) / dim
+        losses.append(float(loss.detach()))
+        if best is None or losses[-1] < best[0]:  # Adam can overshoot: keep the best iterate seen
+            best = (losses[-1], z_id.detach().clone(), z_perf.detach().clone(), shift.detach().clone())
+        if len(losses) > config.steps:
+            break
+        loss.backward()
+        opt.step()
+        schedule.step()
+    return best[1], best[2], best[3], losses
 
 
 def _data_term(model: MotionBase, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor,
