@@ -165,3 +165,14 @@ def test_masks_fill_and_blend_helpers():
     assert np.isnan(target[3:5]).all()
     with pytest.raises(InputError):
         gap_mask(10, 8, 5)
+
+
+def test_projection_fits_a_time_shift(ckpt, window):
+    ck, rig = ckpt
+    z_id = edit.encode_identities(ck.model, identity(rig)[None])[0]
+    z_perf = edit.encode_performance(ck.model, window.weights, window.times)
+    target = edit.decode(ck.model, z_id, z_perf, window.times + 0.15)  # the same motion, 0.15 s later
+    cfg = ProjectionConfig(steps=60, lr=0.0, prior_weight=0.0, optimise_identity=False, optimise_time_shift=True,
+                           time_shift_lr=0.01)
+    res = project(ck.model, rig, target, window.times, init=(z_id, z_perf), config=cfg)
+    assert abs(res.time_shift_s - 0.15) < 0.01 and res.observed_rms_mm < 0.01
