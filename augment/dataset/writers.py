@@ -13,6 +13,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..npzio import write_npz  # noqa: F401  (re-exported: writers are the dataset's one I/O module)
 from ..paths import atomic_path
 
 _PNG_TYPES = {np.dtype(np.uint8): "UINT8", np.dtype(np.uint16): "UINT16"}
@@ -103,17 +104,6 @@ def read_image(path: Path | str) -> tuple[np.ndarray, tuple[str, ...]]:
         return np.asarray(pixels), tuple(spec.channelnames)
     finally:
         inp.close()
-
-
-def write_npz(path: Path | str, **arrays: np.ndarray) -> Path:
-    """Compressed NPZ of plain arrays (no object arrays, so it loads with allow_pickle=False)."""
-    for k, v in arrays.items():
-        if np.asarray(v).dtype == object:
-            raise InputError(f"NPZ {str(path)!r}: array {k!r} has dtype object, which would need pickle")
-    with atomic_path(Path(path)) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-    return Path(path)
 
 
 def write_ply(path: Path | str, vertices: np.ndarray, triangles: np.ndarray) -> Path:

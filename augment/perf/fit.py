@@ -17,9 +17,7 @@ difference costs as much as moving the average blend shape by one unit.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, Sequence
@@ -28,9 +26,11 @@ import numpy as np
 import scipy.sparse
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..npzio import npz_format, read_typed_npz, write_typed_npz
 from . import boxqp
 from .performance import Performance
+
+ACTOR_FORMAT = "augment-actor-basis"
 
 
 
@@ -277,33 +277,15 @@ def build_blendshapes_from_extremes(vertices: np.ndarray, extremes: dict[str, in
 
 def save_actor_basis(basis: ActorBasis, path: Path | str) -> Path:
     """Write an ActorBasis as one ``.npz`` (plain arrays + JSON header), atomically."""
-    path = Path(path)
-    if path.suffix != ".npz":
-        raise InputError(f"actor basis file {str(path)!r}: expected a .npz path")
-    header = {"format": "augment-actor-basis", "version": 1, "name": basis.name,
+    header = {"format": ACTOR_FORMAT, "version": 1, "name": basis.name,
               "expression_names": list(basis.expression_names), "source_frames": list(basis.source_frames)}
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, canonical=basis.canonical, expression_basis=basis.expression_basis,
-                                triangles=basis.triangles,
-                                header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8))
-    return path
+    arrays = {"canonical": basis.canonical, "expression_basis": basis.expression_basis, "triangles": basis.triangles}
+    return write_typed_npz(path, header, arrays, "actor basis file")
 
 
 def load_actor_basis(path: Path | str) -> ActorBasis:
     """An ActorBasis written by ``save_actor_basis``; errors name the file and what is wrong."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        header = json.loads(bytes(data["header"]).decode())
-    except KeyError:
-        raise InputError(f"actor basis file {str(path)!r} has no header; not written by augment fit") from None
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
-        raise InputError(f"actor basis file {str(path)!r} is not a readable .npz ({exc})") from exc
-    if header.get("format") != "augment-actor-basis" or header.get("version") != 1:
-        raise InputError(f"actor basis file {str(path)!r}: expected augment-actor-basis version 1, "
-                         f"got {header.get('format')!r} version {header.get('version')!r}")
+    header, data = read_typed_npz(path, ACTOR_FORMAT, 1, "actor basis file")
     return ActorBasis(name=header["name"], canonical=data["canonical"], expression_basis=data["expression_basis"],
                       expression_names=tuple(header["expression_names"]), triangles=data["triangles"],
                       source_frames=tuple(header["source_frames"]))
@@ -311,8 +293,4 @@ def load_actor_basis(path: Path | str) -> ActorBasis:
 
 def is_actor_basis(path: Path | str) -> bool:
     """Whether ``path`` is an ``.npz`` written by ``save_actor_basis`` (rather than a native rig)."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            return "header" in z.files and b"augment-actor-basis" in bytes(z["header"])
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError):
-        return False
+    return npz_format(path) == ACTOR_FORMAT

@@ -11,8 +11,6 @@ yaw, pitch, roll; ``eye_rotation`` (T, 2, 3) is [left, right] x [yaw, pitch, rol
 from __future__ import annotations
 
 import dataclasses
-import json
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -20,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..npzio import read_typed_npz, write_typed_npz
 
 FORMAT = "augment-performances"
 FORMAT_VERSION = 1
@@ -199,8 +197,6 @@ def random_window(perf: Performance, rng: np.random.Generator, min_frames: int, 
 def save_performances(perfs: Sequence[Performance], path: Path | str) -> Path:
     """Write takes to one ``.npz`` (plain arrays and a JSON header, no pickle), atomically."""
     path = Path(path)
-    if path.suffix != ".npz":
-        raise InputError(f"performance file {str(path)!r}: expected a .npz path")
     if not perfs:
         raise InputError(f"performance file {str(path)!r}: nothing to write (no takes)")
     arrays: dict[str, np.ndarray] = {}
@@ -213,30 +209,14 @@ def save_performances(perfs: Sequence[Performance], path: Path | str) -> Path:
             arr = getattr(p, name)
             if arr is not None:
                 arrays[f"take{i}/{name}"] = arr
-    header = {"format": FORMAT, "version": FORMAT_VERSION, "takes": takes}
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-    return path
+    return write_typed_npz(path, {"format": FORMAT, "version": FORMAT_VERSION, "takes": takes}, arrays,
+                           "performance file")
 
 
 def load_performances(path: Path | str) -> list[Performance]:
     """Takes written by ``save_performances``; errors name the file and what is wrong."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"performance file {str(path)!r} does not exist")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        header = json.loads(bytes(data.pop("header")).decode())
-    except KeyError:
-        raise InputError(f"performance file {str(path)!r} has no header; not written by augment") from None
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
-        raise InputError(f"performance file {str(path)!r} is not a readable .npz ({exc})") from exc
-    if header.get("format") != FORMAT or header.get("version") != FORMAT_VERSION:
-        raise InputError(f"performance file {str(path)!r}: expected {FORMAT} version {FORMAT_VERSION}, "
-                         f"got {header.get('format')!r} version {header.get('version')!r}")
+    header, data = read_typed_npz(path, FORMAT, FORMAT_VERSION, "performance file")
     perfs = []
     for i, meta in enumerate(header["takes"]):
         try:

@@ -118,7 +118,6 @@ def _landmarks(mesh: HeadMesh) -> np.ndarray:
     quarter = [ma + round((mb - ma) * f) for f in (0.25, 0.5, 0.75)]
     inner = [g.index(mu, ma)] + [g.index(mu, c) for c in quarter] + [g.index(mu, mb)] + [g.index(ml, c) for c in quarter[::-1]]
 
-    skin = mesh.ranges["skin"]
     visible = _front_facing(mesh)
     bu, bl = lip_borders(np.array([0.6, 0.25, 0.0]) * MOUTH_HALF_WIDTH)
     xs = np.array([-0.6, -0.25, 0.0, 0.25, 0.6]) * MOUTH_HALF_WIDTH

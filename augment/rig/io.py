@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import hashlib
-import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..npzio import read_typed_npz, write_typed_npz
 from .model import FaceRig
 
 FORMAT_VERSION = 1
@@ -36,9 +34,6 @@ def fingerprint(rig: FaceRig) -> str:
 
 def save_rig(rig: FaceRig, path: Path | str) -> Path:
     """Write ``rig`` to ``path`` (``.npz``) atomically; returns the path."""
-    path = Path(path)
-    if path.suffix != ".npz":
-        raise InputError(f"rig file {str(path)!r}: expected a .npz path")
     header = {
         "format": "augment-rig",
         "version": FORMAT_VERSION,
@@ -48,34 +43,15 @@ def save_rig(rig: FaceRig, path: Path | str) -> Path:
         "metadata": rig.metadata,
         "fingerprint": fingerprint(rig),
     }
-    arrays = {k: getattr(rig, k) for k in _ARRAYS}
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-    return path
+    return write_typed_npz(path, header, {k: getattr(rig, k) for k in _ARRAYS}, "rig file")
 
 
 def load_rig(path: Path | str) -> FaceRig:
     """Read a rig written by ``save_rig``; errors name the file and what is wrong."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"rig file {str(path)!r} does not exist")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
-        raise InputError(f"rig file {str(path)!r} is not a readable .npz ({exc})") from exc
-    missing = [k for k in (*_ARRAYS, "header") if k not in data]
+    header, data = read_typed_npz(path, "augment-rig", FORMAT_VERSION, "rig file")
+    missing = [k for k in _ARRAYS if k not in data]
     if missing:
         raise InputError(f"rig file {str(path)!r} lacks arrays {missing}")
-    try:
-        header = json.loads(bytes(data.pop("header")).decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"rig file {str(path)!r}: header is not JSON ({exc})") from exc
-    if header.get("format") != "augment-rig" or header.get("version") != FORMAT_VERSION:
-        raise InputError(f"rig file {str(path)!r}: expected augment-rig version {FORMAT_VERSION}, "
-                         f"got {header.get('format')!r} version {header.get('version')!r}")
     rig = FaceRig(
         name=header["name"],
         expression_names=tuple(header["expression_names"]),
