@@ -87,6 +87,12 @@ def _opaque_transform(position, target, up) -> "mi.Transform4f":
     return t
 
 
+def _opaque(value):
+    """``value`` made opaque, so a per-frame change is a new input, not a new kernel."""
+    dr.make_opaque(value)
+    return value
+
+
 def _rotation_y(deg: float) -> np.ndarray:
     a = math.radians(deg)
     return np.array([[math.cos(a), 0, math.sin(a), 0], [0, 1, 0, 0], [-math.sin(a), 0, math.cos(a), 0], [0, 0, 0, 1]])
@@ -225,7 +231,6 @@ class FaceRenderer:
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
         self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
         self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._env_key = "env.to_world" if "env.to_world" in self.params.keys() else None
 
     def _shapes(self) -> list:
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
@@ -249,13 +254,36 @@ class FaceRenderer:
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
         for i, cam in enumerate(cameras):
             self.params[f"{self.scene.cameras[i].name}.to_world"] = _opaque_transform(cam.position, cam.target, cam.up)
-        if self._env_key is not None and self.env_rotation_deg is not None:
-            t = mi.Transform4f(mi.Matrix4f(_rotation_y(self.env_rotation_deg)))
-            dr.make_opaque(t)
-            self.params[self._env_key] = t
         self.params.update()
 
-    env_rotation_deg: float | None = None
+    def _set_lights(self, lights: tuple[Light, ...]) -> None:
+        """Per-frame light changes (same kinds as the scene's): pose, colour and EV of area/point/spot
+        and constant lights, rotation of an envmap, sun direction of sunsky. Values are opaque."""
+        if len(lights) != len(self.scene.lights) or any(a.kind != b.kind for a, b in zip(lights, self.scene.lights)):
+            raise AugmentError("per-frame lights must match the scene's lights in count and kind")
+        p = self.params
+        for i, (light, old) in enumerate(zip(lights, self.scene.lights)):
+            key = f"light_{i}"
+            if light.kind == "envmap":
+                if light.filename != old.filename:
+                    raise AugmentError("an envmap's file cannot change per frame; build a new renderer")
+                p["env.to_world"] = _opaque(mi.Transform4f(mi.Matrix4f(_rotation_y(light.rotation_deg))))
+                continue
+            d = _light_dict(light, i)[1]
+            if light.kind == "sunsky":
+                p["env.sun_direction"] = _opaque(mi.Vector3f(d["sun_direction"]))
+            elif light.kind == "constant":
+                p["env.radiance.value"] = _opaque(mi.Color3f(d["radiance"]["value"]))
+            elif light.kind == "area":
+                p[f"{key}.to_world"] = _opaque(mi.Transform4f(mi.Matrix4f(np.array(d["to_world"].matrix))))
+                p[f"{key}.emitter.radiance.value"] = _opaque(mi.Color3f(d["emitter"]["radiance"]["value"]))
+            else:
+                if light.kind == "point":
+                    p[f"{key}.position"] = _opaque(mi.Point3f(d["position"]))
+                else:
+                    p[f"{key}.to_world"] = _opaque(mi.Transform4f(mi.Matrix4f(np.array(d["to_world"].matrix))))
+                p[f"{key}.intensity.value"] = _opaque(mi.Color3f(d["intensity"]["value"]))
+        p.update()
 
     # ---- passes --------------------------------------------------------------------------------
     def _render_rgb(self, index: int, spp: int, seed: int) -> np.ndarray:
@@ -376,13 +404,15 @@ class FaceRenderer:
 
     def render_frame(self, vertices: np.ndarray, head_pose: np.ndarray | None = None, *, frame_index: int = 0,
                      prev_vertices: np.ndarray | None = None, prev_pose: np.ndarray | None = None,
-                     cameras: tuple[Camera, ...] | None = None, rgb: bool = True) -> dict[str, dict[str, np.ndarray]]:
+                     cameras: tuple[Camera, ...] | None = None, lights: tuple[Light, ...] | None = None,
+                     rgb: bool = True) -> dict[str, dict[str, np.ndarray]]:
         """Render one frame for every camera.
 
         vertices: (V, 3) rig-space metres; head_pose: (4, 4) world transform about the face centre.
         prev_*: the previous frame, used for motion blur when ``scene.shutter`` > 0 (the shutter is open
         over the last ``shutter`` fraction of the frame interval). ``cameras`` overrides the poses of the
-        scene's cameras for this frame (same count and resolution). Returns {camera name: arrays}.
+        scene's cameras for this frame (same count and resolution); ``lights`` the scene's lights (same
+        count and kinds; see ``_set_lights``). Returns {camera name: arrays}.
         """
         scene = self.scene
         cameras = scene.cameras if cameras is None else cameras
@@ -391,6 +421,8 @@ class FaceRenderer:
             raise AugmentError("per-frame cameras must match the scene's cameras in count, resolution and fov")
         t0 = time.perf_counter()
         self._set_cameras(cameras)
+        if lights is not None:
+            self._set_lights(lights)
         world = self.world_vertices(vertices, head_pose)
         blur = scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1
         steps = scene.blur_steps if blur else 1

@@ -137,3 +137,29 @@ def test_motion_blur_changes_rgb_not_labels(render_ict, talking_frames):
     assert np.array_equal(sharp["seg"], blur["seg"]) and np.array_equal(sharp["depth"], blur["depth"])
     # the moving head smears: coverage (alpha) spreads over more pixels
     assert (blur["alpha"] > 0.05).sum() > (sharp["alpha"] > 0.05).sum() * 1.05
+
+
+def test_per_frame_lights_change_the_image_without_recompiling(render_ict):
+    from augment.scene.model import Light as Lt
+
+    small = dataclasses.replace(SCENE, cameras=(dataclasses.replace(CAM, width=48, height=40),),
+                                lights=(Lt(kind="area", position=(0.4, 0.3, 0.6), size=0.4),
+                                        Lt(kind="point", position=(-0.5, 0.2, 0.5), ev=-1.0),
+                                        Lt(kind="constant", ev=-2.0)))
+    r = R.build_renderer(render_ict, small)
+    images, counts = [], []
+    R.enable_kernel_history(True)
+    R.take_kernel_history()
+    for k, (x, kelvin) in enumerate(((0.4, 6500.0), (-0.4, 3000.0), (0.0, 7500.0), (0.2, 4000.0))):
+        lights = (dataclasses.replace(small.lights[0], position=(x, 0.3, 0.6), kelvin=kelvin),
+                  dataclasses.replace(small.lights[1], position=(-x, 0.2, 0.5), ev=-1.0 - k * 0.3),
+                  dataclasses.replace(small.lights[2], ev=-2.0 - k * 0.2))
+        images.append(r.render_frame(render_ict.canonical, frame_index=0, lights=lights)["cam0"]["rgb"])
+        counts.append(R.kernel_counts(R.take_kernel_history()))
+    R.enable_kernel_history(False)
+    assert counts[2]["compiled"] == 0 and counts[3]["compiled"] == 0, counts
+    left = images[0][:, :24].mean() / images[0][:, 24:].mean()
+    right = images[1][:, :24].mean() / images[1][:, 24:].mean()
+    assert abs(left - right) > 0.05  # the key light moved from one side to the other
+    warm = images[1].reshape(-1, 3).mean(0)
+    assert warm[0] / warm[2] > images[2].reshape(-1, 3).mean(0)[0] / images[2].reshape(-1, 3).mean(0)[2]
