@@ -149,7 +149,7 @@ def run(args) -> dict:
 
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
-    t4, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
+    _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
     off = v4 - rig.evaluate(ident, None)
     excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
     quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]

@@ -19,7 +19,6 @@ import numpy as np
 from ..errors import InputError
 from ..perf.performance import Performance
 from ..rig.model import FaceRig
-from . import edit
 
 
 @dataclasses.dataclass
