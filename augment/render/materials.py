@@ -94,9 +94,37 @@ def _lip_weight(rest: np.ndarray, rig: FaceRig, skin: np.ndarray) -> np.ndarray:
     return w
 
 
+def _polyline_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N,) distance from 2D points to a 2D polyline (M, 2), (N,) arc position 0..1 of the nearest point)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.clip(((points[:, None, :] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0, 1)
+    d = np.linalg.norm(points[:, None, :] - (a + t[..., None] * ab), axis=-1)
+    seg = d.argmin(axis=1)
+    return d.min(axis=1), (seg + t[np.arange(len(points)), seg]) / len(ab)
+
+
+def _brow_weight(rest: np.ndarray, rig: FaceRig, skin: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(V,) eyebrow coverage on front-facing skin: a band along landmarks 17–21 / 22–26 (projected on
+    the xy plane), thick at the inner end and thin at the tail, with hair-like noise."""
+    lm = rest[rig.landmarks]
+    front = skin & (rest[:, 2] > lm[17:27, 2].min() - 0.01)
+    w = np.zeros(len(rest))
+    idx = np.flatnonzero(front)
+    iod = float(np.linalg.norm(lm[36:42].mean(0) - lm[42:48].mean(0))) or 0.06
+    for brow, inner_first in ((lm[17:22], False), (lm[22:27], True)):
+        dist, s = _polyline_distance(rest[idx, :2], brow[:, :2])
+        pos = s if inner_first else 1.0 - s  # 0 at the inner end (towards the nose)
+        half = iod * (0.11 - 0.065 * pos)   # ~7 mm half-width inside, ~3 mm at the tail
+        w[idx] = np.maximum(w[idx], smoothstep(half, 0.6 * half, dist))
+    hair = 0.75 + 0.25 * value_noise(rest, rng, 0.004, octaves=1)
+    return np.clip(w * hair, 0.0, 1.0)
+
+
 def vertex_appearance(rig: FaceRig, rest: np.ndarray, material: Material, rng: np.random.Generator
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """((V, 3) linear albedo, (V,) cornea transparency) for the rest mesh ``rest`` (V, 3) metres."""
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((V, 3) linear albedo, (V,) cornea transparency, (V,) skin roughness) for the rest mesh ``rest``
+    (V, 3) metres. Roughness rises to 0.95 on the brows (hair is not shiny) and falls on the lips."""
     parts = rig.vertex_parts
     color = np.zeros((len(rest), 3))
     skin = parts == PART_ID["skin"]
@@ -113,6 +141,8 @@ def vertex_appearance(rig: FaceRig, rest: np.ndarray, material: Material, rng: n
     lips_part = parts == PART_ID["lips"]
     lip_w = np.zeros(len(rest)) if lips_part.any() else _lip_weight(rest, rig, skin)
     base = base * (1 - lip_w[:, None]) + np.asarray(material.lip_tint) * lip_w[:, None]
+    brow = material.brow_density * _brow_weight(rest, rig, skin, rng)
+    base = base * (1 - brow[:, None]) + np.asarray(material.brow_color) * brow[:, None]
     color[skin] = base[skin]
     color[lips_part] = np.asarray(material.lip_tint) * (1.0 + 0.5 * material.mottling * value_noise(
         rest[lips_part], rng, 0.01))[:, None]
@@ -137,7 +167,11 @@ def vertex_appearance(rig: FaceRig, rest: np.ndarray, material: Material, rng: n
     for part, col in flat.items():
         color[parts == PART_ID[part]] = col
     cornea = np.where(parts == PART_ID["sclera"], smoothstep(1.08, 0.98, rel), 0.0)
-    return np.clip(color, 0.0, 1.0).astype(np.float32), cornea.astype(np.float32)
+    rough = material.skin_roughness * (1 - brow) + 0.95 * brow
+    rough = rough * (1 - lip_w) + 0.3 * lip_w
+    rough = np.where(lips_part, 0.3, rough)
+    return (np.clip(color, 0.0, 1.0).astype(np.float32), cornea.astype(np.float32),
+            np.clip(rough, 0.05, 1.0).astype(np.float32))
 
 
 def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:

@@ -102,7 +102,7 @@ def _bsdf(part: str, scene: Scene, rough_eye: float) -> dict:
     mat = scene.material
     color = {"type": "mesh_attribute", "name": "vertex_color"}
     if part in ("skin", "lips", "other"):
-        return {"type": "principled", "base_color": color, "roughness": mat.skin_roughness if part != "lips" else 0.3,
+        return {"type": "principled", "base_color": color, "roughness": {"type": "mesh_attribute", "name": "vertex_roughness"},
                 "specular": mat.skin_specular, "sheen": 0.1}
     if part == "sclera":
         wet = {"type": "principled", "base_color": color, "roughness": rough_eye, "specular": 0.6}
@@ -519,7 +519,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
     anchor = rest[rig.landmarks].astype(np.float64).mean(axis=0)
-    color, cornea = vertex_appearance(rig, rest, scene.material, rng)
+    color, cornea, roughness = vertex_appearance(rig, rest, scene.material, rng)
     meshes = split_parts(rig)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
@@ -548,6 +548,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mp.update()
         mesh.add_attribute("vertex_color", 3, mi.Float(color[m.source].ravel()))
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
+        mesh.add_attribute("vertex_roughness", 1, mi.Float(roughness[m.source]))
         sdict[m.key] = mesh
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)

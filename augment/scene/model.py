@@ -126,6 +126,10 @@ class Material:
     """Blend weight of ``cheek_tint`` at the cheek centres (0–1)."""
     mottling: float = 0.06
     """Relative amplitude of low-frequency albedo noise on skin."""
+    brow_color: RGB = (0.05, 0.035, 0.025)
+    """Albedo of the eyebrows, painted on the skin along the brow landmarks (17–26)."""
+    brow_density: float = 0.8
+    """Eyebrow opacity at the brow centre line (0 = no brows)."""
     sclera_color: RGB = (0.72, 0.68, 0.64)
     """Albedo of the white of the eye."""
     iris_color: RGB = (0.18, 0.11, 0.05)
@@ -146,12 +150,12 @@ class Material:
     """Albedo of the eyelashes."""
 
     def __post_init__(self) -> None:
-        for name in ("skin_tone", "lip_tint", "cheek_tint", "sclera_color", "iris_color", "teeth_color",
+        for name in ("skin_tone", "lip_tint", "cheek_tint", "brow_color", "sclera_color", "iris_color", "teeth_color",
                      "gums_color", "mouth_color", "eyelash_color"):
             value = getattr(self, name)
             if len(value) != 3 or not all(0.0 <= c <= 1.0 for c in value):
                 raise InputError(f"material {name} must be 3 values in [0, 1], got {value}")
-        for name in ("skin_roughness", "skin_specular", "cheek_strength", "mottling", "iris_variation",
+        for name in ("skin_roughness", "skin_specular", "cheek_strength", "brow_density", "mottling", "iris_variation",
                      "pupil_fraction", "eye_roughness"):
             if not (0.0 <= getattr(self, name) <= 1.0):
                 raise InputError(f"material {name} must be in [0, 1], got {getattr(self, name)}")
