@@ -127,6 +127,7 @@ def run(args) -> dict:
     cfg = ProjectionConfig(steps=args.steps)
     times = edit.frame_times(FRAMES, FPS)
     rows: dict[str, list] = {k: [] for k in ("recon", "key", "gap", "noise_v", "noise_w", "extrap", "speed_real")}
+    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples)  # first: it fails fast without latents
     lo, hi = offset_range(rig, train)
     for w, ident in zip(wins, idents):
         truth = rig.evaluate(ident, w.weights)
@@ -144,7 +145,6 @@ def run(args) -> dict:
         rows["noise_w"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))
         rows["extrap"].append(extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi))
         print(f"  window {len(rows['recon'])}/{len(wins)} done", flush=True)
-    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples)
     return summarise(rows, sampling, ck, rig, args, len(wins))
 
 
