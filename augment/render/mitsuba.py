@@ -155,20 +155,16 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
                  "to_world": _mi_to_world(light.position, light.target, (0, 1, 0))}
 
 
-def sampler_spp(spp: int) -> int:
-    """The sample count Mitsuba's multijitter sampler will actually take for ``spp`` (a * ceil(spp / a))."""
-    a = max(1, int(math.isqrt(spp)))
-    return a * (-(-spp // a))
-
-
 def _sensor_dict(cam: Camera, scene: Scene) -> dict:
     return {"type": "perspective", "fov": cam.fov_deg, "fov_axis": "x", "near_clip": 0.01, "far_clip": 100.0,
             # Mitsuba moves the principal point against its offset (measured: uv shifts by -offset)
             "principal_point_offset_x": -cam.principal_offset[0] / cam.width,
             "principal_point_offset_y": -cam.principal_offset[1] / cam.height,
             "to_world": _mi_to_world(cam.position, cam.target, cam.up),
-            # multijitter: about half the error of independent sampling at 32 spp on the studio scene
-            "sampler": {"type": "multijitter", "sample_count": sampler_spp(scene.spp)},
+            # independent, not multijitter: multijitter had about half the error at 32 spp, but with
+            # mitsuba 3.9 its first render after a fresh kernel compile differs from later renders of
+            # the same seed (measured), which breaks reproducible datasets
+            "sampler": {"type": "independent", "sample_count": scene.spp},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
                      "rfilter": {"type": "box"}}}  # uncorrelated pixel noise (what OIDN expects)
 
@@ -287,7 +283,7 @@ class FaceRenderer:
 
     # ---- passes --------------------------------------------------------------------------------
     def _render_rgb(self, index: int, spp: int, seed: int) -> np.ndarray:
-        img = mi.render(self.mi_scene, sensor=index, spp=sampler_spp(spp), seed=dr.opaque(mi.UInt32, seed))
+        img = mi.render(self.mi_scene, sensor=index, spp=spp, seed=dr.opaque(mi.UInt32, seed))
         return np.array(img, dtype=np.float32)
 
     def _cast(self, origins: np.ndarray, dirs: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,0 +1,36 @@
+"""Renders are reproducible even when drjit compiles its kernels from scratch (empty kernel cache)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+SCRIPT = """
+import sys, numpy as np, dataclasses as dc
+from augment.rig.builtin import builtin_rig
+from augment.scene.templates import load_scene
+from augment.scene.randomize import randomize_scene
+from augment.render import mitsuba as R
+rig = builtin_rig()
+sc = randomize_scene(load_scene("studio"), np.random.default_rng(1))
+sc = dc.replace(sc, spp=4, denoise=False, cameras=(dc.replace(sc.cameras[0], width=40, height=40),))
+first = R.build_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]   # kernels compiled now
+second = R.build_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]  # kernels from the cache
+np.save(sys.argv[1], np.stack([first, second]))
+"""
+
+
+@pytest.mark.slow
+def test_first_render_after_a_cold_compile_equals_later_renders(tmp_path):
+    home = tmp_path / "home"  # drjit keeps its kernel cache under $HOME/.drjit: start empty
+    home.mkdir()
+    out = tmp_path / "rgb.npy"
+    env = {**os.environ, "HOME": str(home)}
+    subprocess.run([sys.executable, "-c", SCRIPT, str(out)], env=env, check=True, timeout=300)
+    first, second = np.load(out)
+    assert np.array_equal(first, second)
+    assert first.std() > 0.01
