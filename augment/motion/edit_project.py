@@ -113,14 +113,32 @@ def blend_target(first: np.ndarray, second: np.ndarray, transition: int) -> tupl
 
 
 # ---- initialisation ----------------------------------------------------------------------------------
-def estimate_identity(rig: FaceRig, frames: np.ndarray, vertex_idx: np.ndarray) -> np.ndarray:
-    """(K,) rig identity weights from (F, V, 3) frames: joint least squares on identity and expression
-    modes per frame over ``vertex_idx``, median over frames (robust to a badly fitted frame)."""
+def estimate_identity(rig: FaceRig, frames: np.ndarray, vertex_idx: np.ndarray, rounds: int = 2,
+                      ridge: float = 1e-4) -> np.ndarray:
+    """(K,) rig identity weights from (F, V, 3) frames over ``vertex_idx``.
+
+    A joint ridge least-squares fit of identity and expression modes per frame (median over frames)
+    starts it; then ``rounds`` alternations of bounded expression weights per frame and identity
+    weights shared by all frames. The ridge (× mean diagonal) matters: identity and expression modes
+    overlap (and the built-in head's expression shapes are linearly dependent), so the plain
+    least-squares solution can put tens of units on nearly cancelling modes.
+    """
     k = rig.n_identity
-    basis = np.concatenate([rig.identity_basis, rig.expression_basis])[:, vertex_idx].reshape(k + rig.n_expressions, -1)
-    rhs = (frames[:, vertex_idx] - rig.canonical[vertex_idx]).reshape(len(frames), -1).T  # (n*3, F)
-    sol, *_ = np.linalg.lstsq(basis.T.astype(np.float64), rhs.astype(np.float64), rcond=None)
-    return np.median(sol[:k], axis=1).astype(np.float32)
+    full = np.asarray(frames, np.float32)
+    frames = full[:, vertex_idx].astype(np.float64)
+    canon = rig.canonical[vertex_idx].astype(np.float64)
+    ident_b = rig.identity_basis[:, vertex_idx].reshape(k, -1).astype(np.float64)  # (K, n*3)
+    both = np.concatenate([ident_b, rig.expression_basis[:, vertex_idx].reshape(rig.n_expressions, -1)])
+    rhs = (frames - canon).reshape(len(frames), -1)  # (F, n*3)
+    gram = both @ both.T
+    sol = np.linalg.solve(gram + ridge * np.diag(gram).mean() * np.eye(len(gram)), both @ rhs.T)  # (K+E, F)
+    ident = np.median(sol[:k], axis=1)
+    gram_i = ident_b @ ident_b.T
+    for _ in range(rounds):
+        expr = fit_expression_weights(rig, full, ident.astype(np.float32), vertex_idx)
+        resid = rhs - expr.astype(np.float64) @ both[k:]  # what the expressions leave to the identity
+        ident = np.linalg.solve(gram_i + ridge * np.diag(gram_i).mean() * np.eye(k), ident_b @ resid.mean(0))
+    return ident.astype(np.float32)
 
 
 def fit_expression_weights(rig: FaceRig, frames: np.ndarray, identity_weights: np.ndarray,
