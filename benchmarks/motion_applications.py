@@ -16,7 +16,7 @@ face region (``rig.face_region()``) on the frames that were not observed.
   error of the input vs of the projection, every frame.
 - extrapolation: each window's z_perf decoded for 4× its length (16 s); fraction of vertex
   coordinates outside the range of the training takes' offsets (same identity, ±1 mm), largest
-  excess, and mean frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
+  excess (offsets from the model's own neutral face for that z_id), and mean frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
 - sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity;
   diversity = mean pairwise distance between sequences (vs the same for real windows);
   plausibility = blink rate (per minute) and jawOpen 5-95 % range of weights recovered from the
@@ -150,7 +150,7 @@ def run(args) -> dict:
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
-    off = v4 - rig.evaluate(ident, None)
+    off = v4 - edit.rest_face(ck.model, z_id)  # the model's own neutral: identity error is not range excess
     excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
     quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
     return {"outside_fraction": float((excess > 0).mean()), "max_excess_mm": float(excess.max() * 1e3),
