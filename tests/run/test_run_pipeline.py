@@ -119,23 +119,40 @@ def test_same_recipe_twice_is_identical(reference_run, tmp_path):
     assert (tmp_path / "rigrun" / "manifest.jsonl").read_text().count("\n") == 3
 
 
-def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path):
-    recipe, root = reference_run
-    out = tmp_path / "killed"
+def _kill_run(recipe: Path, out: Path, delay_s: float | None) -> list[int]:
+    """Start `augment run` in a child, SIGKILL it after ``delay_s`` (None: at the first commit)."""
     cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     layout = DatasetLayout(out / "rigrun")
-    deadline = time.time() + 240
-    while time.time() < deadline and not layout.committed() and proc.poll() is None:
-        time.sleep(0.05)
+    start, deadline = time.time(), time.time() + 240
+    while time.time() < deadline and proc.poll() is None:
+        if (delay_s is None and layout.committed()) or (delay_s is not None and time.time() - start > delay_s):
+            break
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    kept = layout.committed()
-    assert len(kept) < 3, "the run finished before it could be killed; make the recipe longer"
+    return layout.committed()
+
+
+@pytest.mark.parametrize("seed", [None, 1, 2])
+def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path, seed):
+    recipe, root = reference_run
+    out = tmp_path / "killed"
+    # None: right after the first commit; otherwise at a random moment from start-up to the end.
+    delay = None if seed is None else float(np.random.default_rng(seed).uniform(1.0, 8.0))
+    kept = _kill_run(recipe, out, delay)
+    layout = DatasetLayout(out / "rigrun")
+    if seed is None:
+        assert 1 <= len(kept) < 3, "the run finished before it could be killed; make the recipe longer"
     # Nothing partial is visible under a final name; leftovers are hidden temp folders only.
-    assert all(p.name.startswith((".tmp-", "seq_")) or p.is_file() for p in layout.root.iterdir())
-    # Without --resume an existing dataset is refused rather than overwritten.
-    assert main(["run", str(recipe), "--out", str(out), "--no-progress"]) == 2
+    if layout.root.exists():
+        for p in layout.root.iterdir():
+            assert p.name.startswith(".") or p.is_file() or (p / "meta.json").is_file(), p
+        for i in kept:
+            _same_sequence(root / f"seq_{i:06d}", layout.sequence_dir(i))
+    if kept:
+        # Without --resume an existing dataset is refused rather than overwritten.
+        assert main(["run", str(recipe), "--out", str(out), "--no-progress"]) == 2
     assert main(["run", str(recipe), "--out", str(out), "--resume", "--no-progress"]) == 0
     assert layout.committed() == [0, 1, 2]
     assert not [p for p in layout.root.iterdir() if p.name.startswith(".tmp-")]
