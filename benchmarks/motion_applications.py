@@ -15,8 +15,9 @@ face region (``rig.face_region()``) on the frames that were not observed.
 - denoising: Gaussian noise on vertices (1 mm per axis) or on weights (σ 0.1, clipped to [0, 1]);
   error of the input vs of the projection, every frame.
 - extrapolation: each window's z_perf decoded for 4× its length (16 s); fraction of vertex
-  coordinates outside the range of the training takes' offsets (same identity, ±1 mm), largest
-  excess (offsets from the model's own neutral face for that z_id), and mean frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
+  coordinates whose offset from the model's own neutral face (for that z_id) leaves the range of
+  the training takes' expression offsets by more than 1 mm, the largest excess, and the mean
+  frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
 - sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity;
   diversity = mean pairwise distance between sequences (vs the same for real windows);
   plausibility = blink rate (per minute) and jawOpen 5-95 % range of weights recovered from the
