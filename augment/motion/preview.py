@@ -77,9 +77,11 @@ def rasterize(vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, 
             k = int(min(extent[sel].max(), size))
             p, d, f = _fragments(tri[sel], z[sel], tmin[sel], k, size)
             pix.append(p), depth.append(d), face.append(sel[f])
+    image = np.full((size * size, 3), 0.12, np.float32)
+    if not pix:  # nothing faces the camera
+        return (image * 255).astype(np.uint8).reshape(size, size, 3)
     pix, depth, f_idx = np.concatenate(pix), np.concatenate(depth), np.concatenate(face)
     order = np.argsort(depth, kind="stable")  # far first: later (nearer) writes win
-    image = np.full((size * size, 3), 0.12, np.float32)
     image[pix[order]] = colours[f_idx[order]] * shade[f_idx[order], None]
     return (np.clip(image, 0, 1) * 255).astype(np.uint8).reshape(size, size, 3)
 
