@@ -19,8 +19,9 @@ import numpy as np
 from matplotlib.path import Path as PolyPath
 
 from ..rig.model import PART_ID, FaceRig
-from ..scene.model import Material
+from ..scene.model import Material, Scene
 
+LUMA = np.array([0.2126, 0.7152, 0.0722])  # linear sRGB luminance weights
 IRIS_RADIUS_M = 0.0058  # human iris radius (~11.6 mm diameter)
 OUTER_LIP = list(range(48, 60))  # iBUG outer lip contour
 
@@ -213,3 +214,13 @@ def lash_opacity(uv: np.ndarray) -> np.ndarray:
     col = np.floor(np.mod(uv[:, 0], 1.0) * LASH_MASK_WIDTH).astype(np.int64) % LASH_MASK_WIDTH
     row = (np.mod(uv[:, 1], 1.0) < 0.5).astype(np.int64)
     return lash_mask()[row, col]
+
+
+def white_balance_gains(scene: Scene, tints: list[np.ndarray]) -> np.ndarray:
+    """(3,) RGB gains of the camera's white balance: ``scene.white_balance`` of the way from none to
+    neutralising the power-weighted mean light colour (as a camera's auto white balance does)."""
+    mean = np.sum(tints, axis=0)
+    mean = mean / max(float(mean @ LUMA), 1e-9)
+    gains = 1.0 / np.maximum(mean, 1e-3)
+    gains = gains / float(gains @ LUMA)
+    return (1.0 + scene.white_balance * (gains - 1.0)).astype(np.float32)

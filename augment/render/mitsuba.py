@@ -12,7 +12,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,7 +20,8 @@ from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene
 from . import labels as L
 from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
-from .materials import lash_mask, lash_opacity, vertex_appearance, vertex_normals
+from .materials import LUMA as _LUMA, lash_mask, lash_opacity, vertex_appearance, vertex_normals, white_balance_gains
+from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
 
 mi, dr = load_mitsuba()
@@ -29,38 +29,7 @@ log = logging.getLogger(__name__)
 
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
-_LUMA = np.array([0.2126, 0.7152, 0.0722])
 OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
-
-
-@dataclass
-class PartMesh:
-    """Index buffers of one part's Mitsuba mesh (vertices split where UVs differ)."""
-
-    part: int
-    key: str
-    source: np.ndarray        # (n,) rig vertex index of each mesh vertex
-    faces: np.ndarray         # (f, 3) local vertex indices
-    triangles: np.ndarray     # (f,) rig triangle index of each face
-    uvs: np.ndarray           # (n, 2)
-
-
-def split_parts(rig: FaceRig) -> list[PartMesh]:
-    """One PartMesh per rendered part present in the rig."""
-    out = []
-    for part, name in enumerate(PART_NAMES):
-        if name in L.NOT_RENDERED_PARTS:
-            continue
-        tris = np.flatnonzero(rig.triangle_parts == part)
-        if len(tris) == 0:
-            continue
-        corners = rig.triangles[tris].reshape(-1)
-        uv = rig.triangle_uvs[tris].reshape(-1, 2)
-        keys = np.stack([corners, np.round(uv[:, 0] * 2**20), np.round(uv[:, 1] * 2**20)], 1).astype(np.int64)
-        uniq, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-        out.append(PartMesh(part, f"part_{name}", uniq[:, 0].astype(np.int64), inverse.reshape(-1, 3).astype(np.uint32),
-                            tris, uv[first].astype(np.float32)))
-    return out
 
 
 def _floats(a: np.ndarray) -> "mi.Float":
@@ -167,16 +136,6 @@ def _sensor_dict(cam: Camera, scene: Scene) -> dict:
             "sampler": {"type": "independent", "sample_count": scene.spp},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
                      "rfilter": {"type": "box"}}}  # uncorrelated pixel noise (what OIDN expects)
-
-
-def white_balance_gains(scene: Scene, tints: list[np.ndarray]) -> np.ndarray:
-    """(3,) RGB gains of the camera's white balance: ``scene.white_balance`` of the way from none to
-    neutralising the power-weighted mean light colour (as a camera's auto white balance does)."""
-    mean = np.sum(tints, axis=0)
-    mean = mean / max(float(mean @ _LUMA), 1e-9)
-    gains = 1.0 / np.maximum(mean, 1e-3)
-    gains = gains / float(gains @ _LUMA)
-    return (1.0 + scene.white_balance * (gains - 1.0)).astype(np.float32)
 
 
 def kernel_counts(history: list[dict]) -> dict[str, int]:
@@ -454,21 +413,28 @@ class FaceRenderer:
             ta = time.perf_counter()
             arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
             if rgb:
-                lin = accum[i].copy()
-                lin[..., :3] *= (2.0 ** scene.exposure_ev) * self.white_balance
-                if scene.denoise:
-                    clean = _denoise(lin[..., :3])
-                    arrays["denoised"] = np.bool_(clean is not None)
-                    if clean is not None:
-                        lin[..., :3] = clean
-                if scene.background.kind != "env":
-                    lin[..., :3] = composite(lin, self.backgrounds[scene.cameras[i].name])
-                arrays["rgb"] = np.ascontiguousarray(lin[..., :3])
-                arrays["alpha"] = np.ascontiguousarray(lin[..., 3])
-                arrays["rgb8"] = L.linear_to_srgb8(lin[..., :3])
+                arrays.update(self._finish_rgb(accum[i], scene.cameras[i].name))
             out[cam.name] = arrays
             t_post += time.perf_counter() - ta
         self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "post": t_post, "total": time.perf_counter() - t0}
+        return out
+
+    def _finish_rgb(self, rgba: np.ndarray, camera: str) -> dict[str, np.ndarray]:
+        """(H, W, 4) accumulated render → exposure and white balance, optional OIDN, background, sRGB."""
+        scene = self.scene
+        lin = rgba.copy()
+        lin[..., :3] *= (2.0 ** scene.exposure_ev) * self.white_balance
+        out: dict[str, np.ndarray] = {}
+        if scene.denoise:
+            clean = _denoise(lin[..., :3])
+            out["denoised"] = np.bool_(clean is not None)
+            if clean is not None:
+                lin[..., :3] = clean
+        if scene.background.kind != "env":
+            lin[..., :3] = composite(lin, self.backgrounds[camera])
+        out["rgb"] = np.ascontiguousarray(lin[..., :3])
+        out["alpha"] = np.ascontiguousarray(lin[..., 3])
+        out["rgb8"] = L.linear_to_srgb8(lin[..., :3])
         return out
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
