@@ -153,6 +153,20 @@ def take_kernel_history() -> list[dict]:
     return list(dr.kernel_history())
 
 
+def release_caches() -> None:
+    """Free drjit's compiled-kernel and allocation caches.
+
+    Every sequence builds a new scene whose per-sequence constants (light placement, materials)
+    compile into new kernels; cached forever, they grow a worker's memory by about 1 MB per
+    sequence. A worker calls this every few sequences; the next frame recompiles what it needs.
+    """
+    import gc
+
+    gc.collect()  # drop unreferenced scenes first so their kernels and buffers can go
+    dr.flush_kernel_cache()
+    dr.flush_malloc_cache()
+
+
 def _denoise(rgb: np.ndarray) -> np.ndarray | None:
     """OIDN (``pyoidn``) on linear HDR RGB (box-filtered film, so pixel noise is uncorrelated as OIDN
     expects); None with a warning when the optional package is missing."""

@@ -26,6 +26,10 @@ from .plan import SequencePlan, load_takes, plan_sequence
 from .scene_build import build_scene, resolve_hdris
 
 
+RELEASE_EVERY = 8
+"""Sequences between releases of drjit's kernel cache in one process (bounds memory growth)."""
+
+
 @dataclass
 class RunContext:
     """Shared, read-only state of a run (one per worker process)."""
@@ -39,6 +43,8 @@ class RunContext:
     base: Path
     """Folder that relative paths in the recipe are relative to (the recipe's folder)."""
     timings: dict[str, float] = field(default_factory=dict)
+    sequences_done: int = 0
+    """Sequences this process has rendered (drjit's caches are released every ``RELEASE_EVERY``)."""
 
     @classmethod
     def load(cls, recipe: Recipe, base: Path) -> "RunContext":
@@ -68,7 +74,7 @@ def plan(ctx: RunContext, index: int) -> SequencePlan:
 def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str, Any]:
     """Plan, decode, render and write sequence ``index``; returns its meta (the manifest row)."""
     from ..render.labels import CLASS_NAMES
-    from ..render.mitsuba import build_renderer
+    from ..render.mitsuba import build_renderer, release_caches
     from .decode import decode_plan, evaluate_plan
 
     t0 = time.perf_counter()
@@ -100,6 +106,10 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
             "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
             "weights": decoded.weights, "rest": decoded.rest,
         }, rig.triangles, CLASS_NAMES)
+    del renderer
+    ctx.sequences_done += 1
+    if ctx.sequences_done % RELEASE_EVERY == 0:
+        release_caches()
     return meta
 
 
