@@ -20,27 +20,19 @@ from augment.dataset.loader import FaceDataset
 from augment.dataset.writers import read_image
 
 
+REGRESSION = Path(__file__).resolve().parents[2] / "recipes" / "regression.yaml"
+
+
 def _recipe(tmp: Path, perf_dir: Path, **changes) -> Path:
-    data = {
-        "name": "rigrun", "seed": 11, "sequences": 3, "rig": "builtin", "decoder": "rig",
-        "timing": {"duration_s": {"dist": "uniform", "low": 0.1, "high": 0.2}, "fps": 20},
-        "performance": {"source": {"dist": "choice", "values": ["take", "interpolate"]},
-                        "takes": [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv"),
-                                  str(perf_dir / "livelinkface-alexdjulin" / "facial.csv")]},
-        "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
-                  "ranges": {"yaw_deg": [-20, 20]}},
-        "render": {"width": 48, "height": 48, "spp": 2},
-        "output": {"images": ["png", "exr"], "geometry": ["npz"]},
-    }
+    """recipes/regression.yaml with its takes pointed at the shared data, renamed 'rigrun'."""
+    data = yaml.safe_load(REGRESSION.read_text())
+    data["name"] = "rigrun"
+    data["performance"]["takes"] = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv"),
+                                    str(perf_dir / "livelinkface-alexdjulin" / "facial.csv")]
     data.update(changes)
     path = tmp / "recipe.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
-
-
-def _files(root: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file() and p.name != "versions.json" and p.name != "meta.json"}
 
 
 def _same_sequence(a: Path, b: Path) -> None:
@@ -82,7 +74,7 @@ def test_dataset_layout_and_labels(reference_run):
     assert [r["id"] for r in rows] == [0, 1, 2]
     for name in ("recipe.yaml", "resolved.yaml", "versions.json", "seed.txt"):
         assert (root / name).is_file()
-    assert (root / "seed.txt").read_text().strip() == "11"
+    assert (root / "seed.txt").read_text().strip() == "7"
     seq = root / "seq_000000"
     with np.load(seq / "geometry.npz") as g, np.load(seq / "labels.npz") as lab:
         t = rows[0]["n_frames"]
