@@ -21,6 +21,7 @@ fi
 if ! $PY -c "import torch" >/dev/null 2>&1; then
   $PY -m pip install -q "torch==2.13.0"
 fi
-EXTRA=""
-[ "${1:-}" = "--test" ] && EXTRA="[test,ray]"
+# denoise: OIDN for RGB (the shipped scene templates denoise); test: pytest, hypothesis, Ray.
+EXTRA="[denoise]"
+[ "${1:-}" = "--test" ] && EXTRA="[denoise,test,ray]"
 $PY -m pip install -q -e ".${EXTRA}"

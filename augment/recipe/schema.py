@@ -153,8 +153,9 @@ class RenderSpec(_Section):
     """Image height in pixels."""
     spp: int = Field(16, ge=1, le=4096)
     """Path-tracing samples per pixel for RGB (labels are exact pixel-centre ray casts)."""
-    denoise: bool = False
-    """Denoise RGB with OIDN (needs the optional ``pyoidn`` package); labels are never denoised."""
+    denoise: bool | None = None
+    """Denoise RGB with OIDN (the optional ``pyoidn`` package, installed by scripts/install.sh); labels
+    are never denoised. Unset: the scene template decides (the shipped templates denoise)."""
 
 
 class OutputSpec(_Section):

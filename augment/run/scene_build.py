@@ -47,7 +47,8 @@ def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.r
             dataclasses.replace(l, filename=hdri) if l.kind == "envmap" else l for l in scene.lights))
     scene = dataclasses.replace(
         scene, cameras=tuple(dataclasses.replace(c, width=render.width, height=render.height) for c in scene.cameras),
-        spp=render.spp, denoise=render.denoise, shutter=float(spec.shutter.sample(rng)))
+        spp=render.spp, denoise=scene.denoise if render.denoise is None else render.denoise,
+        shutter=float(spec.shutter.sample(rng)))
     return scene, scene_record(scene, template)
 
 
