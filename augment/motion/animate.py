@@ -232,8 +232,8 @@ def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: i
         extra["error_mm"] = _face_error_mm(ctx.rig, out, truth, ~frame_mask)
         if vertex_mask.all():  # the linear baseline has nothing to offer where whole regions are missing
             extra["linear_error_mm"] = _face_error_mm(ctx.rig, linear, truth, ~frame_mask)
-    seqs = [OutputSequence("inpainted", times, out, res.z_id, res.z_perf, weights, [("observed", times, observed)],
-                           extra=extra)]
+    shown = [("observed", times, observed)] + ([("ground truth", times, truth)] if truth is not None else [])
+    seqs = [OutputSequence("inpainted", times, out, res.z_id, res.z_perf, weights, shown, extra=extra)]
     if vertex_mask.all():
         seqs.append(OutputSequence("linear", times, linear, weights=weights, inputs=[("observed", times, observed)]))
     return finish(ctx, "inpaint", seqs, json, steps=steps)
@@ -268,6 +268,6 @@ def denoise(take: str | None, frames: str, input: str | None, noise_mm: float, n
         every = np.ones(len(truth), bool)
         extra["error_before_mm"] = _face_error_mm(ctx.rig, noisy, truth, every)
         extra["error_after_mm"] = _face_error_mm(ctx.rig, res.vertices, truth, every)
-    seq = OutputSequence("denoised", times, res.vertices, res.z_id, res.z_perf, weights, [("noisy input", times, noisy)],
-                         extra=extra)
+    shown = [("noisy input", times, noisy)] + ([("ground truth", times, truth)] if truth is not None else [])
+    seq = OutputSequence("denoised", times, res.vertices, res.z_id, res.z_perf, weights, shown, extra=extra)
     return finish(ctx, "denoise", [seq], json, steps=steps, noise_mm=noise_mm, noise_weights=noise_weights)
