@@ -160,10 +160,25 @@ def _second_difference(t: int) -> scipy.sparse.csr_matrix:
     return scipy.sparse.diags([np.ones(n), -2 * np.ones(n), np.ones(n)], [0, 1, 2], shape=(n, t), format="csr")
 
 
+RIDGE = 1e-9
+"""Relative ridge added when shapes are linearly dependent (the built-in head's eyeLookIn/Out are
+exact opposites): it picks the smallest-weight minimiser and changes the fit by ~1e-9 of its scale."""
+
+
+def _definite(H: np.ndarray) -> np.ndarray:
+    """H itself when it is positive definite, else H + RIDGE * mean(diag H) * I (which is)."""
+    try:
+        np.linalg.cholesky(H)
+        return H
+    except np.linalg.LinAlgError:
+        return H + RIDGE * float(np.diag(H).mean()) * np.eye(H.shape[0])
+
+
 def solve_weights(H: np.ndarray, G: np.ndarray, smooth: float, bounds: tuple[float, float]
                   ) -> tuple[np.ndarray, dict[str, Any]]:
     """(T, E) weights from the normal equations; exact bounded least squares (see module doc)."""
     lo, hi = bounds
+    H = _definite(H)
     weights, stats = boxqp.solve_frames(H, G, lo, hi)
     if smooth > 0 and G.shape[0] > 2:
         t, e = G.shape

@@ -206,3 +206,19 @@ def test_mesh_sequence_ply_and_errors(ict_rig, tmp_path):
         read_mesh_sequence(frames)
     with pytest.raises(InputError, match="no .obj or .ply files"):
         read_mesh_sequence(tmp_path)  # holds only the ply/ folder
+
+
+def test_fit_with_linearly_dependent_shapes_on_the_builtin_head():
+    # The built-in head's eye-look shapes are exact opposites (linearised rotations), so the normal
+    # equations are singular; the fit must still reproduce the geometry (weights are then not unique).
+    from augment.rig.builtin import builtin_rig
+
+    rig = builtin_rig()
+    basis = rig.expression_basis.reshape(rig.n_expressions, -1).astype(np.float64)
+    assert np.linalg.svd(basis, compute_uv=False)[-1] < 1e-9  # the premise: a dependent set
+    rng = np.random.default_rng(3)
+    weights = (rng.random((20, rig.n_expressions)) * 0.5).astype(np.float32)
+    meshes = rig.evaluate(None, weights)
+    fitted, report = fit_weights(rig, meshes)
+    assert fitted.shape == weights.shape and fitted.min() >= 0 and fitted.max() <= 1
+    assert np.linalg.norm(rig.evaluate(None, fitted) - meshes, axis=-1).max() < 1e-7  # < 0.1 µm
