@@ -13,24 +13,38 @@ from ..errors import InputError
 M = TypeVar("M", bound=BaseModel)
 
 
-def read_yaml(path: Path | str) -> dict[str, Any]:
-    """A YAML mapping from ``path``; errors name the file (and line, for syntax errors)."""
+def read_yaml(path: Path | str, what: str = "file") -> dict[str, Any]:
+    """A YAML mapping from ``path``; errors name the kind of file (``what``), the file and the line."""
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"{str(path)!r} does not exist or is not a file")
+        raise InputError(f"{what} {str(path)!r} does not exist or is not a file")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
-        raise InputError(f"{str(path)!r}{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
+        raise InputError(f"{what} {str(path)!r}{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
     except UnicodeDecodeError as exc:
-        raise InputError(f"{str(path)!r}: not a text file ({exc})") from None
+        raise InputError(f"{what} {str(path)!r}: not a text file ({exc})") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise InputError(f"{str(path)!r}: expected a mapping at the top level, got {type(data).__name__}")
+        raise InputError(f"{what} {str(path)!r}: expected a mapping at the top level, got {type(data).__name__}")
     return data
+
+
+def set_dotted(tree: dict[str, Any], key: str, value: Any, origin: str = "--set") -> None:
+    """``tree[a][b][c] = value`` for ``key = "a.b.c"``, creating sections; ``origin`` names the source in errors."""
+    node = tree
+    parts = key.strip().split(".")
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise InputError(f"{origin} {key!r}: {part!r} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
@@ -46,16 +60,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
             value = yaml.safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
             value = raw
-        node = out
-        parts = key.strip().split(".")
-        for part in parts[:-1]:
-            child = node.get(part)
-            if child is None:
-                child = node[part] = {}
-            if not isinstance(child, dict):
-                raise InputError(f"--set {item!r}: {part!r} is a value, not a section")
-            node = child
-        node[parts[-1]] = value
+        set_dotted(out, key, value, f"--set {item!r}:")
     return out
 
 

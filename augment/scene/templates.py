@@ -11,9 +11,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from ..errors import InputError
+from ..recipe.load import read_yaml
 from .model import Background, Camera, Light, Material, Scene
 
 _ORBIT_KEYS = ("distance", "yaw_deg", "pitch_deg")
@@ -128,12 +127,7 @@ def load_scene(spec: str | Path) -> Scene:
         path = scenes_dir() / f"{spec}.yaml"
         if not path.is_file():
             raise InputError(f"scene template {str(spec)!r} not found; available: {template_names()}")
-    if not path.is_file():
-        raise InputError(f"scene file {str(path)!r} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise InputError(f"scene file {str(path)!r} is not valid YAML ({exc})") from exc
+    data = read_yaml(path, "scene file")
     scene = scene_from_dict(data, str(path))
     if "name" not in data:
         scene = dataclasses.replace(scene, name=path.stem)

@@ -106,7 +106,7 @@ def test_yaml_config_maps_onto_the_training_config(tmp_path):
     cfg = build_config(str(path), {"lr": 1e-3, "seed": None}, ["model.n_heads=2"])
     assert (cfg.steps, cfg.lr, cfg.model.kind, cfg.model.dim, cfg.model.n_heads) == (7, 1e-3, "simple", 64, 2)
     path.write_text("steps: 7\nstpes: 8\n")
-    with pytest.raises(InputError, match=r"train.yaml.*stpes"):
+    with pytest.raises(InputError, match=r"(?s)train.yaml.*stpes"):
         build_config(str(path))
     path.write_text("model:\n  output: sideways\n")
     with pytest.raises(InputError, match="model.output"):
