@@ -48,23 +48,28 @@ class PerformanceSpec(_Section):
 
     source: Distribution = Field(default="sample")  # type: ignore[assignment]
     """*Distribution* over ``sample`` (z_perf from the checkpoint's Gaussian), ``take`` (a window of a
-    real take, retargeted onto the sequence's identity) or ``interpolate`` (codes of two take
-    windows blended with a random α)."""
+    real take, retargeted onto the sequence's identity), ``interpolate`` (codes of two take
+    windows blended with a random α) or ``keyframes`` (a take window seen only at every
+    ``keyframe_every``-th frame; codes found by projection, the model in-betweens)."""
     temperature: float = Field(1.0, ge=0.0, le=3.0)
     """Scale of the z_perf Gaussian's standard deviation for ``sample``."""
     takes: list[str] = Field(default_factory=list)
-    """Live Link CSVs or performance .npz files (globs allowed) for ``take`` and ``interpolate``."""
+    """Live Link CSVs or performance .npz files (globs allowed) for ``take``, ``interpolate``, ``keyframes``."""
+    keyframe_every: int = Field(10, ge=2, le=240)
+    """``keyframes``: spacing of the observed key-frames (the last frame is always a key)."""
+    projection_steps: int = Field(150, ge=1, le=5000)
+    """``keyframes``: optimiser steps of the projection."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 
     @model_validator(mode="after")
     def _sources(self) -> "PerformanceSpec":
         values = getattr(self.source, "values", None) or [getattr(self.source, "value", None)]
-        bad = [v for v in values if v not in ("sample", "take", "interpolate")]
+        bad = [v for v in values if v not in ("sample", "take", "interpolate", "keyframes")]
         if bad:
-            raise ValueError(f"source values must be sample, take or interpolate; got {bad}")
-        if any(v in ("take", "interpolate") for v in values) and not self.takes:
-            raise ValueError("source 'take'/'interpolate' needs performance.takes (CSV or .npz files)")
+            raise ValueError(f"source values must be sample, take, interpolate or keyframes; got {bad}")
+        if any(v in ("take", "interpolate", "keyframes") for v in values) and not self.takes:
+            raise ValueError("source 'take'/'interpolate'/'keyframes' needs performance.takes (CSV or .npz files)")
         return self
 
 
@@ -205,12 +210,16 @@ class Recipe(_Section):
 
     @model_validator(mode="after")
     def _decoder_sources(self) -> "Recipe":
+        values = getattr(self.performance.source, "values", None) or [getattr(self.performance.source, "value", None)]
+        if "keyframes" in values and self.identity.source != "prior":
+            raise ValueError("performance.source 'keyframes' needs identity.source 'prior' (the take is placed "
+                             "on a rig identity before its key-frames are projected)")
         if self.decoder == "rig":
             src = self.performance.source
             values = getattr(src, "values", None) or [getattr(src, "value", None)]
-            if "sample" in values:
-                raise ValueError("decoder 'rig' cannot 'sample' performances (that needs the motion model); "
-                                 "use performance.source take or interpolate")
+            if "sample" in values or "keyframes" in values:
+                raise ValueError("decoder 'rig' cannot 'sample' or in-between 'keyframes' (that needs the motion "
+                                 "model); use performance.source take or interpolate")
             if self.identity.source != "prior":
                 raise ValueError("decoder 'rig' needs identity.source 'prior' (rig identity weights)")
             if self.checkpoint is not None:

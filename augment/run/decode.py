@@ -1,11 +1,11 @@
-"""Motion decode stage: a ``SequencePlan`` → mesh sequence through the motion model."""
+"""Motion decode stage: a ``SequencePlan`` → mesh sequence, through the motion model or the rig."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import torch
 
 from ..rig.model import FaceRig
 from .plan import SequencePlan
@@ -24,39 +24,7 @@ class DecodedSequence:
     z_perf: np.ndarray | None
     """(D,) float32 performance code (None when the rig evaluated the meshes)."""
     weights: np.ndarray | None
-    """(T, E) float32 source blend weights (``take``; the α-blend for ``interpolate``), else None."""
-
-
-@torch.no_grad()
-def decode_plan(plan: SequencePlan, rig: FaceRig, model: torch.nn.Module) -> DecodedSequence:
-    """Encode the plan's identity and performance, decode at the plan's frame times."""
-    space = model.space
-    if plan.identity_weights is not None:
-        ident = torch.as_tensor(plan.identity_weights, dtype=torch.float32)[None]  # (1, K)
-        neutral_coeffs = ident @ space.identity_coeffs  # (1, C)
-        z_id = model.encode_identity(neutral_coeffs)
-        rest = rig.evaluate(plan.identity_weights, None)
-    else:
-        z_id = torch.as_tensor(plan.z_id, dtype=torch.float32)[None]
-        rest = None
-    times = torch.as_tensor(plan.times, dtype=torch.float32)[None]  # (1, T)
-    perf = plan.performance
-    weights = None
-    if perf.source == "sample":
-        z_perf = torch.as_tensor(perf.z_perf, dtype=torch.float32)[None]
-    else:
-        codes = [model.encode_performance(torch.as_tensor(w.weights)[None], times) for w in perf.windows]
-        z_perf = codes[0] if len(codes) == 1 else (1 - perf.alpha) * codes[0] + perf.alpha * codes[1]
-        weights = source_weights(plan)
-    vertices = model.decode(z_id, z_perf, times)[0].float().numpy()  # (T, V, 3)
-    if rest is None:
-        # A sampled z_id has no rig weights: its rest face is the decode of the neutral performance
-        # (all blend weights zero) under that identity.
-        neutral = model.encode_performance(torch.zeros(1, 2, rig.n_expressions), times[:, :2])
-        rest = model.decode(z_id, neutral, times[:, :1])[0, 0].float().numpy()
-    return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32),
-                           z_id=z_id[0].float().numpy(), z_perf=z_perf[0].float().numpy(),
-                           weights=None if weights is None else np.asarray(weights, np.float32))
+    """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None."""
 
 
 def source_weights(plan: SequencePlan) -> np.ndarray | None:
@@ -65,6 +33,42 @@ def source_weights(plan: SequencePlan) -> np.ndarray | None:
     if not w:
         return None
     return w[0] if len(w) == 1 else (1 - plan.performance.alpha) * w[0] + plan.performance.alpha * w[1]
+
+
+def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSequence:
+    """Codes for the plan's identity and performance, decoded at the plan's frame times.
+
+    ``keyframes``: the take on this identity is observed only at every k-th frame, and the codes
+    are found by projection (``motion.edit_project.project``); the model fills the frames between.
+    """
+    from ..motion.edit import decode, encode_identities, encode_performance, rest_face
+    from ..motion.edit_project import ProjectionConfig, keyframe_mask, project
+
+    model, perf = checkpoint.model, plan.performance
+    if plan.identity_weights is not None:
+        z_id = encode_identities(model, plan.identity_weights)[0]
+        rest = rig.evaluate(plan.identity_weights, None)
+    else:
+        z_id = np.asarray(plan.z_id, np.float32)
+        rest = rest_face(model, z_id)
+    weights = source_weights(plan)
+    if perf.source == "sample":
+        z_perf = np.asarray(perf.z_perf, np.float32)
+    elif perf.source == "keyframes":
+        mask = keyframe_mask(plan.n_frames, perf.keyframe_every)
+        target = rig.evaluate(plan.identity_weights, weights)  # (T, V, 3) the take on this face
+        target[~mask] = np.nan  # only the key-frames are observed
+        found = project(model, rig, target, plan.times, frame_mask=mask, latents=checkpoint.latents,
+                        config=ProjectionConfig(steps=perf.projection_steps),
+                        identity_weights=plan.identity_weights, weights=np.where(mask[:, None], weights, np.nan))
+        z_id, z_perf = found.z_id, found.z_perf
+    else:
+        codes = [encode_performance(model, w.weights, plan.times) for w in perf.windows]
+        z_perf = codes[0] if len(codes) == 1 else (1 - perf.alpha) * codes[0] + perf.alpha * codes[1]
+    vertices = decode(model, z_id, z_perf, plan.times)
+    return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
+                           z_perf=np.asarray(z_perf, np.float32),
+                           weights=None if weights is None else np.asarray(weights, np.float32))
 
 
 def evaluate_plan(plan: SequencePlan, rig: FaceRig) -> DecodedSequence:

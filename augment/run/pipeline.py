@@ -81,7 +81,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     recipe, rig = ctx.recipe, ctx.rig
     seq = plan(ctx, index)
     t_plan = time.perf_counter()
-    decoded = decode_plan(seq, rig, ctx.checkpoint.model) if ctx.checkpoint else evaluate_plan(seq, rig)
+    decoded = decode_plan(seq, rig, ctx.checkpoint) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
     scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"))
     renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))

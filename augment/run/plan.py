@@ -35,6 +35,10 @@ class PerformanceChoice:
     """Start time of each window in its take, seconds."""
     alpha: float = 0.0
     """``interpolate``: z_perf = (1 - alpha) * code(window 0) + alpha * code(window 1)."""
+    keyframe_every: int = 0
+    """``keyframes``: spacing of the observed key-frames."""
+    projection_steps: int = 0
+    """``keyframes``: optimiser steps of the projection."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +73,8 @@ class SequencePlan:
             "duration_s": float(self.times[-1]) if self.n_frames else 0.0,
             "identity": {"source": "prior" if self.identity_weights is not None else "gaussian"},
             "performance": {"source": perf.source, "takes": [w.source for w in perf.windows],
-                            "window_starts_s": list(perf.window_starts), "alpha": perf.alpha},
+                            "window_starts_s": list(perf.window_starts), "alpha": perf.alpha,
+                            "keyframe_every": perf.keyframe_every or None},
             "scene": self.scene_params,
         }
 
@@ -143,9 +148,11 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
     if source == "sample":
         perf = PerformanceChoice("sample", z_perf=_gaussian(latents, "z_perf").sample(
             rng_p, 1, recipe.performance.temperature)[0])
-    elif source == "take":
+    elif source in ("take", "keyframes"):
         _, w, start = _window(takes, rng_p, times, fps)
-        perf = PerformanceChoice("take", windows=(w,), window_starts=(start,))
+        spec = recipe.performance
+        perf = PerformanceChoice(source, windows=(w,), window_starts=(start,), keyframe_every=spec.keyframe_every,
+                                 projection_steps=spec.projection_steps)
     else:
         i, w0, s0 = _window(takes, rng_p, times, fps)
         _, w1, s1 = _window(takes, rng_p, times, fps, exclude=i)

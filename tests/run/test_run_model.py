@@ -1,0 +1,41 @@
+"""`augment run` through the shipped motion model: every performance source, codes in the output,
+key-frame projection close to the take, and the same dataset twice."""
+
+from __future__ import annotations
+
+import numpy as np
+import yaml
+
+from augment.cli import main
+from augment.dataset.layout import DatasetLayout
+from augment.rig.builtin import builtin_rig
+
+from test_run_pipeline import _same_sequence
+
+
+def test_model_decoder_with_every_source(tmp_path, perf_dir):
+    takes = [str(perf_dir / "livelinkface-alexdjulin" / n) for n in ("apfel.csv", "facial.csv")]
+    recipe = {"name": "model", "seed": 4, "sequences": 4, "rig": "builtin",
+              "performance": {"source": {"dist": "choice", "values": ["sample", "take", "interpolate", "keyframes"]},
+                              "takes": takes, "keyframe_every": 5, "projection_steps": 40},
+              "timing": {"duration_s": 0.8, "fps": 15}, "render": {"width": 32, "height": 32, "spp": 1}}
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    for out in ("a", "b"):
+        assert main(["run", str(path), "--out", str(tmp_path / out), "--no-progress"]) == 0
+    layout = DatasetLayout(tmp_path / "a" / "model")
+    rows = layout.read_manifest()
+    sources = {r["performance"]["source"] for r in rows}
+    assert {"keyframes", "interpolate"} <= sources, sources  # seed 4 draws these (and more)
+    rig = builtin_rig()
+    for row in rows:
+        seq = layout.sequence_dir(row["id"])
+        with np.load(seq / "geometry.npz") as g:
+            assert g["z_id"].shape == (128,) and g["z_perf"].shape == (128,)
+            assert g["vertices"].shape == (row["n_frames"], rig.n_vertices, 3)
+            if row["performance"]["source"] == "keyframes":
+                take = rig.evaluate(g["identity_weights"][None], g["weights"])
+                err_mm = np.linalg.norm(g["vertices"] - take, axis=-1)[:, rig.face_region()].mean() * 1e3
+                # The shipped model's own reconstruction floor is ~2 mm on held-out takes.
+                assert err_mm < 3.0, err_mm
+        _same_sequence(seq, tmp_path / "b" / "model" / seq.name)
