@@ -13,7 +13,7 @@ timing: {duration_s: 0.2, fps: 20}
 scene:
   template: {dist: choice, values: [studio, office, outdoor]}
   ranges: {yaw_deg: [-20, 20]}
-render: {width: 48, height: 48, spp: 2}
+render: {width: 48, height: 48, spp: 2, denoise: false}  # exact RGB comparisons in the tests
 output:
   images: [png, exr]
   geometry: [npz]

@@ -140,7 +140,8 @@ def test_cli_rig_info_json(spec, ict, ict_dir, monkeypatch, capsys):
     assert (info["vertices"], info["identity_modes"], info["expressions"]) == (rig.n_vertices, rig.n_identity, rig.n_expressions)
     assert info["triangles"] == sum(p["triangles"] for p in info["parts"].values())
     assert info["landmarks"] == 68 and info["units"] == "m"
-    assert info["load_seconds"] > 0
+    # builtin_rig() is memoised per process, so when another test built it first the load is ~0 s.
+    assert info["load_seconds"] >= 0
     print(f"\nrig info {spec}: load {info['load_seconds']:.3f} s")
     assert main(["rig", "info", spec]) == 0
     table = capsys.readouterr().out
