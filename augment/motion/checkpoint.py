@@ -108,16 +108,18 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
         cfg = MotionConfig.model_validate(meta["model"])
     except ValidationError as exc:
         raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc
-    model = build_model(cfg, rig)
-    stored, rebuilt = meta.get("space_check", []), space_check(model)
-    if len(stored) != len(rebuilt) or any(abs(a - b) > 1e-4 * (1 + abs(a)) for a, b in zip(stored, rebuilt)):
-        raise RigMismatchError(f"motion checkpoint {str(folder)!r}: the output space rebuilt from rig {rig.name!r} "
-                               f"differs from the one it was trained with ({stored[:3]} vs {rebuilt[:3]})")
     try:
         state = load_file(str(folder / "weights.safetensors"))
     except (SafetensorError, OSError) as exc:
         raise InputError(f"motion checkpoint {str(folder)!r}: weights.safetensors unreadable ({exc})") from exc
+    mix = state.get("space.mix")
+    model = build_model(cfg, rig, None if mix is None or mix.numel() == 0 else mix.double().numpy())
+    stored, rebuilt = meta.get("space_check", []), space_check(model)
+    if len(stored) != len(rebuilt) or any(abs(a - b) > 1e-4 * (1 + abs(a)) for a, b in zip(stored, rebuilt)):
+        raise RigMismatchError(f"motion checkpoint {str(folder)!r}: the output space rebuilt from rig {rig.name!r} "
+                               f"differs from the one it was trained with ({stored[:3]} vs {rebuilt[:3]})")
     missing, unexpected = model.load_state_dict(state, strict=False)
+    missing = [k for k in missing if k != "space.mix"]  # checkpoints saved before the mix was stored
     if missing or unexpected:
         raise InputError(f"motion checkpoint {str(folder)!r}: weights do not fit the config "
                          f"(missing {missing[:5]}, unexpected {unexpected[:5]})")

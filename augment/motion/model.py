@@ -96,7 +96,7 @@ class MotionConfig(BaseModel):
 class OutputSpace(nn.Module):
     """Offsets (..., V, 3) in metres ↔ coefficients (..., C) in network units; rig data as buffers."""
 
-    def __init__(self, rig: FaceRig, mode: str, offset_scale: float) -> None:
+    def __init__(self, rig: FaceRig, mode: str, offset_scale: float, mix: np.ndarray | None = None) -> None:
         super().__init__()
         self.mode = mode
         self.n_vertices = rig.n_vertices
@@ -104,7 +104,11 @@ class OutputSpace(nn.Module):
         self.register_buffer("canonical", torch.from_numpy(rig.canonical.astype(np.float32)), persistent=False)
         if mode not in ("basis", "direct"):
             raise ValueError(f"unknown output mode {mode!r}")
-        basis = rig_span_basis(rig) if mode == "basis" else None  # (R, V*3) orthonormal rows
+        basis, mix = rig_span_basis(rig, mix) if mode == "basis" else (None, np.zeros((0, 0)))  # (R, V*3) rows
+        # The basis as combinations of the rig's own modes (R, K+E): saved with the weights so every
+        # load rebuilds exactly this basis. A fresh eigendecomposition is not unique where singular
+        # values repeat (mirror-symmetric L/R shapes) and then depends on the BLAS thread count.
+        self.register_buffer("mix", torch.from_numpy(np.ascontiguousarray(mix, np.float64)))
         self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices) if basis is not None else self.offset_scale
         self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)) if basis is not None else torch.zeros(0),
                              persistent=False)
@@ -137,27 +141,36 @@ class OutputSpace(nn.Module):
         return sq if self.mode == "basis" else sq / self.n_vertices
 
 
-_BASIS_CACHE: "weakref.WeakKeyDictionary[FaceRig, np.ndarray]" = weakref.WeakKeyDictionary()
+_BASIS_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
 
 
-def rig_span_basis(rig: FaceRig, rel_tol: float = 1e-6) -> np.ndarray:
-    """(R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis), cached per rig object.
+def rig_span_basis(rig: FaceRig, mix: np.ndarray | None = None, rel_tol: float = 1e-6
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """((R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis), (R, K+E) mix).
 
-    Computed from the (K+E, K+E) Gram matrix (an SVD of the wide (K+E, V*3) matrix takes ~15 s for
-    ICT; this ~0.5 s) with one re-orthonormalisation pass; directions whose singular value is below
-    ``rel_tol`` × the largest are dropped, and each vector's sign is fixed so that its
-    largest-magnitude entry is positive, so every load of the same rig gets the same basis.
+    ``basis = mix @ stacked modes``. With ``mix`` given (from a checkpoint) the basis is rebuilt
+    from it exactly. Otherwise it is computed from the (K+E, K+E) Gram matrix (an SVD of the wide
+    (K+E, V*3) matrix takes ~15 s for ICT; this ~0.5 s) with one re-orthonormalisation pass;
+    directions whose singular value is below ``rel_tol`` × the largest are dropped, and each
+    vector's sign is fixed so that its largest-magnitude entry is positive. Cached per rig.
     """
-    if rig in _BASIS_CACHE:
-        return _BASIS_CACHE[rig]
     stacked = np.concatenate([rig.identity_basis.reshape(rig.n_identity, -1),
                               rig.expression_basis.reshape(rig.n_expressions, -1)]).astype(np.float64)
-    basis = _orthonormal_rows(stacked, rel_tol)
-    basis = _orthonormal_rows(basis, 1e-3)  # second pass: orthonormal to float64 round-off
+    if mix is not None:
+        mix = np.asarray(mix, np.float64)
+        if mix.ndim != 2 or mix.shape[1] != stacked.shape[0]:
+            raise ValueError(f"output-space mix must be (R, {stacked.shape[0]}), got {mix.shape}")
+        return mix @ stacked, mix
+    if rig in _BASIS_CACHE:
+        return _BASIS_CACHE[rig]
+    w1 = _orthonormal_mix(stacked, rel_tol)      # (R, K+E): w1 @ stacked is orthonormal
+    w2 = _orthonormal_mix(w1 @ stacked, 1e-3)    # second pass: orthonormal to float64 round-off
+    mix = w2 @ w1
+    basis = mix @ stacked
     pivot = np.abs(basis).argmax(axis=1)
-    basis = basis * np.sign(basis[np.arange(len(basis)), pivot])[:, None]
-    _BASIS_CACHE[rig] = basis
-    return basis
+    sign = np.sign(basis[np.arange(len(basis)), pivot])[:, None]
+    _BASIS_CACHE[rig] = (basis * sign, mix * sign)
+    return _BASIS_CACHE[rig]
 
 
 _TABLE_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
@@ -176,13 +189,13 @@ def weight_tables(rig: FaceRig, basis: np.ndarray | None) -> tuple[np.ndarray, n
     return _TABLE_CACHE[rig]
 
 
-def _orthonormal_rows(rows: np.ndarray, rel_tol: float) -> np.ndarray:
-    """Orthonormal basis of the row span (principal directions first) via the Gram matrix."""
+def _orthonormal_mix(rows: np.ndarray, rel_tol: float) -> np.ndarray:
+    """(R, N) W such that W @ rows is an orthonormal basis of the row span (principal directions first)."""
     vals, vecs = np.linalg.eigh(rows @ rows.T)
     order = np.argsort(vals)[::-1]
     vals, vecs = vals[order], vecs[:, order]
     keep = vals > (rel_tol ** 2) * vals[0]
-    return (vecs[:, keep] / np.sqrt(vals[keep])).T @ rows
+    return (vecs[:, keep] / np.sqrt(vals[keep])).T
 
 
 class IdentityEncoder(nn.Module):
@@ -319,10 +332,10 @@ def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> dict[s
 class MotionModel(MotionBase):
     """The paper's model: identity encoder, ALiBi performance encoder, SiRen time, styled decoder."""
 
-    def __init__(self, cfg: MotionConfig, rig: FaceRig) -> None:
+    def __init__(self, cfg: MotionConfig, rig: FaceRig, mix: np.ndarray | None = None) -> None:
         super().__init__()
         self.config = cfg
-        self.space = OutputSpace(rig, cfg.output, cfg.offset_scale)
+        self.space = OutputSpace(rig, cfg.output, cfg.offset_scale, mix)
         for name, part in styled_parts(cfg, self.space.n_coeffs, rig.n_expressions).items():
             self.add_module(name, part)
 

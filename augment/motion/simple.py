@@ -88,10 +88,10 @@ def matched_ffn_hidden(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> 
 class SimpleModel(MotionBase):
     """ACTOR-like baseline with the same interface as ``MotionModel`` (z_perf = μ at inference)."""
 
-    def __init__(self, cfg: MotionConfig, rig: FaceRig) -> None:
+    def __init__(self, cfg: MotionConfig, rig: FaceRig, mix: np.ndarray | None = None) -> None:
         super().__init__()
         self.config = cfg
-        self.space = OutputSpace(rig, cfg.output, cfg.offset_scale)
+        self.space = OutputSpace(rig, cfg.output, cfg.offset_scale, mix)
         ffn = cfg.simple_ffn_hidden or matched_ffn_hidden(cfg, self.space.n_coeffs, rig.n_expressions)
         self.ffn_hidden = ffn
         for name, part in simple_parts(cfg, self.space.n_coeffs, rig.n_expressions, ffn).items():
@@ -124,6 +124,6 @@ class SimpleModel(MotionBase):
         return self.decode_coeffs(z_id, z_perf, out_times, padding), self.config.simple_kl_weight * kl
 
 
-def build_model(cfg: MotionConfig, rig: FaceRig) -> MotionBase:
-    """The model ``cfg.kind`` names, for ``rig``."""
-    return MotionModel(cfg, rig) if cfg.kind == "styled" else SimpleModel(cfg, rig)
+def build_model(cfg: MotionConfig, rig: FaceRig, mix: np.ndarray | None = None) -> MotionBase:
+    """The model ``cfg.kind`` names, for ``rig`` (``mix``: a checkpoint's output-space mix, see OutputSpace)."""
+    return MotionModel(cfg, rig, mix) if cfg.kind == "styled" else SimpleModel(cfg, rig, mix)

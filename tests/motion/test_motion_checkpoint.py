@@ -51,7 +51,9 @@ def test_checkpoint_holds_no_rig_geometry(trained_folder, motion_rig):
 
     folder, _, _ = trained_folder
     state = load_file(str(folder / "weights.safetensors"))
-    assert not any(k.startswith("space.") for k in state)
+    # Only the output space's mix is stored: (R, K+E) combination weights of the rig's own modes.
+    assert [k for k in state if k.startswith("space.")] == ["space.mix"]
+    assert state["space.mix"].shape[1] == motion_rig.n_identity + motion_rig.n_expressions
     biggest = max(v.numel() for v in state.values())
     assert biggest < motion_rig.n_vertices * 3  # nothing vertex-sized is stored
     meta = json.loads((folder / "config.json").read_text())

@@ -36,11 +36,13 @@ def test_sequence_decodes_the_same_alone_and_padded_in_a_batch(kind, motion_rig,
 
 
 def test_output_basis_is_orthonormal_exact_and_deterministic(motion_rig):
-    basis = rig_span_basis(motion_rig)
+    basis, mix = rig_span_basis(motion_rig)
     assert basis.shape == (motion_rig.n_identity + motion_rig.n_expressions, motion_rig.n_vertices * 3)
     np.testing.assert_allclose(basis @ basis.T, np.eye(len(basis)), atol=1e-9)
     model_module._BASIS_CACHE.clear()  # recompute, not the cached array
-    np.testing.assert_array_equal(basis, rig_span_basis(motion_rig))
+    np.testing.assert_array_equal(basis, rig_span_basis(motion_rig)[0])
+    # The stored mix rebuilds the same basis from the rig's modes (what a checkpoint load does).
+    np.testing.assert_allclose(rig_span_basis(motion_rig, mix)[0], basis, atol=1e-12)
     space = OutputSpace(motion_rig, "basis", 100.0)
     rng = np.random.default_rng(2)
     a, e = rng.standard_normal((3, motion_rig.n_identity)), rng.uniform(0, 1, (3, motion_rig.n_expressions))
