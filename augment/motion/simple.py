@@ -11,6 +11,7 @@ width is chosen so that the parameter count is within 10 % of the styled model's
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 

@@ -153,6 +153,12 @@ def take_kernel_history() -> list[dict]:
     return list(dr.kernel_history())
 
 
+def set_render_threads(n: int) -> None:
+    """Size drjit's thread pool: a worker among N on a machine gets its share of the cores, so
+    workers do not fight over every core (one Mitsuba process would otherwise use them all)."""
+    dr.set_thread_count(max(1, int(n)))
+
+
 def release_caches() -> None:
     """Free drjit's compiled-kernel and allocation caches.
 

@@ -7,6 +7,7 @@ their own ``RunContext`` (rig, model) once in the initializer.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from pathlib import Path
@@ -19,10 +20,12 @@ _CTX: Any = None
 _LAYOUT: DatasetLayout | None = None
 
 
-def _init_worker(recipe_json: str, base: str, root: str) -> None:
+def _init_worker(recipe_json: str, base: str, root: str, threads: int) -> None:
     global _CTX, _LAYOUT
+    from ..render.mitsuba import set_render_threads
     from .pipeline import RunContext
 
+    set_render_threads(threads)
     _CTX = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
     _LAYOUT = DatasetLayout(Path(root))
 
@@ -64,7 +67,8 @@ def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: 
                 advance(frames_of(i))
             return rows
         spawn = mp.get_context("spawn")
-        init = (ctx.recipe.model_dump_json(), str(ctx.base), str(layout.root))
+        threads = max(1, (os.cpu_count() or 1) // workers)  # each worker its share of the cores
+        init = (ctx.recipe.model_dump_json(), str(ctx.base), str(layout.root), threads)
         with ProcessPoolExecutor(max_workers=workers, mp_context=spawn, initializer=_init_worker, initargs=init) as pool:
             pending = {pool.submit(_work, i): i for i in indices}
             while pending:

@@ -32,6 +32,9 @@ def _sequence_task(recipe_json: str, base: str, root: str, index: int) -> dict[s
         return json.loads((layout.sequence_dir(index) / "meta.json").read_text())
     key = (recipe_json, base)
     if key not in _CONTEXTS:
+        from ..render.mitsuba import set_render_threads
+
+        set_render_threads(1)  # a task reserves one CPU (num_cpus=1): render on one thread
         _CONTEXTS.clear()
         _CONTEXTS[key] = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
     return run_sequence(_CONTEXTS[key], index, layout)
