@@ -18,7 +18,7 @@ def test_model_decoder_with_every_source(tmp_path, perf_dir):
     recipe = {"name": "model", "seed": 4, "sequences": 4, "rig": "builtin",
               "performance": {"source": {"dist": "choice", "values": ["sample", "take", "interpolate", "keyframes"]},
                               "takes": takes, "keyframe_every": 5, "projection_steps": 40},
-              "timing": {"duration_s": 0.8, "fps": 15}, "render": {"width": 32, "height": 32, "spp": 1}}
+              "timing": {"duration_s": 0.8, "fps": 15}, "render": {"width": 48, "height": 48, "spp": 4, "denoise": False}}
     path = tmp_path / "r.yaml"
     path.write_text(yaml.safe_dump(recipe))
     for out in ("a", "b"):

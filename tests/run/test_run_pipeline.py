@@ -41,13 +41,14 @@ def _same_picture(x: np.ndarray, y: np.ndarray, what: str) -> None:
     Known issue: Mitsuba's llvm path tracer occasionally draws a different noise pattern for the
     same seed (about 1 run in 3 for some scenes; root cause not found), so RGB is compared on
     8×8-pixel block means (noise averages out; a different pose, scene or lighting does not):
-    mean block difference ≤ 2 of 255 levels and image means within 1 level.
+    mean block difference ≤ 3 of 255 levels and image means within 2 levels (at 1–2 spp the noise
+    alone moves them by up to ~1.2 levels; a different sequence moves them by ~30).
     """
     a, b = x.astype(np.float64), y.astype(np.float64)
     h, w = (a.shape[0] // 8) * 8, (a.shape[1] // 8) * 8
     block = lambda im: im[:h, :w].reshape(h // 8, 8, w // 8, 8, -1).mean((1, 3))  # noqa: E731
-    assert np.abs(block(a) - block(b)).mean() <= 2.0, f"{what}: block means differ"
-    assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() <= 1.0, f"{what}: image means differ"
+    assert np.abs(block(a) - block(b)).mean() <= 3.0, f"{what}: block means differ"
+    assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() <= 2.0, f"{what}: image means differ"
 
 
 def _same_sequence(a: Path, b: Path) -> None:
