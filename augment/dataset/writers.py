@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -130,14 +130,6 @@ def write_json(path: Path | str, obj: Any) -> Path:
 
     _write_json(Path(path), obj)
     return Path(path)
-
-
-def stack_frames(frames: Sequence[Mapping[str, np.ndarray]], key: str) -> np.ndarray:
-    """(T, ...) array of ``key`` from a list of per-frame dicts; an error names a missing key."""
-    try:
-        return np.stack([np.asarray(f[key]) for f in frames])
-    except KeyError:
-        raise InputError(f"frame outputs have no {key!r}; they have {sorted(frames[0])}") from None
 
 
 def read_json(path: Path | str) -> Any:

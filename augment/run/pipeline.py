@@ -13,7 +13,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from ..dataset.layout import DatasetLayout
 from ..dataset.sequence import SequenceWriter
@@ -132,7 +131,3 @@ def check_resumable(layout: DatasetLayout, resolved_yaml: str) -> None:
     if old.is_file() and old.read_text() != resolved_yaml:
         raise InputError(f"{str(layout.root)!r} was made from a different recipe (resolved.yaml differs); "
                          "use another --out or a new recipe name")
-
-
-def frame_count(meta_rows: list[dict[str, Any]]) -> int:
-    return int(np.sum([m.get("n_frames", 0) * max(1, len(m.get("cameras", [1]))) for m in meta_rows]))
