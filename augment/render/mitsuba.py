@@ -477,7 +477,7 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
     if not Path(path).is_file():
         raise InputError(f"scene environment_xml {path!r} does not exist")
     try:
-        env = mi.load_file(str(path))
+        env = mi.load_file(str(path), parallel=False, optimize=False)  # fixed order (see build_renderer)
     except RuntimeError as exc:
         raise InputError(f"scene environment_xml {path!r}: not a loadable Mitsuba scene ({exc})") from exc
     for i, shape in enumerate(env.shapes()):
@@ -535,7 +535,11 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:
-        mi_scene = mi.load_dict(sdict)
+        # Scene-load "optimisation" reorders shapes (and the emitters of area lights with them)
+        # differently from build to build (2 orders in 16 builds, measured), so the same random
+        # number picked another light: a different noise pattern for the same seed. Loading without
+        # it, serially, keeps the dict's order: lights, then parts.
+        mi_scene = mi.load_dict(sdict, parallel=False, optimize=False)
     except RuntimeError as exc:
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}

@@ -34,3 +34,24 @@ def test_first_render_after_a_cold_compile_equals_later_renders(tmp_path):
     first, second = np.load(out)
     assert np.array_equal(first, second)
     assert first.std() > 0.01
+
+
+def test_scene_keeps_the_order_of_its_lights_and_parts(render_builtin):
+    """The emitter order decides which light a random number picks: if it changed from build to
+    build, the same seed would draw another noise pattern. Mitsuba's load-time optimisation did
+    reorder shapes (2 orders in 16 builds); the renderer must keep the dict's order every time."""
+    import dataclasses as dc
+
+    from augment.render import mitsuba as R
+    from augment.scene.templates import load_scene
+
+    sc = load_scene("studio")
+    sc = dc.replace(sc, cameras=(dc.replace(sc.cameras[0], width=16, height=16),))
+    expected_lights = [f"light_{i}" for i, light in enumerate(sc.lights) if light.kind == "area"]
+    assert len(expected_lights) >= 2
+    for _ in range(24):
+        r = R.build_renderer(render_builtin, sc)
+        shapes = [s.id() for s in r.mi_scene.shapes()]
+        assert shapes == expected_lights + [m.key for m in r.meshes]
+        area = [e.get_shape().id() for e in r.mi_scene.emitters() if e.get_shape() is not None]
+        assert area == expected_lights

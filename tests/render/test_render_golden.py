@@ -1,8 +1,9 @@
-"""Golden images: both real rigs under three templates, 64 px, 8 spp, a real Live Link frame.
+"""Golden images: both real rigs under three templates, 64 px, 32 spp, a real Live Link frame.
 
-Tolerance (stated): after a 4x4 box filter (which averages Monte Carlo noise, so another variant
-or CPU still passes), the 8-bit sRGB image may differ from the reference by a mean of 3 levels and
-at most 40 levels at any filtered pixel; the exact segmentation may differ on at most 0.5 % of pixels.
+Tolerance (stated): after a 4x4 box filter, the 8-bit sRGB image may differ from the reference by
+a mean of 3 levels and at most 40 levels at any filtered pixel. Sized for independent noise (another
+seed, variant or CPU): renders at other seeds differ from each other by means of 0.9-2.0 levels
+and maxima of 8-22 (measured over the six cases), while 0.3 EV more light fails (tested); the exact segmentation may differ on at most 0.5 % of pixels.
 ``AUGMENT_UPDATE_GOLDEN=1`` rewrites the references; on failure the actual images are written to a
 temporary folder named in the message.
 """
@@ -29,7 +30,7 @@ MEAN_TOL, MAX_TOL, SEG_TOL = 3.0, 40.0, 0.005
 def _small(name: str):
     sc = load_scene(name)
     cams = tuple(dataclasses.replace(c, width=64, height=64) for c in sc.cameras[:1])
-    return dataclasses.replace(sc, cameras=cams, spp=8, seed=11, denoise=False)  # test the renderer, not OIDN
+    return dataclasses.replace(sc, cameras=cams, spp=32, seed=11, denoise=False)  # test the renderer, not OIDN
 
 
 def _box4(img: np.ndarray) -> np.ndarray:
@@ -60,7 +61,7 @@ def test_golden_render(rig_name, template, request, talking_frames):
             pytest.fail(f"no golden image {rgb_path}; run with AUGMENT_UPDATE_GOLDEN=1 to create it")
         write_png(rgb_path, view["rgb8"])
         write_png(seg_path, view["seg"])
-        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 8, "size": 64})
+        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 32, "size": 64})
         return
     recorded = read_json(meta_path)["rig_fingerprint"] if meta_path.exists() else None
     if recorded != rig.fingerprint():
@@ -78,3 +79,12 @@ def test_golden_render(rig_name, template, request, talking_frames):
                     f"(tol {MAX_TOL}), seg mismatch {seg_bad:.4f} (tol {SEG_TOL}); actual images in {dump}")
     # the render is a face, not an empty frame: the reference is meaningful
     assert (view["seg"] > 0).mean() > 0.2 and view["rgb8"].std() > 10
+
+
+def test_golden_tolerance_catches_a_small_lighting_change(render_ict, talking_frames):
+    """The tolerance is not so loose that a real change passes: 0.3 EV more light on every lamp."""
+    sc = _small("studio")
+    brighter = dataclasses.replace(sc, lights=tuple(dataclasses.replace(x, ev=x.ev + 0.3) for x in sc.lights))
+    view = R.build_renderer(render_ict, brighter).render_frame(render_ict.evaluate(None, talking_frames[1]))["cam0"]
+    ref, _ = read_image(GOLDEN / "render_ict_studio.png")
+    assert np.abs(_box4(view["rgb8"]) - _box4(ref)).mean() > 2 * MEAN_TOL

@@ -35,42 +35,19 @@ def _recipe(tmp: Path, perf_dir: Path, **changes) -> Path:
     return path
 
 
-def _same_picture(x: np.ndarray, y: np.ndarray, what: str) -> None:
-    """Two renders of the same frame: equal up to path-tracing noise.
-
-    Known issue: Mitsuba's llvm path tracer occasionally draws a different noise pattern for the
-    same seed (about 1 run in 3 for some scenes; root cause not found), so RGB is compared on
-    8×8-pixel block means (noise averages out; a different pose, scene or lighting does not):
-    mean block difference ≤ 3 of 255 levels and image means within 2 levels (at 1–2 spp the noise
-    alone moves them by up to ~1.2 levels; a different sequence moves them by ~30).
-    """
-    a, b = x.astype(np.float64), y.astype(np.float64)
-    h, w = (a.shape[0] // 8) * 8, (a.shape[1] // 8) * 8
-    block = lambda im: im[:h, :w].reshape(h // 8, 8, w // 8, 8, -1).mean((1, 3))  # noqa: E731
-    assert np.abs(block(a) - block(b)).mean() <= 3.0, f"{what}: block means differ"
-    assert np.abs(a.mean((0, 1)) - b.mean((0, 1))).max() <= 2.0, f"{what}: image means differ"
-
-
 def _same_sequence(a: Path, b: Path) -> None:
-    """Geometry and every label exactly equal; RGB equal up to render noise (see _same_picture)."""
+    """Geometry, every label and every image (RGB included) bit-for-bit equal."""
     for name in ("geometry.npz", "labels.npz"):
         with np.load(a / name) as za, np.load(b / name) as zb:
             assert sorted(za.files) == sorted(zb.files)
             for k in za.files:
                 assert np.array_equal(za[k], zb[k]), f"{a.name}/{name}:{k} differs"
-    for img in sorted((a / "cam0").iterdir()):
-        x, names = read_image(img)
-        y, _ = read_image(b / "cam0" / img.name)
-        what = f"{a.name}/{img.name}"
-        if img.suffix == ".exr":
-            rgba = [i for i, n in enumerate(names) if n in ("R", "G", "B", "A")]
-            labels = [i for i in range(len(names)) if i not in rgba]
-            assert np.array_equal(x[..., labels], y[..., labels]), f"{what}: label channels differ"
-            _same_picture(np.clip(x[..., rgba], 0, 1) * 255, np.clip(y[..., rgba], 0, 1) * 255, what)
-        elif img.name.startswith("rgb_"):
-            _same_picture(x, y, what)
-        else:
-            assert np.array_equal(x, y), f"{what} differs"  # depth, normal, seg PNGs are labels
+    images = sorted(p.name for p in (a / "cam0").iterdir())
+    assert images == sorted(p.name for p in (b / "cam0").iterdir())
+    for name in images:
+        x, names_x = read_image(a / "cam0" / name)
+        y, names_y = read_image(b / "cam0" / name)
+        assert names_x == names_y and np.array_equal(x, y), f"{a.name}/{name} differs"
     ma, mb = json.loads((a / "meta.json").read_text()), json.loads((b / "meta.json").read_text())
     ma.pop("timing_s"), mb.pop("timing_s")
     assert ma == mb
