@@ -303,7 +303,9 @@ class FaceRenderer:
         for _ in range(rounds):
             tri = np.maximum(hit["triangle"], 0)
             on_lash = hit["valid"] & (self.rig.triangle_parts[tri] == lashes)
-            clear = on_lash & (lash_opacity(hit["uv"]) < 0.5)
+            clear = np.zeros_like(on_lash)
+            lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
+            clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
             if see_all is not None:
                 clear |= on_lash & see_all
             if not clear.any():
