@@ -143,6 +143,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--ray-address", default=None, help="address of a running Ray cluster (default: start a local one)")
         p.add_argument("--resume", action="store_true", help="keep committed sequences and render the rest")
         p.add_argument("--dry-run", action="store_true", help="plan every sequence and print it; write nothing")
+        p.add_argument("--threads", type=int, default=None,
+                       help="render threads per worker (default: local, the cores / workers; ray, 1 per task)")
         p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
 
     _cmd(sub, "validate", "augment.run.commands:validate", "check a recipe: every error names its field", validate)

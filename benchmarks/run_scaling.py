@@ -4,9 +4,16 @@
                                      [--no-ray] [--json benchmarks/run_scaling.json]
 
 Each configuration renders the same recipe into a fresh folder (same seed, so the same frames) in
-one run of this script; the table gives wall time, frames/hour and the scaling efficiency
-``throughput(N) / (N × throughput(1))``. Wall time counts everything a user waits for: worker start,
-rig and model loading, rendering and writing.
+one run of this script. Wall time counts everything a user waits for: worker start, rig and model
+loading, rendering and writing. Two ratios:
+
+- efficiency = throughput(N workers, 1 render thread each) / (N × throughput(1 worker, 1 thread)):
+  how well the backend scales out, with every worker given the same share of the machine;
+- speed-up = throughput(config) / throughput(1 worker rendering on every core), the gain a user of
+  this machine sees over a plain ``augment run`` (one process, drjit's threads on all cores).
+
+It also sums the per-stage seconds every sequence records in meta.json (one-thread single run) into
+shares of the sequences' time: decode (motion model or rig), labels, rgb, upload, post, write.
 """
 
 from __future__ import annotations
@@ -24,9 +31,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_once(recipe: Path, out: Path, workers: int, backend: str, overrides: list[str]) -> dict:
+def run_once(recipe: Path, out: Path, workers: int, threads: int | None, backend: str, overrides: list[str]) -> dict:
     cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--workers", str(workers),
-           "--backend", backend, "--no-progress"]
+           "--backend", backend, "--no-progress"] + ([] if threads is None else ["--threads", str(threads)])
     for o in overrides:
         cmd += ["--set", o]
     t0 = time.perf_counter()
@@ -34,10 +41,23 @@ def run_once(recipe: Path, out: Path, workers: int, backend: str, overrides: lis
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stdout}\n{proc.stderr}")
-    rows = [json.loads(line) for line in next(out.iterdir()).joinpath("manifest.jsonl").read_text().splitlines()]
+    root = next(out.iterdir())
+    rows = [json.loads(line) for line in root.joinpath("manifest.jsonl").read_text().splitlines()]
     frames = sum(r["n_frames"] * len(r["cameras"]) for r in rows)
-    return {"backend": backend, "workers": workers, "wall_s": wall, "frames": frames,
-            "frames_per_hour": frames / wall * 3600}
+    stages: dict[str, float] = {}
+    for meta in root.glob("seq_*/meta.json"):
+        for key, value in json.loads(meta.read_text())["timing_s"].items():
+            stages[key] = stages.get(key, 0.0) + value
+    return {"backend": backend, "workers": workers, "threads_per_worker": threads, "wall_s": wall, "frames": frames,
+            "frames_per_hour": frames / wall * 3600, "stage_s": stages}
+
+
+def stage_shares(stages: dict[str, float]) -> dict[str, float]:
+    """Shares of the sequences' own time (plan + decode + scene build + render and write)."""
+    total = sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
+    shares = {k: stages[k] / total for k in ("decode", "labels", "rgb", "upload", "post", "write", "scene_build")}
+    shares["decode_plus_labels"] = shares["decode"] + shares["labels"]
+    return shares
 
 
 def main() -> int:
@@ -48,21 +68,28 @@ def main() -> int:
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray backend")
     ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run_scaling.json")
     args = ap.parse_args()
-    configs = [("local", 1), ("local", args.workers)] + ([] if args.no_ray else [("ray", args.workers)])
+    n = args.workers
+    configs = [("local", 1, 1), ("local", n, 1), ("local", 1, None)] + ([] if args.no_ray else [("ray", n, 1)])
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for k, (backend, n) in enumerate(configs):
-            results.append(run_once(args.recipe, Path(tmp) / f"run{k}", n, backend, args.overrides))
+        for k, (backend, workers, threads) in enumerate(configs):
+            results.append(run_once(args.recipe, Path(tmp) / f"run{k}", workers, threads, backend, args.overrides))
             r = results[-1]
-            print(f"{backend:6s} {n:2d} worker(s): {r['frames']:5d} frames in {r['wall_s']:7.1f} s = "
-                  f"{r['frames_per_hour']:8.0f} frames/hour", flush=True)
-    single = results[0]["frames_per_hour"]
+            print(f"{backend:6s} {workers:2d} worker(s) x {threads or 'all'} thread(s): {r['frames']:5d} frames in "
+                  f"{r['wall_s']:7.1f} s = {r['frames_per_hour']:8.0f} frames/hour", flush=True)
+    single, all_cores = results[0]["frames_per_hour"], results[2]["frames_per_hour"]
     for r in results:
-        r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single)
-    print("\nbackend  workers  wall s  frames/h  efficiency (throughput / (N x single))")
+        r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single) if r["threads_per_worker"] == 1 else None
+        r["speedup_over_one_all_core_worker"] = r["frames_per_hour"] / all_cores
+    print("\nbackend  workers  threads  wall s  frames/h  efficiency  speed-up vs 1 worker on all cores")
     for r in results:
-        print(f"{r['backend']:7s} {r['workers']:7d} {r['wall_s']:7.1f} {r['frames_per_hour']:9.0f} {r['efficiency']:10.2f}")
-    report = {"recipe": str(args.recipe), "overrides": args.overrides, "results": results,
+        eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
+        print(f"{r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} {r['wall_s']:7.1f} "
+              f"{r['frames_per_hour']:9.0f} {eff:>10s} {r['speedup_over_one_all_core_worker']:8.2f}")
+    shares = stage_shares(results[0]["stage_s"])
+    print("\nshare of the sequences' time (1 worker, 1 thread): "
+          + ", ".join(f"{k} {v * 100:.1f} %" for k, v in shares.items()))
+    report = {"recipe": str(args.recipe), "overrides": args.overrides, "results": results, "stage_shares": shares,
               "machine": {"cores": os.cpu_count(), "processor": platform.processor(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d")}
     args.json.write_text(json.dumps(report, indent=2) + "\n")

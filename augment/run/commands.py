@@ -30,12 +30,14 @@ def validate(recipe: str, set_values: list[str] | None = None, json: bool = Fals
 
 def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
         backend: str = "local", ray_address: str | None = None, resume: bool = False, dry_run: bool = False,
-        no_progress: bool = False) -> int:
+        no_progress: bool = False, threads: int | None = None) -> int:
     from .plan import sequence_timing
 
     r, text, base = load_recipe(recipe, set_values)
     if workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
+    if threads is not None and threads < 1:
+        raise InputError(f"--threads must be >= 1, got {threads}")
     if backend not in ("local", "ray"):
         raise InputError(f"--backend must be local or ray, got {backend!r}")
     if ray_address and backend != "ray":
@@ -64,7 +66,8 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     todo = [i for i in range(r.sequences) if i not in done]
     from ..render.variant import choose_variant
 
-    write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers})
+    write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers,
+                                               "render_threads_per_worker": threads})
     print(f"{r.name}: {len(todo)} of {r.sequences} sequence(s) to render into {layout.root}"
           + (f" ({len(done)} kept, {removed} partial removed)" if resume else ""))
     frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
@@ -72,11 +75,12 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     if backend == "ray":
         from .ray_backend import run_ray
 
-        rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress)
+        rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress,
+                       threads=threads or 1)
     else:
         from .local import run_local
 
-        rows = run_local(ctx, layout, todo, workers, frames_of, show_progress=not no_progress)
+        rows = run_local(ctx, layout, todo, workers, frames_of, show_progress=not no_progress, threads=threads)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
     frames = sum(m["n_frames"] * len(m["cameras"]) for m in rows)

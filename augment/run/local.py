@@ -52,22 +52,29 @@ def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], N
 
 
 def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: int,
-              frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
+              frames_of: Callable[[int], int], show_progress: bool = True, threads: int | None = None
+              ) -> list[dict[str, Any]]:
     """Render ``indices`` with ``ctx`` (a loaded ``RunContext``) in this process, or on ``workers``
-    spawned processes that each load their own. Returns the meta rows in completion order. Fails
-    fast on the first error (sequences already committed stay; ``--resume`` continues)."""
+    spawned processes that each load their own, each rendering on ``threads`` threads (default:
+    its share of the cores; in-process: drjit's default, every core). Returns the meta rows in
+    completion order. Fails fast on the first error (committed sequences stay; ``--resume`` continues)."""
     global _CTX, _LAYOUT
     rows: list[dict[str, Any]] = []
     total = sum(frames_of(i) for i in indices)
     with progress_bar(total, show_progress) as advance:
         if workers <= 1 or len(indices) <= 1:
+            if threads is not None:
+                from ..render.mitsuba import set_render_threads
+
+                set_render_threads(threads)
             _CTX, _LAYOUT = ctx, layout
             for i in indices:
                 rows.append(_work(i))
                 advance(frames_of(i))
             return rows
         spawn = mp.get_context("spawn")
-        threads = max(1, (os.cpu_count() or 1) // workers)  # each worker its share of the cores
+        if threads is None:
+            threads = max(1, (os.cpu_count() or 1) // workers)  # each worker its share of the cores
         init = (ctx.recipe.model_dump_json(), str(ctx.base), str(layout.root), threads)
         with ProcessPoolExecutor(max_workers=workers, mp_context=spawn, initializer=_init_worker, initargs=init) as pool:
             pending = {pool.submit(_work, i): i for i in indices}

@@ -88,18 +88,17 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     out = recipe.output
     with layout.sequence_writer(index) as folder:
         writer = SequenceWriter(folder, out.images, out.geometry, out.labels)
-        for f in range(seq.n_frames):
-            prev = (decoded.vertices[f - 1], seq.head_pose[f - 1]) if f > 0 else (None, None)
-            frame = renderer.render_frame(decoded.vertices[f], seq.head_pose[f], frame_index=f,
-                                          prev_vertices=prev[0], prev_pose=prev[1])
-            writer.add_frame(f, float(seq.times[f]), frame)
+        stages = _render_frames(renderer, writer, seq, decoded)
         t_render = time.perf_counter()
         meta = seq.summary()
         meta["scene"] = scene_params
         meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}
         meta["cameras"] = [c.name for c in scene.cameras]
+        # where the time went (seconds): decode is the motion model or the rig; upload the vertices
+        # and Mitsuba's acceleration rebuild; rgb the path tracing; labels the exact label pass;
+        # post compositing, sRGB and OIDN; write the frame files
         meta["timing_s"] = {"plan": t_plan - t0, "decode": t_decode - t_plan, "scene_build": t_build - t_decode,
-                            "render_and_write": t_render - t_build}
+                            "render_and_write": t_render - t_build, **stages}
         writer.finish(meta, {
             "vertices": decoded.vertices, "times": seq.times, "head_pose": seq.head_pose,
             "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
@@ -110,6 +109,21 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     if ctx.sequences_done % RELEASE_EVERY == 0:
         release_caches()
     return meta
+
+
+def _render_frames(renderer: Any, writer: SequenceWriter, seq: SequencePlan, decoded: Any) -> dict[str, float]:
+    """Render and write every frame; returns the seconds spent per stage, summed over frames."""
+    stages = dict.fromkeys(("upload", "rgb", "labels", "post", "write"), 0.0)
+    for f in range(seq.n_frames):
+        prev = (decoded.vertices[f - 1], seq.head_pose[f - 1]) if f > 0 else (None, None)
+        frame = renderer.render_frame(decoded.vertices[f], seq.head_pose[f], frame_index=f,
+                                      prev_vertices=prev[0], prev_pose=prev[1])
+        t_write = time.perf_counter()
+        writer.add_frame(f, float(seq.times[f]), frame)
+        stages["write"] += time.perf_counter() - t_write
+        for key in ("upload", "rgb", "labels", "post"):
+            stages[key] += renderer.timings[key]
+    return stages
 
 
 def versions() -> dict[str, Any]:

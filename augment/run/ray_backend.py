@@ -22,7 +22,7 @@ MAX_RETRIES = 3
 _CONTEXTS: dict[tuple[str, str], Any] = {}
 
 
-def _sequence_task(recipe_json: str, base: str, root: str, index: int) -> dict[str, Any]:
+def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: int = 1) -> dict[str, Any]:
     """Runs inside a Ray worker process: build (or reuse) the run context, render sequence ``index``."""
     from ..recipe.schema import Recipe
     from .pipeline import RunContext, run_sequence
@@ -34,16 +34,16 @@ def _sequence_task(recipe_json: str, base: str, root: str, index: int) -> dict[s
     if key not in _CONTEXTS:
         from ..render.mitsuba import set_render_threads
 
-        set_render_threads(1)  # a task reserves one CPU (num_cpus=1): render on one thread
+        set_render_threads(threads)  # a task reserves num_cpus=threads: render on that many threads
         _CONTEXTS.clear()
         _CONTEXTS[key] = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
     return run_sequence(_CONTEXTS[key], index, layout)
 
 
 def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: int, address: str | None,
-            frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
+            frames_of: Callable[[int], int], show_progress: bool = True, threads: int = 1) -> list[dict[str, Any]]:
     """Render ``indices`` as Ray tasks on the cluster at ``address`` (None: a local Ray instance
-    with ``workers`` CPUs). Returns the meta rows in completion order; fails on the first task
+    with ``workers`` CPUs), each reserving and rendering on ``threads`` CPUs. Returns the meta rows in completion order; fails on the first task
     that fails after its retries."""
     try:
         import ray
@@ -56,9 +56,9 @@ def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: in
         kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
-        task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_sequence_task)
+        task = ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task)
         args = (ctx.recipe.model_dump_json(), str(ctx.base.resolve()), str(layout.root.resolve()))
-        pending = {task.remote(*args, i): i for i in indices}
+        pending = {task.remote(*args, i, threads): i for i in indices}
         rows: list[dict[str, Any]] = []
         with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
             while pending:

@@ -107,6 +107,23 @@ def test_same_recipe_twice_is_identical(reference_run, tmp_path):
     assert (tmp_path / "rigrun" / "manifest.jsonl").read_text().count("\n") == 3
 
 
+def test_meta_records_where_the_time_went(reference_run):
+    """Per-stage seconds (summed over frames) lie inside the sequence's render-and-write time."""
+    _, root = reference_run
+    timing = json.loads((root / "seq_000000" / "meta.json").read_text())["timing_s"]
+    stages = ("upload", "rgb", "labels", "post", "write")
+    assert all(timing[k] > 0 for k in stages + ("decode", "scene_build"))
+    assert sum(timing[k] for k in stages) <= timing["render_and_write"]
+    assert timing["rgb"] > timing["post"]
+
+
+def test_bad_thread_count_exits_2(reference_run, tmp_path, capsys):
+    recipe, _ = reference_run
+    assert main(["run", str(recipe), "--out", str(tmp_path / "o"), "--threads", "0", "--no-progress"]) == 2
+    assert "--threads" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 def _kill_run(recipe: Path, out: Path, delay_s: float | None) -> list[int]:
     """Start `augment run` in a child, SIGKILL it after ``delay_s`` (None: at the first commit)."""
     cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--no-progress"]
