@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
-from ..scene.model import Camera, Light, Scene
+from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
 from .materials import LUMA as _LUMA, lash_mask, lash_opacity, vertex_appearance, vertex_normals, white_balance_gains
@@ -130,10 +130,10 @@ def _sensor_dict(cam: Camera, scene: Scene) -> dict:
             "principal_point_offset_x": -cam.principal_offset[0] / cam.width,
             "principal_point_offset_y": -cam.principal_offset[1] / cam.height,
             "to_world": _mi_to_world(cam.position, cam.target, cam.up),
-            # independent, not multijitter: multijitter had about half the error at 32 spp, but with
-            # mitsuba 3.9 its first render after a fresh kernel compile differs from later renders of
-            # the same seed (measured), which breaks reproducible datasets
-            "sampler": {"type": "independent", "sample_count": scene.spp},
+            # Sample order is reproducible for both samplers since the scene keeps its object order
+            # (see build_renderer): a fresh process, a cold kernel cache and a rebuilt scene give the
+            # same image for the same seed (tested).
+            "sampler": {"type": scene.sampler, "sample_count": pattern_spp(scene.sampler, scene.spp)},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height, "pixel_format": "rgba",
                      "rfilter": {"type": "box"}}}  # uncorrelated pixel noise (what OIDN expects)
 
@@ -403,7 +403,7 @@ class FaceRenderer:
         world = self.world_vertices(vertices, head_pose)
         blur = scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1
         steps = scene.blur_steps if blur else 1
-        spp = max(1, scene.spp // steps)
+        spp = pattern_spp(scene.sampler, max(1, scene.spp // steps))  # what the sampler takes, no warning
         accum = [np.zeros((c.height, c.width, 4), np.float32) for c in cameras] if rgb else []
         t_up, t_rgb = 0.0, 0.0
         for k in range(steps):
@@ -461,7 +461,7 @@ class FaceRenderer:
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
         """Plain ``mi.render`` of the current scene state (benchmark baseline)."""
-        return self._render_rgb(index, self.scene.spp, seed)
+        return self._render_rgb(index, pattern_spp(self.scene.sampler, self.scene.spp), seed)
 
 
 def _blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:

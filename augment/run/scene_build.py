@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..recipe.schema import RenderSpec, SceneSpec
-from ..scene.model import Scene
+from ..scene.model import Scene, pattern_spp
 from ..scene.randomize import SceneRanges, randomize_scene
 from ..scene.templates import build, load_scene
 
@@ -48,6 +48,7 @@ def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.r
     scene = dataclasses.replace(
         scene, cameras=tuple(dataclasses.replace(c, width=render.width, height=render.height) for c in scene.cameras),
         spp=render.spp, denoise=scene.denoise if render.denoise is None else render.denoise,
+        sampler=scene.sampler if render.sampler is None else render.sampler,
         shutter=float(spec.shutter.sample(rng)))
     return scene, scene_record(scene, template)
 
@@ -64,4 +65,5 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
         "material": {"skin_tone": list(m.skin_tone), "iris_color": list(m.iris_color),
                      "skin_roughness": m.skin_roughness, "skin_specular": m.skin_specular},
         "background": scene.background.kind,
+        "sampler": scene.sampler, "spp_rendered": pattern_spp(scene.sampler, scene.spp),
     }

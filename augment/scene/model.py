@@ -19,6 +19,18 @@ Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
 
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
+SAMPLERS = ("multijitter", "independent")
+
+
+def pattern_spp(sampler: str, spp: int) -> int:
+    """Samples per pixel a sampler actually takes for a requested ``spp``: multijitter lays samples
+    on an a × b grid with a = floor(sqrt(spp)), b = ceil(spp / a) (Mitsuba's rule, checked for 1-299),
+    so 32 becomes 35; independent takes any count."""
+    if sampler != "multijitter":
+        return spp
+    a = math.isqrt(spp)
+    return a * -(-spp // a)
+
 BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
 
 
@@ -197,6 +209,9 @@ class Scene:
     """Background behind the head."""
     spp: int = 16
     """Path-tracing samples per pixel for RGB (labels always use exact pixel-centre ray casts)."""
+    sampler: str = "multijitter"
+    """Pixel sample pattern of the path tracer: multijitter (stratified; less noise at equal spp,
+    see benchmarks/render_sampler.py) or independent (uniform random)."""
     max_depth: int = 6
     """Path length limit of the path tracer."""
     seed: int = 0
@@ -229,6 +244,8 @@ class Scene:
             raise InputError(f"scene camera names must be unique, got {[c.name for c in self.cameras]}")
         if not (1 <= self.spp <= 65536):
             raise InputError(f"scene spp must be in [1, 65536], got {self.spp}")
+        if self.sampler not in SAMPLERS:
+            raise InputError(f"scene sampler must be one of {list(SAMPLERS)}, got {self.sampler!r}")
         if not (0.0 <= self.shutter <= 1.0):
             raise InputError(f"scene shutter must be in [0, 1], got {self.shutter}")
         if not (0.0 <= self.white_balance <= 1.0):

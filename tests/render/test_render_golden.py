@@ -1,9 +1,10 @@
-"""Golden images: both real rigs under three templates, 64 px, 32 spp, a real Live Link frame.
+"""Golden images: both real rigs under three templates, 64 px, 36 spp (multijitter), a real Live Link frame.
 
 Tolerance (stated): after a 4x4 box filter, the 8-bit sRGB image may differ from the reference by
-a mean of 3 levels and at most 40 levels at any filtered pixel. Sized for independent noise (another
-seed, variant or CPU): renders at other seeds differ from each other by means of 0.9-2.0 levels
-and maxima of 8-22 (measured over the six cases), while 0.3 EV more light fails (tested); the exact segmentation may differ on at most 0.5 % of pixels.
+a mean of 2 levels and at most 30 levels at any filtered pixel. Sized for independent noise (another
+seed, variant or CPU): renders at other seeds differ from each other by means of 0.4-1.0 levels
+and maxima of 4-17 (measured over the six cases), while 0.3 EV more light fails (tested);
+the exact segmentation may differ on at most 0.5 % of pixels.
 ``AUGMENT_UPDATE_GOLDEN=1`` rewrites the references; on failure the actual images are written to a
 temporary folder named in the message.
 """
@@ -24,13 +25,13 @@ from augment.scene.templates import load_scene
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 TEMPLATES = ("studio", "outdoor", "hdri")
-MEAN_TOL, MAX_TOL, SEG_TOL = 3.0, 40.0, 0.005
+MEAN_TOL, MAX_TOL, SEG_TOL = 2.0, 30.0, 0.005
 
 
 def _small(name: str):
     sc = load_scene(name)
     cams = tuple(dataclasses.replace(c, width=64, height=64) for c in sc.cameras[:1])
-    return dataclasses.replace(sc, cameras=cams, spp=32, seed=11, denoise=False)  # test the renderer, not OIDN
+    return dataclasses.replace(sc, cameras=cams, spp=36, seed=11, denoise=False)  # test the renderer, not OIDN
 
 
 def _box4(img: np.ndarray) -> np.ndarray:
@@ -61,7 +62,7 @@ def test_golden_render(rig_name, template, request, talking_frames):
             pytest.fail(f"no golden image {rgb_path}; run with AUGMENT_UPDATE_GOLDEN=1 to create it")
         write_png(rgb_path, view["rgb8"])
         write_png(seg_path, view["seg"])
-        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 32, "size": 64})
+        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 36, "size": 64})
         return
     recorded = read_json(meta_path)["rig_fingerprint"] if meta_path.exists() else None
     if recorded != rig.fingerprint():

@@ -36,3 +36,16 @@ def test_chosen_variant_is_vectorized_here_and_sets_the_library():
         assert (variant.llvm_major(os.path.realpath(os.environ["DRJIT_LIBLLVM_PATH"])) or 0) >= 16
     if os.path.exists("/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"):
         assert v in ("cuda_ad_rgb", "llvm_ad_rgb")
+
+
+def test_pattern_spp_is_what_mitsubas_samplers_take():
+    """The renderer asks for exactly the samples the sampler takes (no rounding warning, honest
+    spp in the manifest): multijitter's a x b grid rule, and any count for independent."""
+    from augment.render import mitsuba as R
+    from augment.scene.model import pattern_spp
+
+    for n in range(1, 150):
+        taken = R.mi.load_dict({"type": "multijitter", "sample_count": n}).sample_count()
+        assert pattern_spp("multijitter", n) == taken, n
+        assert pattern_spp("independent", n) == n
+    assert pattern_spp("multijitter", 32) == 35
