@@ -34,6 +34,25 @@ from augment.paths import atomic_path  # noqa: E402
 from augment.rig.torch_rig import RigLayer  # noqa: E402
 
 
+@torch.no_grad()
+def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[str, float]:
+    """Error of the best *static* answer per window: every frame gets the window's mean weights.
+    A model that only captured each window's average expression would score this."""
+    sums, frames = {"static_face_mm": 0.0, "static_all_mm": 0.0}, 0
+    for batch in batches:
+        for i in range(len(batch.weights)):
+            n = int(batch.lengths[i])
+            w = torch.from_numpy(batch.weights[i:i + 1, :n])
+            ident = torch.from_numpy(batch.identity[i:i + 1])[:, None]
+            truth = rig_layer(ident, w)[0]
+            still = rig_layer(ident, w.mean(1, keepdim=True).expand_as(w))[0]
+            dist = (still - truth).norm(dim=-1) * 1000.0
+            sums["static_all_mm"] += float(dist.mean(1).sum())
+            sums["static_face_mm"] += float(dist[:, torch.as_tensor(face)].mean(1).sum())
+            frames += n
+    return {k: v / frames for k, v in sums.items()}
+
+
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     meta = read_config(folder)
     train_cfg = TrainConfig.model_validate(meta["train"])
@@ -44,6 +63,7 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
                                             "seed": train_cfg.seed + 1000})
     data = prepare_data(eval_cfg, rig=rig)
     res = evaluate_mm(ckpt.model, RigLayer(rig), data.validation, rig.face_region(), torch.device("cpu"))
+    res.update(static_baseline_mm(RigLayer(rig), data.validation, rig.face_region()))
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
             "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
             "validation_takes": train_cfg.validation_takes, **res}
@@ -51,10 +71,11 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     rows = [evaluate_run(Path(f), args.windows, args.identities) for f in args.runs]
-    print(f"{'run':40} {'kind':7} {'output':7} {'steps':>6} {'face mm':>8} {'whole mm':>9}")
+    print(f"{'run':40} {'kind':7} {'output':7} {'steps':>6} {'face mm':>8} {'whole mm':>9} "
+          f"{'static face':>12} {'static whole':>13}")
     for r in rows:
         print(f"{Path(r['run']).name:40} {r['kind']:7} {r['output']:7} {r['step']:>6} {r['face_mm']:>8.3f} "
-              f"{r['all_mm']:>9.3f}")
+              f"{r['all_mm']:>9.3f} {r['static_face_mm']:>12.3f} {r['static_all_mm']:>13.3f}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0

@@ -3,8 +3,10 @@
 Full pipeline per frame = rig evaluation of a real Live Link frame + vertex/normal upload (BVH
 rebuild) + path-traced RGB + the exact label pass (pixel-centre ray casts, landmarks with
 visibility) + compositing/sRGB. Bare = ``mi.render`` of the same scene state at the same spp.
-Also reports kernels launched/compiled per frame after the first, the label-pass time, the upload
-time and the post-processing time (compositing, sRGB, and OIDN when ``denoise``), with and without OIDN.
+"Bare + update" adds the vertex upload any animated render needs (Mitsuba rebuilds its
+acceleration structure on every mesh change): the second ratio. Also reports kernels
+launched/compiled per frame after the first, the label-pass time, the upload time and the
+post-processing time (compositing, sRGB, and OIDN when ``denoise``), with and without OIDN.
 
     python benchmarks/render_pipeline.py [--frames 3] [--out benchmarks/render_pipeline.json]
 """
@@ -36,7 +38,7 @@ def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
     renderer.bare_render(0, seed=1)
     R.enable_kernel_history(True)
     R.take_kernel_history()
-    full, bare, labels, upload, post, kernels = [], [], [], [], [], []
+    full, bare, bare_upd, labels, upload, post, kernels = [], [], [], [], [], [], []
     for f in idx[1:]:
         t0 = time.perf_counter()
         verts = rig.evaluate(None, take.weights[f])
@@ -49,11 +51,17 @@ def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
         t0 = time.perf_counter()
         renderer.bare_render(0, seed=f)
         bare.append(time.perf_counter() - t0)
+        # the least any animation pays: new vertices into Mitsuba (its acceleration rebuild), then render
+        t0 = time.perf_counter()
+        renderer._upload(renderer.world_vertices(rig.evaluate(None, take.weights[f - 1]), None))
+        renderer.bare_render(0, seed=f)
+        bare_upd.append(time.perf_counter() - t0)
         R.take_kernel_history()
     R.enable_kernel_history(False)
     med = lambda x: float(np.median(x))  # noqa: E731
     return {"size": size, "spp": spp, "denoise": denoise, "frames": len(full), "post_s": med(post), "full_s": med(full), "bare_s": med(bare),
-            "ratio": med(full) / med(bare), "label_pass_s": med(labels), "upload_s": med(upload),
+            "ratio": med(full) / med(bare), "bare_with_update_s": med(bare_upd),
+            "ratio_to_bare_with_update": med(full) / med(bare_upd), "label_pass_s": med(labels), "upload_s": med(upload),
             "kernels_launched_per_frame": kernels[-1]["launched"],
             "kernels_compiled_after_first": int(sum(k["compiled"] for k in kernels))}
 
@@ -79,11 +87,12 @@ def main() -> None:
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps(result, indent=2))
     print(f"variant {result['variant']}, ICT, studio template, median of {args.frames} frames")
-    print(f"{'size':>5} {'spp':>4} {'oidn':>5} {'full s/f':>9} {'bare s/f':>9} {'ratio':>6} {'labels s':>9} "
-          f"{'upload s':>9} {'post s':>7} {'kernels/f':>9} {'recompiled':>10}")
+    print(f"{'size':>5} {'spp':>4} {'oidn':>5} {'full s/f':>9} {'bare s/f':>9} {'ratio':>6} {'bare+upd':>9} "
+          f"{'ratio':>6} {'labels s':>9} {'upload s':>9} {'post s':>7} {'kernels/f':>9} {'recompiled':>10}")
     for r in rows:
         print(f"{r['size']:>5} {r['spp']:>4} {str(r['denoise']):>5} {r['full_s']:>9.3f} {r['bare_s']:>9.3f} "
-              f"{r['ratio']:>6.3f} {r['label_pass_s']:>9.3f} {r['upload_s']:>9.3f} {r['post_s']:>7.3f} "
+              f"{r['ratio']:>6.3f} {r['bare_with_update_s']:>9.3f} {r['ratio_to_bare_with_update']:>6.3f} "
+              f"{r['label_pass_s']:>9.3f} {r['upload_s']:>9.3f} {r['post_s']:>7.3f} "
               f"{r['kernels_launched_per_frame']:>9} {r['kernels_compiled_after_first']:>10}")
 
 
