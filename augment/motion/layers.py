@@ -177,14 +177,19 @@ class SirenMLP(nn.Module):
 
 # ---- MLPs ----------------------------------------------------------------------------------------
 class ResidualMLP(nn.Module):
-    """Input projection, ``n_layers`` residual blocks ``h + Linear(GeLU(LN(h)))``, output projection."""
+    """Input projection, ``n_layers`` residual blocks ``h + Linear(GeLU(LN(h)))``, output projection.
 
-    def __init__(self, n_in: int, hidden: int, n_out: int, n_layers: int) -> None:
+    ``output_norm``: read out ``Linear(GeLU(LN(h)))`` instead of ``Linear(h)``. The LayerNorm drops
+    the stream's magnitude, so a map that must stay linear in its input (identity and expression
+    offsets are) is then learned slowly and inexactly; off by default (see ``MotionConfig.output_norm``).
+    """
+
+    def __init__(self, n_in: int, hidden: int, n_out: int, n_layers: int, output_norm: bool = False) -> None:
         super().__init__()
         self.inp = nn.Linear(n_in, hidden)
         self.blocks = nn.ModuleList(
             nn.Sequential(nn.LayerNorm(hidden), nn.GELU(), nn.Linear(hidden, hidden)) for _ in range(n_layers))
-        self.norm = nn.LayerNorm(hidden)
+        self.norm = nn.LayerNorm(hidden) if output_norm else None
         self.out = nn.Linear(hidden, n_out)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -192,7 +197,7 @@ class ResidualMLP(nn.Module):
         h = self.inp(x)
         for block in self.blocks:
             h = h + block(h)
-        return self.out(F.gelu(self.norm(h)))
+        return self.out(h if self.norm is None else F.gelu(self.norm(h)))
 
 
 def sinusoidal_encoding(t: torch.Tensor, dim: int, max_period: float) -> torch.Tensor:

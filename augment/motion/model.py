@@ -87,6 +87,12 @@ class MotionConfig(BaseModel):
     """Shape decoder output and identity encoder input: rig-span basis coefficients or all V×3 offsets."""
     offset_scale: float = Field(100.0, gt=0)
     """Network units per metre of offset (100: centimetres), so coefficients are O(1)."""
+    output_norm: bool = False
+    """LayerNorm before the read-outs of the identity encoder and shape decoder MLPs and at the end
+    of the decoder. Off: the residual stream keeps its magnitude, which linear identity and
+    expression offsets need; on the built-in head, 1,500 steps reach 1.69 mm face / 1.05 mm whole
+    without it vs 2.03 / 1.59 with it (benchmarks/motion_reconstruction.py). On is the layout of
+    checkpoints made before this option existed (their config.json lacks the key)."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""
     simple_ffn_hidden: int | None = None
@@ -203,7 +209,7 @@ class IdentityEncoder(nn.Module):
 
     def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
         super().__init__()
-        self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers)
+        self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers, cfg.output_norm)
 
     def forward(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
         return self.mlp(neutral_coeffs)
@@ -257,7 +263,7 @@ class StyledDecoder(nn.Module):
         super().__init__()
         self.n_heads = cfg.n_heads
         self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden) for _ in range(cfg.decoder_layers))
-        self.norm = nn.LayerNorm(cfg.dim)
+        self.norm = nn.LayerNorm(cfg.dim) if cfg.output_norm else nn.Identity()
 
     def forward(self, id_tokens: torch.Tensor, perf_tokens: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
         mask = attention_mask(None, padding, self.n_heads)
@@ -272,7 +278,7 @@ class ShapeDecoder(nn.Module):
 
     def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
         super().__init__()
-        self.mlp = ResidualMLP(cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers)
+        self.mlp = ResidualMLP(cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers, cfg.output_norm)
         nn.init.zeros_(self.mlp.out.weight)
         nn.init.zeros_(self.mlp.out.bias)
 

@@ -56,7 +56,7 @@ class QueryDecoder(nn.Module):
         self.layers = nn.ModuleList(
             nn.TransformerDecoderLayer(cfg.dim, cfg.n_heads, ffn_hidden, dropout=0.0, activation="gelu",
                                        batch_first=True, norm_first=True) for _ in range(cfg.decoder_layers))
-        self.norm = nn.LayerNorm(cfg.dim)
+        self.norm = nn.LayerNorm(cfg.dim) if cfg.output_norm else nn.Identity()
 
     def forward(self, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor, padding: torch.Tensor
                 ) -> torch.Tensor:
