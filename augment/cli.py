@@ -198,7 +198,8 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
 
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument("--out", required=True, help="output folder: one sub-folder per sequence plus animate.json")
-        p.add_argument("--checkpoint", default="builtin", help="'builtin' (shipped) or a run folder from augment train")
+        p.add_argument("--checkpoint", default="builtin",
+                       help="'builtin' or 'ict' (shipped for that rig) or a run folder from augment train")
         p.add_argument("--rig", default="builtin", help="the checkpoint's rig: 'builtin', 'ict' or a native .npz")
         p.add_argument("--fps", type=float, default=30.0, help="frame rate of takes and outputs")
         p.add_argument("--seed", type=int, default=0, help="seeds every random draw (codes, identities, noise)")

@@ -1,8 +1,8 @@
 """The 4D motion model (Chandran et al., SCA 2022): identity and performance codes → mesh sequences.
 
 Main entry points: ``MotionConfig`` / ``MotionModel`` / ``SimpleModel`` (``build_model``),
-``load_checkpoint`` / ``resolve_checkpoint`` (``"builtin"`` is the shipped checkpoint for the
-built-in head), ``Gaussian`` (latent distributions stored with a checkpoint), ``TrainConfig`` and
+``load_checkpoint`` / ``resolve_checkpoint`` (``"builtin"`` and ``"ict"`` name the checkpoints
+shipped for those rigs), ``Gaussian`` (latent distributions stored with a checkpoint), ``TrainConfig`` and
 ``train_run`` (what ``augment train`` runs).
 """
 

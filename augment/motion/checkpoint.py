@@ -142,10 +142,10 @@ def shipped_checkpoint(name: str = "builtin_motion") -> Path:
 
 
 def resolve_checkpoint(spec: str | Path) -> Path:
-    """A checkpoint folder from a recipe/CLI value: ``builtin`` (the shipped one for the built-in head)
-    or a run folder written by ``augment train``."""
-    if str(spec) == "builtin":
-        return shipped_checkpoint("builtin_motion")
+    """A checkpoint folder from a recipe/CLI value: ``builtin`` or ``ict`` (the one shipped for that
+    rig) or a run folder written by ``augment train``."""
+    if str(spec) in ("builtin", "ict"):
+        return shipped_checkpoint(f"{spec}_motion")
     folder = Path(spec)
     read_config(folder)  # fails with a clear message when it is not a checkpoint
     return folder

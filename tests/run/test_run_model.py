@@ -39,3 +39,16 @@ def test_model_decoder_with_every_source(tmp_path, perf_dir):
                 # The shipped model's own reconstruction floor is ~2 mm on held-out takes.
                 assert err_mm < 3.0, err_mm
         _same_sequence(seq, tmp_path / "b" / "model" / seq.name)
+
+
+def test_ict_recipe_uses_the_shipped_ict_model(tmp_path, ict_env):
+    """rig: ict with the model decoder and no checkpoint: the ICT checkpoint shipped in the package."""
+    recipe = {"name": "ictmodel", "seed": 1, "sequences": 1, "rig": "ict", "performance": {"source": "sample"},
+              "timing": {"duration_s": 0.4, "fps": 10}, "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    with np.load(tmp_path / "o" / "ictmodel" / "seq_000000" / "geometry.npz") as g:
+        v = g["vertices"]
+        assert v.shape == (4, 26719, 3) and np.isfinite(v).all()
+        assert g["z_perf"].shape[-1] == 128
