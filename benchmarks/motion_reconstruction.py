@@ -29,28 +29,20 @@ sys.path.insert(0, str(REPO))
 
 from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
 from augment.motion.loop import plot_curves, train_run  # noqa: E402
-from augment.motion.train import TrainConfig, evaluate_mm, prepare_data, resolve_training_rig  # noqa: E402
+from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
+                                  resolve_training_rig)
 from augment.paths import atomic_path  # noqa: E402
 from augment.rig.torch_rig import RigLayer  # noqa: E402
 
 
-@torch.no_grad()
 def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[str, float]:
     """Error of the best *static* answer per window: every frame gets the window's mean weights.
     A model that only captured each window's average expression would score this."""
-    sums, frames = {"static_face_mm": 0.0, "static_all_mm": 0.0}, 0
-    for batch in batches:
-        for i in range(len(batch.weights)):
-            n = int(batch.lengths[i])
-            w = torch.from_numpy(batch.weights[i:i + 1, :n])
-            ident = torch.from_numpy(batch.identity[i:i + 1])[:, None]
-            truth = rig_layer(ident, w)[0]
-            still = rig_layer(ident, w.mean(1, keepdim=True).expand_as(w))[0]
-            dist = (still - truth).norm(dim=-1) * 1000.0
-            sums["static_all_mm"] += float(dist.mean(1).sum())
-            sums["static_face_mm"] += float(dist[:, torch.as_tensor(face)].mean(1).sum())
-            frames += n
-    return {k: v / frames for k, v in sums.items()}
+    def still(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
+        return rig_layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]
+
+    res = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), still)
+    return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"]}
 
 
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:

@@ -12,7 +12,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Sequence
+from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
 import torch
@@ -128,11 +128,10 @@ def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], gen
 
 
 @torch.no_grad()
-def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray,
-                device: torch.device) -> dict[str, float]:
-    """Mean per-vertex Euclidean error in mm against the rig's own meshes, face region and whole mesh."""
-    was_training = model.training
-    model.eval()
+def mean_errors_mm(rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray, device: torch.device,
+                   predict: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]) -> dict[str, float]:
+    """Mean per-vertex Euclidean error in mm of ``predict(identity (1, K), weights (1, n, E), times
+    (1, n)) → (n, V, 3)`` against the rig's own meshes, face region and whole mesh, over every real frame."""
     face_idx = torch.as_tensor(face, device=device)
     sums = {"face_mm": 0.0, "all_mm": 0.0}
     frames = 0
@@ -141,15 +140,26 @@ def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch]
         for i in range(t["weights"].shape[0]):  # one sequence at a time: ICT meshes are 320 kB per frame
             n = int(batch.lengths[i])
             w, times, ident = t["weights"][i:i + 1, :n], t["times"][i:i + 1, :n], t["identity"][i:i + 1]
-            z_id = model.encode_identity(ident @ model.space.identity_coeffs)
-            pred = model.decode(z_id, model.encode_performance(w, times), times)[0]  # (n, V, 3)
             truth = rig_layer(ident[:, None], w)[0]
-            dist = (pred - truth).norm(dim=-1) * 1000.0  # (n, V) mm
+            dist = (predict(ident, w, times) - truth).norm(dim=-1) * 1000.0  # (n, V) mm
             sums["all_mm"] += float(dist.mean(1).sum())
             sums["face_mm"] += float(dist[:, face_idx].mean(1).sum())
             frames += n
-    model.train(was_training)
     return {k: v / frames for k, v in sums.items()}
+
+
+def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray,
+                device: torch.device) -> dict[str, float]:
+    """Mean per-vertex Euclidean error in mm of the model's reconstructions, face region and whole mesh."""
+    def reconstruct(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
+        z_id = model.encode_identity(ident @ model.space.identity_coeffs)
+        return model.decode(z_id, model.encode_performance(w, times), times)[0]  # (n, V, 3)
+
+    was_training = model.training
+    model.eval()
+    result = mean_errors_mm(rig_layer, batches, face, device, reconstruct)
+    model.train(was_training)
+    return result
 
 
 @dataclass

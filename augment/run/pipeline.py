@@ -113,7 +113,8 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
 
 def _render_frames(renderer: Any, writer: SequenceWriter, seq: SequencePlan, decoded: Any) -> dict[str, float]:
     """Render and write every frame; returns the seconds spent per stage, summed over frames."""
-    stages = dict.fromkeys(("upload", "rgb", "labels", "post", "write"), 0.0)
+    render_stages = ("upload", "rgb", "labels", "post")  # keys of FaceRenderer.timings
+    stages = dict.fromkeys(render_stages + ("write",), 0.0)
     for f in range(seq.n_frames):
         prev = (decoded.vertices[f - 1], seq.head_pose[f - 1]) if f > 0 else (None, None)
         frame = renderer.render_frame(decoded.vertices[f], seq.head_pose[f], frame_index=f,
@@ -121,7 +122,7 @@ def _render_frames(renderer: Any, writer: SequenceWriter, seq: SequencePlan, dec
         t_write = time.perf_counter()
         writer.add_frame(f, float(seq.times[f]), frame)
         stages["write"] += time.perf_counter() - t_write
-        for key in ("upload", "rgb", "labels", "post"):
+        for key in render_stages:
             stages[key] += renderer.timings[key]
     return stages
 

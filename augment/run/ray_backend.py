@@ -43,8 +43,8 @@ def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: 
 def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: int, address: str | None,
             frames_of: Callable[[int], int], show_progress: bool = True, threads: int = 1) -> list[dict[str, Any]]:
     """Render ``indices`` as Ray tasks on the cluster at ``address`` (None: a local Ray instance
-    with ``workers`` CPUs), each reserving and rendering on ``threads`` CPUs. Returns the meta rows in completion order; fails on the first task
-    that fails after its retries."""
+    with ``workers`` CPUs), each reserving and rendering on ``threads`` CPUs. Returns the meta rows
+    in completion order; fails on the first task that fails after its retries."""
     try:
         import ray
     except ImportError as exc:

@@ -20,6 +20,7 @@ RGB = tuple[float, float, float]
 
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
 SAMPLERS = ("multijitter", "independent")
+BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
 
 
 def pattern_spp(sampler: str, spp: int) -> int:
@@ -30,8 +31,6 @@ def pattern_spp(sampler: str, spp: int) -> int:
         return spp
     a = math.isqrt(spp)
     return a * -(-spp // a)
-
-BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
 
 
 @dataclass(frozen=True)
