@@ -37,12 +37,37 @@ from augment.rig.torch_rig import RigLayer  # noqa: E402
 
 def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[str, float]:
     """Error of the best *static* answer per window: every frame gets the window's mean weights.
-    A model that only captured each window's average expression would score this."""
+    A model that only captured each window's average expression would score this; its within-window
+    error is the size of the motion itself."""
     def still(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
         return rig_layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]
 
     res = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), still)
-    return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"]}
+    motion = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), still, within_window=True)
+    return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"], "motion_size_face_mm": motion["face_mm"]}
+
+
+def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, dims: int, frames: int = 120
+                   ) -> dict[str, float]:
+    """Error of the best *linear* code of ``dims`` numbers per window: PCA of the weights of every
+    ``frames``-frame training window (stride 5), applied to the held-out windows (identity exact).
+    A reference for what a 128-D z_perf can carry, not a model the package offers."""
+    flat = np.stack([p.weights[s:s + frames].reshape(-1) for p in train_takes
+                     for s in range(0, p.n_frames - frames + 1, 5)]).astype(np.float64)
+    mean = flat.mean(0)
+    modes = torch.from_numpy(np.linalg.svd(flat - mean, full_matrices=False)[2][:dims])
+    mean_t = torch.from_numpy(mean)
+
+    def linear(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
+        if w.shape[1] != frames:
+            raise ValueError(f"linear code baseline needs {frames}-frame windows, got {w.shape[1]}")
+        x = w.reshape(-1).double() - mean_t
+        rec = (x @ modes.T @ modes + mean_t).float().reshape(w.shape)
+        return rig_layer(ident[:, None], rec)[0]
+
+    res = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), linear)
+    motion = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), linear, within_window=True)
+    return {"linear_face_mm": res["face_mm"], "linear_all_mm": res["all_mm"], "linear_motion_face_mm": motion["face_mm"]}
 
 
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
@@ -54,8 +79,12 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     eval_cfg = train_cfg.model_copy(update={"val_windows": windows, "val_identities": identities, "val_frames": 120,
                                             "seed": train_cfg.seed + 1000})
     data = prepare_data(eval_cfg, rig=rig)
-    res = evaluate_mm(ckpt.model, RigLayer(rig), data.validation, rig.face_region(), torch.device("cpu"))
-    res.update(static_baseline_mm(RigLayer(rig), data.validation, rig.face_region()))
+    layer, face = RigLayer(rig), rig.face_region()
+    res = evaluate_mm(ckpt.model, layer, data.validation, face, torch.device("cpu"))
+    res["motion_face_mm"] = evaluate_mm(ckpt.model, layer, data.validation, face, torch.device("cpu"),
+                                        within_window=True)["face_mm"]
+    res.update(static_baseline_mm(layer, data.validation, face))
+    res.update(linear_code_mm(layer, data.train, data.validation, face, ckpt.config.dim))
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
             "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
             "validation_takes": train_cfg.validation_takes, **res}
@@ -63,11 +92,16 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     rows = [evaluate_run(Path(f), args.windows, args.identities) for f in args.runs]
-    print(f"{'run':40} {'kind':7} {'output':7} {'steps':>6} {'face mm':>8} {'whole mm':>9} "
-          f"{'static face':>12} {'static whole':>13}")
+    print("face / whole mm over every frame; 'motion' scores only the motion inside each window (each window's "
+          "mean mesh removed). still face: every frame gets its window's mean weights; linear code: PCA of "
+          "training windows with as many numbers as z_perf.")
+    print(f"{'run':28} {'kind':7} {'steps':>6} {'face':>6} {'whole':>6} {'motion':>7} | {'still face':>16} "
+          f"{'motion':>7} | {'linear code':>16} {'motion':>7}")
     for r in rows:
-        print(f"{Path(r['run']).name:40} {r['kind']:7} {r['output']:7} {r['step']:>6} {r['face_mm']:>8.3f} "
-              f"{r['all_mm']:>9.3f} {r['static_face_mm']:>12.3f} {r['static_all_mm']:>13.3f}")
+        print(f"{Path(r['run']).name:28} {r['kind']:7} {r['step']:>6} {r['face_mm']:>6.3f} {r['all_mm']:>6.3f} "
+              f"{r['motion_face_mm']:>7.3f} | {r['static_face_mm']:>7.3f} / {r['static_all_mm']:>6.3f} "
+              f"{r['motion_size_face_mm']:>7.3f} | {r['linear_face_mm']:>7.3f} / {r['linear_all_mm']:>6.3f} "
+              f"{r['linear_motion_face_mm']:>7.3f}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0

@@ -12,6 +12,11 @@ loading, rendering and writing. Two ratios:
 - speed-up = throughput(config) / throughput(1 worker rendering on every core), the gain a user of
   this machine sees over a plain ``augment run`` (one process, drjit's threads on all cores).
 
+The machine's own ceiling comes first: the same fixed CPU-bound job (single-threaded numpy matrix
+products, and a plain Python loop) run once alone and then as N copies at the same time. On a
+virtual machine whose "cores" share physical resources, even that scales below 1, and no backend can
+do better; ``efficiency / ceiling`` is the part the backend itself loses.
+
 It also sums the per-stage seconds every sequence records in meta.json (one-thread single run) into
 shares of the sequences' time: decode (motion model or rig), labels, rgb, upload, post, write.
 """
@@ -52,6 +57,27 @@ def run_once(recipe: Path, out: Path, workers: int, threads: int | None, backend
             "frames_per_hour": frames / wall * 3600, "stage_s": stages}
 
 
+_CEILING_JOBS = {
+    "numpy_matmul": "import numpy as np; a = np.random.default_rng(0).random((384, 384), np.float32)\n"
+                    "for _ in range(1500): a = (a @ a); a /= np.abs(a).max()",
+    "python_loop": "s = 0\nfor i in range(12_000_000): s += i * i",
+}
+
+
+def machine_ceiling(n: int) -> dict[str, float]:
+    """throughput(N concurrent copies) / (N × throughput(one copy)) of each fixed single-thread job."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+    def wall(copies: int, code: str) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", code], env=env) for _ in range(copies)]
+        if any(p.wait() != 0 for p in procs):
+            raise SystemExit("machine ceiling job failed")
+        return time.perf_counter() - t0
+
+    return {name: wall(1, code) / wall(n, code) for name, code in _CEILING_JOBS.items()}
+
+
 def stage_shares(stages: dict[str, float]) -> dict[str, float]:
     """Shares of the sequences' own time (plan + decode + scene build + render and write)."""
     total = sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
@@ -70,6 +96,9 @@ def main() -> int:
     args = ap.parse_args()
     n = args.workers
     configs = [("local", 1, 1), ("local", n, 1), ("local", 1, None)] + ([] if args.no_ray else [("ray", n, 1)])
+    ceiling = machine_ceiling(n)
+    print(f"machine ceiling with {n} concurrent single-thread jobs: "
+          + ", ".join(f"{k} {v:.2f}" for k, v in ceiling.items()), flush=True)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for k, (backend, workers, threads) in enumerate(configs):
@@ -81,15 +110,19 @@ def main() -> int:
     for r in results:
         r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single) if r["threads_per_worker"] == 1 else None
         r["speedup_over_one_all_core_worker"] = r["frames_per_hour"] / all_cores
-    print("\nbackend  workers  threads  wall s  frames/h  efficiency  speed-up vs 1 worker on all cores")
+        r["efficiency_over_ceiling"] = None if r["efficiency"] is None else r["efficiency"] / max(ceiling.values())
+    print("\nbackend  workers  threads  wall s  frames/h  efficiency  speed-up vs 1 worker on all cores"
+          "  efficiency / best ceiling")
     for r in results:
         eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
         print(f"{r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} {r['wall_s']:7.1f} "
-              f"{r['frames_per_hour']:9.0f} {eff:>10s} {r['speedup_over_one_all_core_worker']:8.2f}")
+              f"{r['frames_per_hour']:9.0f} {eff:>10s} {r['speedup_over_one_all_core_worker']:8.2f}"
+              + ("" if r["efficiency"] is None else f" {r['efficiency_over_ceiling']:25.2f}"))
     shares = stage_shares(results[0]["stage_s"])
     print("\nshare of the sequences' time (1 worker, 1 thread): "
           + ", ".join(f"{k} {v * 100:.1f} %" for k, v in shares.items()))
-    report = {"recipe": str(args.recipe), "overrides": args.overrides, "results": results, "stage_shares": shares,
+    report = {"recipe": str(args.recipe), "overrides": args.overrides, "machine_ceiling": ceiling,
+              "results": results, "stage_shares": shares,
               "machine": {"cores": os.cpu_count(), "processor": platform.processor(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d")}
     args.json.write_text(json.dumps(report, indent=2) + "\n")

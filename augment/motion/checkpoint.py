@@ -105,8 +105,9 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
         raise RigMismatchError(f"motion checkpoint {str(folder)!r} was trained on rig {meta['rig']['name']!r} "
                                f"({want}); got rig {rig.name!r} ({rig.fingerprint()})")
     try:
-        # checkpoints from before MotionConfig.output_norm existed were built with it on
-        cfg = MotionConfig.model_validate({"output_norm": True, **meta["model"]})
+        # checkpoints from before these MotionConfig options existed had the old layouts
+        legacy = {"output_norm": True, "decoder_stream": "identity", "encoder_time": False}
+        cfg = MotionConfig.model_validate({**legacy, **meta["model"]})
     except ValidationError as exc:
         raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc
     try:

@@ -109,29 +109,50 @@ class TransformerBlock(nn.Module):
 
 
 class StyledBlock(nn.Module):
-    """Style-modulated transformer layer of the decoder.
+    """Style-modulated transformer layer of the decoder (the paper's identity-modulated performance decoder).
 
-    An affine map turns each performance token into this layer's expression token ``s``; it
-    modulates the same frame's identity stream before the Q/K/V projections, StyleGAN-like:
-    ``x = LN(h) * (1 + scale(s)) + shift(s)``, then ``h + Attn(x)`` and ``h + FFN(h)``.
-    The modulation starts as the identity map (zero-initialised scale/shift) so early training is
-    a plain transformer over the identity tokens.
+    ``stream="performance"`` (the paper): the running tokens are the performance tokens. An affine map
+    turns each into this layer's expression token ``e``, which the same frame's identity token ``s``
+    modulates, StyleGAN-like, before the Q/K/V projections: ``x = LN(e) * (1 + scale(s)) + shift(s)``;
+    then ``h + Attn(x)`` and ``h + FFN(h)``. The feed-forward blocks thus see each frame's
+    performance token z_perf + γ(t) directly and can shape motion per frame.
+
+    ``stream="identity"`` (checkpoints made before the option existed): the running tokens are the
+    identity tokens, modulated by expression tokens made from the performance tokens:
+    ``x = LN(h) * (1 + scale(expression(p))) + shift(expression(p))``. Motion then reaches the
+    feed-forward blocks only through attention, which averages it over frames at first; measured
+    slower (benchmarks/motion_reconstruction.py).
+
+    The scale starts at 1 (zero-initialised); the shift starts at 0 in the old layout and with
+    PyTorch's default initialisation in the paper's, where identity reaches the stream only through
+    the modulation. Both layouts hold the same parameters (``expression``: D→D, ``modulation``: D→2D).
     """
 
-    def __init__(self, dim: int, n_heads: int, ffn_hidden: int) -> None:
+    def __init__(self, dim: int, n_heads: int, ffn_hidden: int, stream: str = "performance") -> None:
         super().__init__()
+        if stream not in ("performance", "identity"):
+            raise ValueError(f"unknown decoder stream {stream!r}")
+        self.stream = stream
         self.expression = nn.Linear(dim, dim)  # performance token → layer-specific expression token
-        self.modulation = nn.Linear(dim, 2 * dim)  # expression token → (scale, shift)
-        nn.init.zeros_(self.modulation.weight)
-        nn.init.zeros_(self.modulation.bias)
+        self.modulation = nn.Linear(dim, 2 * dim)  # style token → (scale, shift)
+        with torch.no_grad():
+            # scale starts at 1; in the paper's layout the identity's shift is live from the first
+            # step (identity offsets reach the stream only through it), in the old one it starts at 0
+            self.modulation.weight[: dim if stream == "performance" else None].zero_()
+            self.modulation.bias.zero_()
         self.norm = nn.LayerNorm(dim, elementwise_affine=False)
         self.attn = SelfAttention(dim, n_heads)
         self.ffn = FeedForward(dim, ffn_hidden)
 
-    def forward(self, h: torch.Tensor, perf_tokens: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-        """h: (B, T, D) identity stream; perf_tokens: (B, T, D); mask: (B, H, T, T) or None."""
-        scale, shift = self.modulation(self.expression(perf_tokens)).chunk(2, dim=-1)
-        x = self.norm(h) * (1.0 + scale) + shift
+    def forward(self, h: torch.Tensor, style_tokens: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+        """h: (B, T, D) running tokens; style_tokens: (B, T, D) the other stream (identity tokens for
+        ``performance``, performance tokens for ``identity``); mask: (B, H, T, T) or None."""
+        if self.stream == "performance":
+            content, style = self.expression(h), style_tokens
+        else:
+            content, style = h, self.expression(style_tokens)
+        scale, shift = self.modulation(style).chunk(2, dim=-1)
+        x = self.norm(content) * (1.0 + scale) + shift
         h = h + self.attn(x, mask)
         return h + self.ffn(h)
 

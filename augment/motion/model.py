@@ -9,10 +9,11 @@ longest training window), never a per-sequence normalisation. So:
 - retiming = the same duration with more (or fewer, or unevenly spaced) frames: ``t = linspace(0, D, n)``;
 - extrapolation = times beyond the trained window: ``t = arange(0, 4 * D, 1 / fps)``.
 
-Training may shift the decoder's times by a random offset per window (``TrainConfig.time_shift_max_s``;
-the encoder's ALiBi distances are shift-invariant anyway): the decoder then learns that only time
-differences matter and has seen every γ(t) up to the shift plus the window length, which is what
-extrapolating to several times the window needs.
+The performance encoder sees the same times: γ(t) is added to its frame tokens
+(``MotionConfig.encoder_time``), so z_perf can record *when* things happen in the window, which
+ALiBi distances alone cannot tell it. Training may place each window at a random start time
+(``TrainConfig.time_shift_max_s``, encoder and decoder shifted alike) so that γ(t) beyond one
+window is seen; it is off by default because it slows learning the timing of motion (see there).
 
 Normalising each window to [0, 1] was rejected: a 2 s and an 8 s request would then map to the
 same inputs, so extrapolation could not be expressed and playback speed would depend on length.
@@ -93,6 +94,16 @@ class MotionConfig(BaseModel):
     expression offsets need; on the built-in head, 1,500 steps reach 1.69 mm face / 1.05 mm whole
     without it vs 2.03 / 1.59 with it (benchmarks/motion_reconstruction.py). On is the layout of
     checkpoints made before this option existed (their config.json lacks the key)."""
+    decoder_stream: Literal["performance", "identity"] = "performance"
+    """Which tokens run through the styled decoder. ``performance`` (the paper's identity-modulated
+    performance decoder): performance tokens, modulated per layer by the identity tokens.
+    ``identity``: identity tokens modulated by the performance tokens, the layout of checkpoints
+    made before this option existed (their config.json lacks the key); see ``layers.StyledBlock``."""
+    encoder_time: bool = True
+    """``styled`` only: add γ(t) to the performance encoder's frame tokens. ALiBi gives the encoder
+    only distances between frames and P sits at distance 0 from all of them, so without it z_perf
+    can say what happens in a window but hardly when. Off is the layout of checkpoints made before
+    this option existed (their config.json lacks the key)."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""
     simple_ffn_hidden: int | None = None
@@ -229,10 +240,13 @@ class PerformanceEncoder(nn.Module):
         self.out = nn.Linear(cfg.dim, cfg.dim)
         self.register_buffer("slopes", alibi_slopes(cfg.n_heads), persistent=False)
 
-    def forward(self, weights: torch.Tensor, times: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
-        """weights: (B, T, E); times: (B, T) seconds; padding: (B, T) bool, True at padded frames."""
+    def forward(self, weights: torch.Tensor, times: torch.Tensor, padding: torch.Tensor,
+                gamma: torch.Tensor | None = None) -> torch.Tensor:
+        """weights: (B, T, E); times: (B, T) seconds; padding: (B, T) bool, True at padded frames;
+        gamma: (B, T, D) time encodings added to the frame tokens, or None."""
         b, t, _ = weights.shape
-        tokens = torch.cat([self.embed(weights), self.query.expand(b, 1, -1)], dim=1)  # (B, T+1, D)
+        frames = self.embed(weights) if gamma is None else self.embed(weights) + gamma
+        tokens = torch.cat([frames, self.query.expand(b, 1, -1)], dim=1)  # (B, T+1, D)
         positions = torch.cat([times * self.alibi_fps, times.new_zeros(b, 1)], dim=1)  # P's value is unused
         is_global = torch.zeros(b, t + 1, dtype=torch.bool, device=weights.device)
         is_global[:, -1] = True
@@ -257,19 +271,23 @@ class TimeEncoder(nn.Module):
 
 
 class StyledDecoder(nn.Module):
-    """Identity tokens z_id + γ(t) modulated per layer by performance tokens z_perf + γ(t) → (B, T, D)."""
+    """Performance tokens z_perf + γ(t) modulated per layer by identity tokens z_id + γ(t) → (B, T, D)
+    (or the reverse, ``MotionConfig.decoder_stream == "identity"``)."""
 
     def __init__(self, cfg: MotionConfig) -> None:
         super().__init__()
         self.n_heads = cfg.n_heads
-        self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden) for _ in range(cfg.decoder_layers))
+        self.stream = cfg.decoder_stream
+        self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden, cfg.decoder_stream)
+                                    for _ in range(cfg.decoder_layers))
         self.norm = nn.LayerNorm(cfg.dim) if cfg.output_norm else nn.Identity()
 
     def forward(self, id_tokens: torch.Tensor, perf_tokens: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        """id_tokens, perf_tokens: (B, T, D); padding: (B, T) bool → (B, T, D)."""
         mask = attention_mask(None, padding, self.n_heads)
-        h = id_tokens
+        h, style = (perf_tokens, id_tokens) if self.stream == "performance" else (id_tokens, perf_tokens)
         for block in self.blocks:
-            h = block(h, perf_tokens, mask)
+            h = block(h, style, mask)
         return self.norm(h)
 
 
@@ -321,8 +339,9 @@ class MotionBase(nn.Module, abc.ABC):
         augmentation); default ``times``.
         """
         z_id = self.encode_identity(neutral_coeffs)
-        z_perf = self.encode_performance(weights, times, padding)
         out_times = times if decode_times is None else decode_times
+        # a shifted window is one that starts later: the encoder's γ(t) moves with the decoder's
+        z_perf = self.encode_performance(weights, out_times if self.config.encoder_time else times, padding)
         return self.decode_coeffs(z_id, z_perf, out_times, padding), z_perf.new_zeros(())
 
 
@@ -348,7 +367,8 @@ class MotionModel(MotionBase):
     def encode_performance(self, weights, times, padding=None):
         if padding is None:
             padding = torch.zeros(weights.shape[:2], dtype=torch.bool, device=weights.device)
-        return self.performance_encoder(weights, times, padding)
+        gamma = self.time_encoder(times) if self.config.encoder_time else None
+        return self.performance_encoder(weights, times, padding, gamma)
 
     def decode_coeffs(self, z_id, z_perf, times, padding=None):
         if padding is None:

@@ -50,9 +50,12 @@ class TrainConfig(BaseModel):
     """Shortest training window, frames."""
     max_frames: int = Field(120, ge=2)
     """Longest training window, frames."""
-    time_shift_max_s: float = Field(12.0, ge=0)
-    """Decoder output times are shifted by U(0, this) seconds per window while training, so that
-    γ(t) up to this + the window length is seen (extrapolation); 0 turns the augmentation off."""
+    time_shift_max_s: float = Field(0.0, ge=0)
+    """Each training window is placed at a random start time U(0, this) seconds (encoder and decoder
+    times shifted alike), so that γ(t) up to this + the window length is seen (extrapolation); 0
+    turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
+    timing of motion after 900 steps (within-window error 1.38 mm against 1.17 mm without it, the
+    still face being 1.36 mm; built-in head, zero identity)."""
     batch_size: int = Field(16, ge=1)
     """Windows per step, each with its own prior identity."""
     steps: int = Field(2000, ge=1)
@@ -129,9 +132,13 @@ def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], gen
 
 @torch.no_grad()
 def mean_errors_mm(rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray, device: torch.device,
-                   predict: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]) -> dict[str, float]:
+                   predict: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor],
+                   within_window: bool = False) -> dict[str, float]:
     """Mean per-vertex Euclidean error in mm of ``predict(identity (1, K), weights (1, n, E), times
-    (1, n)) → (n, V, 3)`` against the rig's own meshes, face region and whole mesh, over every real frame."""
+    (1, n)) → (n, V, 3)`` against the rig's own meshes, face region and whole mesh, over every real frame.
+
+    ``within_window``: first subtract each window's mean mesh from prediction and truth alike, so
+    only the motion inside the window is scored (a still face then scores the motion's own size)."""
     face_idx = torch.as_tensor(face, device=device)
     sums = {"face_mm": 0.0, "all_mm": 0.0}
     frames = 0
@@ -140,8 +147,10 @@ def mean_errors_mm(rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarr
         for i in range(t["weights"].shape[0]):  # one sequence at a time: ICT meshes are 320 kB per frame
             n = int(batch.lengths[i])
             w, times, ident = t["weights"][i:i + 1, :n], t["times"][i:i + 1, :n], t["identity"][i:i + 1]
-            truth = rig_layer(ident[:, None], w)[0]
-            dist = (predict(ident, w, times) - truth).norm(dim=-1) * 1000.0  # (n, V) mm
+            truth, pred = rig_layer(ident[:, None], w)[0], predict(ident, w, times)
+            if within_window:
+                truth, pred = truth - truth.mean(0), pred - pred.mean(0)
+            dist = (pred - truth).norm(dim=-1) * 1000.0  # (n, V) mm
             sums["all_mm"] += float(dist.mean(1).sum())
             sums["face_mm"] += float(dist[:, face_idx].mean(1).sum())
             frames += n
@@ -149,15 +158,16 @@ def mean_errors_mm(rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarr
 
 
 def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray,
-                device: torch.device) -> dict[str, float]:
-    """Mean per-vertex Euclidean error in mm of the model's reconstructions, face region and whole mesh."""
+                device: torch.device, within_window: bool = False) -> dict[str, float]:
+    """Mean per-vertex Euclidean error in mm of the model's reconstructions, face region and whole
+    mesh (``within_window``: of the motion inside each window only, see ``mean_errors_mm``)."""
     def reconstruct(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
         z_id = model.encode_identity(ident @ model.space.identity_coeffs)
         return model.decode(z_id, model.encode_performance(w, times), times)[0]  # (n, V, 3)
 
     was_training = model.training
     model.eval()
-    result = mean_errors_mm(rig_layer, batches, face, device, reconstruct)
+    result = mean_errors_mm(rig_layer, batches, face, device, reconstruct, within_window)
     model.train(was_training)
     return result
 

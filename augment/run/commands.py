@@ -71,6 +71,9 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     print(f"{r.name}: {len(todo)} of {r.sequences} sequence(s) to render into {layout.root}"
           + (f" ({len(done)} kept, {removed} partial removed)" if resume else ""))
     frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
+    # Longest first: the workers then finish close together instead of one waiting out a long last
+    # sequence. Any order gives the same dataset, since sequence i depends only on (seed, i).
+    todo.sort(key=lambda i: (-frames_of(i), i))
     t0 = time.perf_counter()
     if backend == "ray":
         from .ray_backend import run_ray

@@ -81,3 +81,48 @@ def test_decode_shapes_and_any_length(motion_rig, tiny_config):
             assert verts.shape == (1, n, motion_rig.n_vertices, 3)
             # the shape decoder starts at the canonical face
             torch.testing.assert_close(verts[0, 0], torch.from_numpy(motion_rig.canonical), atol=1e-6, rtol=0)
+
+
+def _perturbed(model: torch.nn.Module, seed: int) -> torch.nn.Module:
+    """Every parameter nudged (the zero-initialised modulations included), so every path is live."""
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(0.05 * torch.randn(p.shape, generator=gen))
+    return model.eval()
+
+
+def test_decoder_runs_the_stream_its_config_names(tiny_config):
+    from augment.motion.model import StyledDecoder
+
+    torch.manual_seed(3)
+    id_tok, perf_tok = torch.randn(2, 1, 9, tiny_config.dim).unbind(0)
+    padding = torch.zeros(1, 9, dtype=torch.bool)
+    for stream in ("performance", "identity"):
+        dec = _perturbed(StyledDecoder(tiny_config.model_copy(update={"decoder_stream": stream})), 0)
+
+        def run(ident, perf):
+            with torch.no_grad():
+                return dec(ident, perf, padding)
+
+        out = run(id_tok, perf_tok)
+        drop_style = (lambda: run(id_tok * 0, perf_tok)) if stream == "performance" else (lambda: run(id_tok, perf_tok * 0))
+        drop_stream = (lambda: run(id_tok, perf_tok * 0)) if stream == "performance" else (lambda: run(id_tok * 0, perf_tok))
+        assert float((drop_style() - out).abs().max()) > 1e-4  # the style tokens modulate
+        for block in dec.blocks:  # without modulation only the running stream is left
+            block.modulation.weight.data.zero_(), block.modulation.bias.data.zero_()
+        out = run(id_tok, perf_tok)
+        torch.testing.assert_close(drop_style(), out)
+        assert float((drop_stream() - out).abs().max()) > 1e-3
+
+
+@pytest.mark.parametrize("encoder_time", [True, False])
+def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time, motion_rig, motion_takes, tiny_config):
+    torch.manual_seed(2)
+    model = _perturbed(build_model(tiny_config.model_copy(update={"encoder_time": encoder_time}), motion_rig), 1)
+    w = torch.from_numpy(motion_takes["apfel"].window(50, 40).weights)[None]
+    t = torch.arange(40, dtype=torch.float32)[None] / 30
+    with torch.no_grad():
+        moved = float((model.encode_performance(w, t + 1.5) - model.encode_performance(w, t)).abs().max())
+    # ALiBi reads only distances between frames; γ(t) adds where in time the window lies
+    assert moved > 1e-3 if encoder_time else moved < 1e-5, moved
