@@ -5,6 +5,9 @@
     # train variants at equal size and steps, then plot their validation curves
     python benchmarks/motion_reconstruction.py ablation --rig builtin --steps 300 --batch-size 8 \
         --variants styled:basis,simple:basis[,styled:direct] --out /tmp/ablation
+    # decoder layouts on expressions alone (every window on the mean face)
+    python benchmarks/motion_reconstruction.py ablation --zero-identity --steps 900 --val-every 150 \
+        --variants styled:basis,styled:basis:encoder_time=false,styled:basis:decoder_stream=identity ... --out /tmp/layout
 
 Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and the rig's own mesh
 (real take weights on a prior identity), over every frame of ``windows`` 120-frame windows from the
@@ -107,29 +110,49 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_variant(variant: str, base: TrainConfig) -> tuple[str, TrainConfig]:
+    """``kind:output[:key=value ...]`` → (folder name, config); keys are MotionConfig fields, else
+    TrainConfig fields (e.g. ``styled:basis:decoder_stream=identity:time_shift_max_s=12``)."""
+    kind, output, *pairs = variant.split(":")
+    model, train = {"kind": kind, "output": output}, {}
+    for pair in pairs:
+        key, value = pair.split("=")
+        target = model if key in type(base.model).model_fields else train
+        target[key] = {"true": True, "false": False}.get(value.lower(), value)
+    cfg = TrainConfig.model_validate({**base.model_dump(), **train, "model": {**base.model.model_dump(), **model}})
+    return variant.replace(":", "_").replace("=", "-"), cfg
+
+
 def cmd_ablation(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     out = Path(args.out)
     curves, rows = {}, []
     base = TrainConfig(rig=args.rig, steps=args.steps, batch_size=args.batch_size, val_every=args.val_every,
-                       seed=args.seed, threads=args.threads, latent_windows=64, latent_identities=64)
+                       seed=args.seed, threads=args.threads, latent_windows=64, latent_identities=64,
+                       identity_scale=0.0 if args.zero_identity else 1.0)
     data = prepare_data(base)  # the same takes, split and validation set for every variant
+    layer, face = RigLayer(data.rig), data.rig.face_region()
+    motion_size = static_baseline_mm(layer, data.validation, face)["motion_size_face_mm"]
     for variant in args.variants.split(","):
-        kind, output = variant.split(":")
-        cfg = base.model_copy(update={"model": base.model.model_copy(update={"kind": kind, "output": output})})
-        summary = train_run(cfg, out / f"{kind}_{output}", progress=False, data=data)
-        curve = json.loads((out / f"{kind}_{output}" / "val_curve.json").read_text())
-        curves[f"{kind} ({output})"] = curve
+        name, cfg = parse_variant(variant, base)
+        summary = train_run(cfg, out / name, progress=False, data=data)
+        curve = json.loads((out / name / "val_curve.json").read_text())
+        curves[variant] = curve
+        model = load_checkpoint(out / name, data.rig).model
+        motion = evaluate_mm(model, layer, data.validation, face, torch.device("cpu"), within_window=True)
         rows.append({"variant": variant, "parameters": summary["parameters"], "seconds": summary["seconds"],
-                     **{k: curve[-1][k] for k in ("step", "face_mm", "all_mm")}})
+                     **{k: curve[-1][k] for k in ("step", "face_mm", "all_mm")}, "motion_face_mm": motion["face_mm"],
+                     "motion_size_face_mm": motion_size})
         print(json.dumps(rows[-1]), flush=True)
     plot_curves(curves, out / "ablation.png")
     plot_curves(curves, out / "ablation_whole.png", key="all_mm")
     ref = rows[0]
-    print(f"\n{'variant':16} {'params':>10} {'steps':>6} {'face mm':>8} {'whole mm':>9} {'face ratio':>10} {'s':>6}")
+    print(f"\nmotion: within-window face error (each window's mean mesh removed); a still face scores {motion_size:.3f}")
+    print(f"{'variant':56} {'params':>10} {'steps':>6} {'face mm':>8} {'whole mm':>9} {'motion':>7} "
+          f"{'face ratio':>10} {'s':>6}")
     for r in rows:
-        print(f"{r['variant']:16} {r['parameters']:>10,} {r['step']:>6} {r['face_mm']:>8.3f} {r['all_mm']:>9.3f} "
-              f"{r['face_mm'] / ref['face_mm']:>10.2f} {r['seconds']:>6.0f}")
+        print(f"{r['variant']:56} {r['parameters']:>10,} {r['step']:>6} {r['face_mm']:>8.3f} {r['all_mm']:>9.3f} "
+              f"{r['motion_face_mm']:>7.3f} {r['face_mm'] / ref['face_mm']:>10.2f} {r['seconds']:>6.0f}")
     with atomic_path(out / "ablation.json") as tmp:
         tmp.write_text(json.dumps({"config": base.model_dump(mode="json"), "rows": rows, "curves": curves}, indent=2))
     return 0
@@ -150,7 +173,10 @@ def main() -> int:
     ab.add_argument("--val-every", type=int, default=50)
     ab.add_argument("--seed", type=int, default=0)
     ab.add_argument("--threads", type=int, default=1)
-    ab.add_argument("--variants", default="styled:basis,simple:basis")
+    ab.add_argument("--variants", default="styled:basis,simple:basis",
+                    help="comma-separated kind:output[:key=value ...] (MotionConfig or TrainConfig fields)")
+    ab.add_argument("--zero-identity", action="store_true",
+                    help="every window on the mean face (TrainConfig.identity_scale 0): expressions only")
     ab.add_argument("--out", required=True)
     args = ap.parse_args()
     np.set_printoptions(precision=3)

@@ -98,13 +98,13 @@ def pad_windows(windows: Sequence[Performance], identity: np.ndarray) -> Batch:
 
 
 def sample_batch(takes: Sequence[Performance], rng: np.random.Generator, batch_size: int, min_frames: int,
-                 max_frames: int, n_identity: int, time_shift_max_s: float = 0.0) -> Batch:
-    """Random windows (takes drawn in proportion to their length) with prior identities N(0, I) and,
-    when ``time_shift_max_s`` > 0, decoder time shifts uniform in [0, time_shift_max_s]."""
+                 max_frames: int, n_identity: int, time_shift_max_s: float = 0.0, identity_scale: float = 1.0) -> Batch:
+    """Random windows (takes drawn in proportion to their length) with prior identities
+    N(0, identity_scale² I) and, when ``time_shift_max_s`` > 0, time shifts uniform in [0, time_shift_max_s]."""
     frames = np.array([p.n_frames for p in takes], float)
     picks = rng.choice(len(takes), size=batch_size, p=frames / frames.sum())
     windows = [random_window(takes[i], rng, min_frames, max_frames) for i in picks]
-    batch = pad_windows(windows, rng.standard_normal((batch_size, n_identity)))
+    batch = pad_windows(windows, identity_scale * rng.standard_normal((batch_size, n_identity)))
     if time_shift_max_s > 0:
         shift = rng.uniform(0.0, time_shift_max_s, batch_size).astype(np.float32)
         batch = Batch(batch.weights, batch.times, batch.padding, batch.identity, shift)
@@ -112,9 +112,9 @@ def sample_batch(takes: Sequence[Performance], rng: np.random.Generator, batch_s
 
 
 def validation_set(takes: Sequence[Performance], rng: np.random.Generator, n_windows: int, n_identities: int,
-                   frames: int, n_identity: int) -> list[Batch]:
+                   frames: int, n_identity: int, identity_scale: float = 1.0) -> list[Batch]:
     """Fixed held-out set: ``n_windows`` windows of ``frames`` frames (evenly spread over the takes)
-    × ``n_identities`` prior identities; one batch per identity."""
+    × ``n_identities`` prior identities (N(0, identity_scale² I)); one batch per identity."""
     windows: list[Performance] = []
     for i in range(n_windows):
         take = takes[i % len(takes)]
@@ -122,5 +122,5 @@ def validation_set(takes: Sequence[Performance], rng: np.random.Generator, n_win
         slots = max(1, -(-n_windows // len(takes)))
         start = int(round((take.n_frames - length) * ((i // len(takes)) + 0.5) / slots))
         windows.append(take.window(start, length))
-    identities = rng.standard_normal((n_identities, n_identity))
+    identities = identity_scale * rng.standard_normal((n_identities, n_identity))
     return [pad_windows(windows, np.repeat(identities[j:j + 1], len(windows), axis=0)) for j in range(n_identities)]

@@ -47,7 +47,10 @@ def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.
                      ) -> tuple[int, np.random.Generator, list[dict[str, float]]]:
     """Resume from ``out`` (weights, optimizer, generator, curve); refuses a run of another config."""
     meta = read_config(out)
-    stored = dict(meta.get("train", {}))
+    try:  # validated, so options added since the run began take their defaults
+        stored = config_to_json(TrainConfig.model_validate(meta.get("train", {})))
+    except ValueError as exc:
+        raise InputError(f"run folder {str(out)!r}: its training config no longer validates ({exc})") from exc
     mine = config_to_json(cfg)
     stored.pop("steps", None), mine.pop("steps", None)
     if stored != mine:

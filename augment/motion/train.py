@@ -56,6 +56,10 @@ class TrainConfig(BaseModel):
     turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
     timing of motion after 900 steps (within-window error 1.38 mm against 1.17 mm without it, the
     still face being 1.36 mm; built-in head, zero identity)."""
+    identity_scale: float = Field(1.0, ge=0)
+    """Standard deviation of the prior identity weights drawn for training and validation windows
+    (1: the rig prior). 0 puts every window on the rig's mean face, so that only expressions are
+    learned and scored: a diagnostic (``benchmarks/motion_reconstruction.py ablation --zero-identity``)."""
     batch_size: int = Field(16, ge=1)
     """Windows per step, each with its own prior identity."""
     steps: int = Field(2000, ge=1)
@@ -189,13 +193,14 @@ def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | Non
     takes = takes if takes is not None else load_takes(cfg.performances, rig, cfg.fps)
     train, val = split_takes(takes, cfg.validation_takes, cfg.min_frames)
     val_rng = np.random.default_rng([cfg.seed, 1])
-    batches = validation_set(val, val_rng, cfg.val_windows, cfg.val_identities, cfg.val_frames, rig.n_identity)
+    batches = validation_set(val, val_rng, cfg.val_windows, cfg.val_identities, cfg.val_frames, rig.n_identity,
+                             cfg.identity_scale)
     return RunData(rig, train, batches)
 
 
 def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Batch:
     return sample_batch(data.train, rng, cfg.batch_size, cfg.min_frames, cfg.max_frames, data.rig.n_identity,
-                        cfg.time_shift_max_s)
+                        cfg.time_shift_max_s, cfg.identity_scale)
 
 
 def config_to_json(cfg: TrainConfig) -> dict[str, Any]:
