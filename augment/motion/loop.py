@@ -52,7 +52,8 @@ def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.
     except ValueError as exc:
         raise InputError(f"run folder {str(out)!r}: its training config no longer validates ({exc})") from exc
     mine = config_to_json(cfg)
-    stored.pop("steps", None), mine.pop("steps", None)
+    for length in ("steps", "time_budget_min"):  # how long to train may change: a run can be extended
+        stored.pop(length, None), mine.pop(length, None)
     if stored != mine:
         diff = sorted(k for k in set(stored) | set(mine) if stored.get(k) != mine.get(k))
         raise InputError(f"run folder {str(out)!r} holds a run with another config (differs in {diff}); "

@@ -67,7 +67,9 @@ class TrainConfig(BaseModel):
     time_budget_min: float | None = Field(None, gt=0)
     """Wall-clock bound in minutes (summed over resumed sessions): the cosine schedule follows
     max(step / steps, elapsed / budget) and training stops when the budget is spent. Makes the run's
-    length depend on machine speed, so leave it None where exact reproducibility matters."""
+    length depend on machine speed, so leave it None where exact reproducibility matters. A resumed
+    run may be given a larger budget (or more steps): the schedule then stretches over the new
+    length, so the learning rate rises again from where the old schedule had brought it."""
     lr: float = Field(5e-4, gt=0)
     """Peak AdamW learning rate (linear warm-up, cosine decay to 5 %)."""
     warmup_steps: int = Field(100, ge=0)

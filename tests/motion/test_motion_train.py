@@ -168,3 +168,6 @@ def test_time_budget_bounds_the_run(tmp_path, perf_dir, motion_rig, motion_takes
     summary = train_run(cfg, tmp_path / "bounded", progress=False, data=data)
     assert summary["step"] == 1  # the budget was spent after the first step, which still validated and saved
     assert json.loads((tmp_path / "bounded" / "val_curve.json").read_text())[-1]["step"] == 1
+    longer = cfg.model_copy(update={"time_budget_min": 60.0, "steps": 3})  # extending a run is a resume
+    extended = train_run(longer, tmp_path / "bounded", progress=False, data=data)
+    assert extended["step"] == 3 and extended["steps_this_run"] == 2
