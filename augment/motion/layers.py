@@ -121,7 +121,7 @@ class StyledBlock(nn.Module):
     identity tokens, modulated by expression tokens made from the performance tokens:
     ``x = LN(h) * (1 + scale(expression(p))) + shift(expression(p))``. Motion then reaches the
     feed-forward blocks only through attention, which averages it over frames at first; measured
-    slower (benchmarks/motion_reconstruction.py).
+    much slower (``MotionConfig.decoder_stream``).
 
     The scale starts at 1 (zero-initialised); the shift starts at 0 in the old layout and with
     PyTorch's default initialisation in the paper's, where identity reaches the stream only through

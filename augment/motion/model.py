@@ -98,11 +98,15 @@ class MotionConfig(BaseModel):
     """Which tokens run through the styled decoder. ``performance`` (the paper's identity-modulated
     performance decoder): performance tokens, modulated per layer by the identity tokens.
     ``identity``: identity tokens modulated by the performance tokens, the layout of checkpoints
-    made before this option existed (their config.json lacks the key); see ``layers.StyledBlock``."""
+    made before this option existed (their config.json lacks the key); see ``layers.StyledBlock``.
+    Within-window face error after 900 steps: 1.08 mm vs 1.40 mm (still face 1.36 mm;
+    benchmarks/motion_layout.json)."""
     encoder_time: bool = True
     """``styled`` only: add γ(t) to the performance encoder's frame tokens. ALiBi gives the encoder
     only distances between frames and P sits at distance 0 from all of them, so without it z_perf
-    can say what happens in a window but hardly when. Off is the layout of checkpoints made before
+    can say what happens in a window but hardly when: after 900 steps the within-window face error
+    is 1.39 mm without it against 1.08 mm with it, where a still face scores 1.36 mm (built-in head,
+    expressions only, benchmarks/motion_layout.json). Off is the layout of checkpoints made before
     this option existed (their config.json lacks the key)."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""

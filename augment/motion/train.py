@@ -54,8 +54,8 @@ class TrainConfig(BaseModel):
     """Each training window is placed at a random start time U(0, this) seconds (encoder and decoder
     times shifted alike), so that γ(t) up to this + the window length is seen (extrapolation); 0
     turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
-    timing of motion after 900 steps (within-window error 1.38 mm against 1.17 mm without it, the
-    still face being 1.36 mm; built-in head, zero identity)."""
+    timing of motion after 900 steps (within-window face error 1.37 mm against 1.08 mm without it;
+    a still face scores 1.36 mm; built-in head, expressions only, benchmarks/motion_layout.json)."""
     identity_scale: float = Field(1.0, ge=0)
     """Standard deviation of the prior identity weights drawn for training and validation windows
     (1: the rig prior). 0 puts every window on the rig's mean face, so that only expressions are
