@@ -9,17 +9,19 @@ import torch
 
 from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
 from augment.motion.data import pad_windows
-from augment.motion.train import evaluate_mm
+from augment.motion.train import evaluate_mm, mean_errors_mm
 from augment.rig.io import resolve_rig
 from augment.rig.torch_rig import RigLayer
 
 # Measured on windows of the whole held-out take "facial" (never trained on), 8 windows of 120
 # frames x 2 prior identities. The bounds leave room for float differences between machines, not
-# for a worse model. "still" is the best static answer: each window's mean weights on every frame.
-SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.622 face / 0.417 whole (still face 0.542),
-    "builtin": 0.75,  # ict 1.019 / 0.919 (still face 0.502)
-    "ict": 1.2,
+# for a worse model. "Motion" is the error of the motion inside each window (each window's mean mesh
+# removed); a still face (each window's mean weights on every frame) scores the motion's own size.
+SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.422 face / 0.307 whole, motion 0.323 (still face
+    "builtin": 0.5,  # 0.542 / 0.370, motion 0.542); ict 1.059 / 0.922, motion 0.337 (still face 0.502 /
+    "ict": 1.2,  # 0.442, motion 0.502)
 }
+MOTION_SHARE = 0.8  # the motion error must stay below this share of a still face's
 
 
 def _rig(name: str, request):
@@ -47,8 +49,13 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
     windows = [facial.window(s, 120) for s in range(0, facial.n_frames - 120, 240)][:8]
     ident = np.random.default_rng(123).standard_normal((2, rig.n_identity))
     batches = [pad_windows(windows, np.repeat(ident[i:i + 1], len(windows), 0)) for i in range(2)]
-    res = evaluate_mm(ckpt.model, RigLayer(rig), batches, rig.face_region(), torch.device("cpu"))
+    layer, face, cpu = RigLayer(rig), rig.face_region(), torch.device("cpu")
+    res = evaluate_mm(ckpt.model, layer, batches, face, cpu)
     assert res["face_mm"] < SHIPPED[name], res
+    motion = evaluate_mm(ckpt.model, layer, batches, face, cpu, within_window=True)["face_mm"]
+    still = lambda ident, w, t: layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]  # noqa: E731
+    motion_size = mean_errors_mm(layer, batches, face, cpu, still, within_window=True)["face_mm"]
+    assert motion < MOTION_SHARE * motion_size, (motion, motion_size)  # it reproduces motion, not a still face
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
