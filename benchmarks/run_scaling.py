@@ -13,7 +13,8 @@ loading, rendering and writing. Two ratios:
   this machine sees over a plain ``augment run`` (one process, drjit's threads on all cores).
 
 The machine's own ceiling comes first: the same fixed CPU-bound job (single-threaded numpy matrix
-products, and a plain Python loop) run once alone and then as N copies at the same time. On a
+products, a plain Python loop, and a bare single-thread Mitsuba render of a Cornell box) run once
+alone and then as N copies at the same time. On a
 virtual machine whose "cores" share physical resources, even that scales below 1, and no backend can
 do better; ``efficiency / ceiling`` is the part the backend itself loses.
 
@@ -61,6 +62,11 @@ _CEILING_JOBS = {
     "numpy_matmul": "import numpy as np; a = np.random.default_rng(0).random((384, 384), np.float32)\n"
                     "for _ in range(1500): a = (a @ a); a /= np.abs(a).max()",
     "python_loop": "s = 0\nfor i in range(12_000_000): s += i * i",
+    # the renderer's own kind of work: one drjit thread path-tracing a Cornell box, no I/O, no start-up
+    # cost inside the timed part beyond the imports and the first compile
+    "mitsuba_render": "from augment.render import mitsuba as m\nmi, dr = m.mi, m.dr\nm.set_render_threads(1)\n"
+                      "scene = mi.load_dict(mi.cornell_box())\n"
+                      "for k in range(40): dr.eval(mi.render(scene, spp=16, seed=k))",
 }
 
 
