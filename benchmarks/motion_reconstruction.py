@@ -33,21 +33,23 @@ sys.path.insert(0, str(REPO))
 from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
 from augment.motion.loop import plot_curves, train_run  # noqa: E402
 from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
-                                  resolve_training_rig)
+                                  resolve_training_rig, still_face)
 from augment.paths import atomic_path  # noqa: E402
 from augment.rig.torch_rig import RigLayer  # noqa: E402
 
 
-def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[str, float]:
-    """Error of the best *static* answer per window: every frame gets the window's mean weights.
-    A model that only captured each window's average expression would score this; its within-window
-    error is the size of the motion itself."""
-    def still(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
-        return rig_layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]
+def errors_and_motion_mm(rig_layer: RigLayer, batches, face: np.ndarray, predict) -> tuple[dict[str, float], float]:
+    """(face / whole errors, within-window face error) of ``predict`` (see ``mean_errors_mm``)."""
+    cpu = torch.device("cpu")
+    return (mean_errors_mm(rig_layer, batches, face, cpu, predict),
+            mean_errors_mm(rig_layer, batches, face, cpu, predict, within_window=True)["face_mm"])
 
-    res = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), still)
-    motion = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), still, within_window=True)
-    return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"], "motion_size_face_mm": motion["face_mm"]}
+
+def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[str, float]:
+    """Error of the best *static* answer per window (``still_face``): a model that only captured each
+    window's average expression would score this; its within-window error is the size of the motion."""
+    res, motion = errors_and_motion_mm(rig_layer, batches, face, still_face(rig_layer))
+    return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"], "motion_size_face_mm": motion}
 
 
 def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, dims: int, frames: int = 120
@@ -68,9 +70,8 @@ def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, 
         rec = (x @ modes.T @ modes + mean_t).float().reshape(w.shape)
         return rig_layer(ident[:, None], rec)[0]
 
-    res = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), linear)
-    motion = mean_errors_mm(rig_layer, batches, face, torch.device("cpu"), linear, within_window=True)
-    return {"linear_face_mm": res["face_mm"], "linear_all_mm": res["all_mm"], "linear_motion_face_mm": motion["face_mm"]}
+    res, motion = errors_and_motion_mm(rig_layer, batches, face, linear)
+    return {"linear_face_mm": res["face_mm"], "linear_all_mm": res["all_mm"], "linear_motion_face_mm": motion}
 
 
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:

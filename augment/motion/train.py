@@ -163,6 +163,15 @@ def mean_errors_mm(rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarr
     return {k: v / frames for k, v in sums.items()}
 
 
+def still_face(rig_layer: RigLayer) -> Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]:
+    """The best *static* answer as a ``mean_errors_mm`` predictor: every frame gets its window's mean
+    weights. Its within-window error is the size of the motion itself."""
+    def predict(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
+        return rig_layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]
+
+    return predict
+
+
 def evaluate_mm(model: MotionBase, rig_layer: RigLayer, batches: Sequence[Batch], face: np.ndarray,
                 device: torch.device, within_window: bool = False) -> dict[str, float]:
     """Mean per-vertex Euclidean error in mm of the model's reconstructions, face region and whole

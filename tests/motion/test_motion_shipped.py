@@ -9,7 +9,7 @@ import torch
 
 from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
 from augment.motion.data import pad_windows
-from augment.motion.train import evaluate_mm, mean_errors_mm
+from augment.motion.train import evaluate_mm, mean_errors_mm, still_face
 from augment.rig.io import resolve_rig
 from augment.rig.torch_rig import RigLayer
 
@@ -53,8 +53,7 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
     res = evaluate_mm(ckpt.model, layer, batches, face, cpu)
     assert res["face_mm"] < SHIPPED[name], res
     motion = evaluate_mm(ckpt.model, layer, batches, face, cpu, within_window=True)["face_mm"]
-    still = lambda ident, w, t: layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]  # noqa: E731
-    motion_size = mean_errors_mm(layer, batches, face, cpu, still, within_window=True)["face_mm"]
+    motion_size = mean_errors_mm(layer, batches, face, cpu, still_face(layer), within_window=True)["face_mm"]
     assert motion < MOTION_SHARE * motion_size, (motion, motion_size)  # it reproduces motion, not a still face
 
 

@@ -15,7 +15,8 @@ from augment.motion.commands import build_config
 from augment.motion.data import pad_windows, sample_batch, split_takes
 from augment.motion.loop import train_run
 from augment.motion.simple import build_model
-from augment.motion.train import TrainConfig, evaluate_mm, mean_errors_mm, prepare_data, reconstruction_loss
+from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data, reconstruction_loss,
+                                  still_face)
 from augment.rig.torch_rig import RigLayer
 
 OVERFIT_FACE_MM = 0.15  # two 60-frame windows, 300 Adam steps: measured 0.061 mm face (0.061 within the
@@ -49,13 +50,12 @@ def test_within_window_error_scores_only_the_motion(motion_rig, motion_takes):
     batch = pad_windows([motion_takes["apfel"].window(300, 40)], np.zeros((1, motion_rig.n_identity)))
     rig_layer, face, cpu = RigLayer(motion_rig), motion_rig.face_region(), torch.device("cpu")
     moved = lambda ident, w, t: rig_layer(ident[:, None], w)[0] + 0.002  # noqa: E731  (truth + 2 mm in x, y, z)
-    still = lambda ident, w, t: rig_layer(ident[:, None], w.mean(1, keepdim=True).expand_as(w))[0]  # noqa: E731
     assert mean_errors_mm(rig_layer, [batch], face, cpu, moved)["face_mm"] == pytest.approx(2 * 3 ** 0.5, rel=1e-3)
     assert mean_errors_mm(rig_layer, [batch], face, cpu, moved, within_window=True)["face_mm"] < 1e-3
     w = torch.from_numpy(batch.weights[0])
     truth = rig_layer(torch.zeros(1, 1, motion_rig.n_identity), w[None])[0][:, face]
     motion_size = float((truth - truth.mean(0)).norm(dim=-1).mean()) * 1000
-    assert mean_errors_mm(rig_layer, [batch], face, cpu, still, within_window=True)["face_mm"] == \
+    assert mean_errors_mm(rig_layer, [batch], face, cpu, still_face(rig_layer), within_window=True)["face_mm"] == \
         pytest.approx(motion_size, rel=1e-4)
 
 
