@@ -312,5 +312,14 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``augment`` command: ``main``, then exit without the interpreter's slow teardown (every
+    output is committed by then; see ``augment.process``)."""
+    from .process import exit_now
+
+    code = main()
+    exit_now(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

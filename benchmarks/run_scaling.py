@@ -18,6 +18,10 @@ alone and then as N copies at the same time. On a
 virtual machine whose "cores" share physical resources, even that scales below 1, and no backend can
 do better; ``efficiency / ceiling`` is the part the backend itself loses.
 
+Two more columns split the N-worker loss: "fixed s" is the wall time not spent rendering on every
+worker (start-up, loading, the tail after the last sequence, exit), and "work scaling" is
+seconds per sequence alone / with N workers, how the rendering itself shares the machine.
+
 It also sums the per-stage seconds every sequence records in meta.json (one-thread single run) into
 shares of the sequences' time: decode (motion model or rig), labels, rgb, upload, post, write.
 """
@@ -54,8 +58,12 @@ def run_once(recipe: Path, out: Path, workers: int, threads: int | None, backend
     for meta in root.glob("seq_*/meta.json"):
         for key, value in json.loads(meta.read_text())["timing_s"].items():
             stages[key] = stages.get(key, 0.0) + value
+    sequence_s = sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
     return {"backend": backend, "workers": workers, "threads_per_worker": threads, "wall_s": wall, "frames": frames,
-            "frames_per_hour": frames / wall * 3600, "stage_s": stages}
+            "frames_per_hour": frames / wall * 3600, "stage_s": stages, "sequence_s": sequence_s,
+            # wall time not spent rendering sequences on every worker: start-up, loading, the last
+            # worker's tail and exit
+            "fixed_s": wall - sequence_s / workers}
 
 
 _CEILING_JOBS = {
@@ -117,12 +125,16 @@ def main() -> int:
         r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single) if r["threads_per_worker"] == 1 else None
         r["speedup_over_one_all_core_worker"] = r["frames_per_hour"] / all_cores
         r["efficiency_over_ceiling"] = None if r["efficiency"] is None else r["efficiency"] / max(ceiling.values())
-    print("\nbackend  workers  threads  wall s  frames/h  efficiency  speed-up vs 1 worker on all cores"
-          "  efficiency / best ceiling")
+        # how the sequences' own work scales (each worker's seconds per sequence), start-up excluded
+        r["work_scaling"] = results[0]["sequence_s"] / r["sequence_s"] if r["threads_per_worker"] == 1 else None
+    print("\nbackend  workers  threads  wall s  fixed s  frames/h  efficiency  work scaling  speed-up vs 1 worker on "
+          "all cores  efficiency / best ceiling")
     for r in results:
         eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
+        work = "" if r["work_scaling"] is None else f"{r['work_scaling']:.2f}"
         print(f"{r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} {r['wall_s']:7.1f} "
-              f"{r['frames_per_hour']:9.0f} {eff:>10s} {r['speedup_over_one_all_core_worker']:8.2f}"
+              f"{r['fixed_s']:8.1f} {r['frames_per_hour']:9.0f} {eff:>10s} {work:>13s} "
+              f"{r['speedup_over_one_all_core_worker']:8.2f}"
               + ("" if r["efficiency"] is None else f" {r['efficiency_over_ceiling']:25.2f}"))
     shares = stage_shares(results[0]["stage_s"])
     print("\nshare of the sequences' time (1 worker, 1 thread): "

@@ -8,6 +8,7 @@ interpreter inside drjit, so the parent must never try it itself. ``DRJIT_LIBLLV
 
 from __future__ import annotations
 
+import ctypes.util
 import glob
 import logging
 import os
@@ -72,9 +73,10 @@ def choose_variant() -> str:
             cands = llvm_candidates()
             if cands:
                 os.environ["DRJIT_LIBLLVM_PATH"] = cands[0]
-        log.info("mitsuba variant %s (forced by AUGMENT_MI_VARIANT)", forced)
+        log.info("mitsuba variant %s (set by AUGMENT_MI_VARIANT)", forced)
         return forced
-    if _probe("cuda_ad_rgb", None, timeout=60.0):
+    # without a CUDA driver library the probe cannot succeed; skipping it saves a child interpreter
+    if ctypes.util.find_library("cuda") and _probe("cuda_ad_rgb", None, timeout=60.0):
         log.info("mitsuba variant cuda_ad_rgb (GPU found)")
         return "cuda_ad_rgb"
     for path in llvm_candidates():
@@ -84,6 +86,15 @@ def choose_variant() -> str:
             return "llvm_ad_rgb"
     log.warning("no GPU and no working libLLVM >= %d: falling back to scalar_rgb (slow)", MIN_LLVM_MAJOR)
     return "scalar_rgb"
+
+
+def child_env() -> dict[str, str]:
+    """Environment entries that hand this process's variant choice to worker processes, so each
+    worker skips the probes (two child interpreters importing mitsuba, about 1 s of CPU each time)."""
+    env = {"AUGMENT_MI_VARIANT": choose_variant()}
+    if os.environ.get("DRJIT_LIBLLVM_PATH"):
+        env["DRJIT_LIBLLVM_PATH"] = os.environ["DRJIT_LIBLLVM_PATH"]
+    return env
 
 
 def load_mitsuba():

@@ -50,40 +50,30 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     if done and not resume:
         raise InputError(f"{str(layout.root)!r} already holds {len(done)} sequence(s); pass --resume to finish "
                          "it, or choose another --out")
-    from .pipeline import check_resumable, versions
+    from .pipeline import check_resumable
 
     check_resumable(layout, resolved)
-    from .pipeline import RunContext
-
-    # Load rig, checkpoint and takes here first, so bad inputs fail before anything is written;
-    # a single-worker run uses this context directly.
-    ctx = RunContext.load(r, base)
-    removed = layout.remove_partial()
-    layout.root.mkdir(parents=True, exist_ok=True)
-    write_text(layout.root / "recipe.yaml", text)
-    write_text(layout.root / "resolved.yaml", resolved)
-    write_text(layout.root / "seed.txt", f"{r.seed}\n")
     todo = [i for i in range(r.sequences) if i not in done]
-    from ..render.variant import choose_variant
+    from .local import worker_pool
 
-    write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers,
-                                               "render_threads_per_worker": threads})
-    print(f"{r.name}: {len(todo)} of {r.sequences} sequence(s) to render into {layout.root}"
-          + (f" ({len(done)} kept, {removed} partial removed)" if resume else ""))
-    frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
-    # Longest first: the workers then finish close together instead of one waiting out a long last
-    # sequence. Any order gives the same dataset, since sequence i depends only on (seed, i).
-    todo.sort(key=lambda i: (-frames_of(i), i))
-    t0 = time.perf_counter()
-    if backend == "ray":
-        from .ray_backend import run_ray
+    local_workers = workers if backend == "local" and len(todo) > 1 else 1
+    # The local workers start loading now, alongside this process's own check of the inputs.
+    with worker_pool(r, base, layout, local_workers, threads) as pool:
+        ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads)
+        frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
+        # Longest first: the workers then finish close together instead of one waiting out a long
+        # last sequence. Any order gives the same dataset, since sequence i depends only on (seed, i).
+        todo.sort(key=lambda i: (-frames_of(i), i))
+        t0 = time.perf_counter()
+        if backend == "ray":
+            from .ray_backend import run_ray
 
-        rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress,
-                       threads=threads or 1)
-    else:
-        from .local import run_local
+            rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress,
+                           threads=threads or 1)
+        else:
+            from .local import run_local
 
-        rows = run_local(ctx, layout, todo, workers, frames_of, show_progress=not no_progress, threads=threads)
+            rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not no_progress, threads=threads)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
     frames = sum(m["n_frames"] * len(m["cameras"]) for m in rows)
@@ -91,6 +81,26 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
           f"({rate:.0f} frames/hour, {workers} worker(s), {backend} backend)")
     return 0
+
+
+def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, resolved: str, resume: bool,
+                   n_todo: int, workers: int, threads: int | None):
+    """Load the run context (bad rig, checkpoint or takes fail here, before anything is written),
+    then clear partial sequences and write the recipe, seed and versions. Returns the context."""
+    from ..render.variant import choose_variant
+    from .pipeline import RunContext, versions
+
+    ctx = RunContext.load(r, base)
+    removed = layout.remove_partial()
+    layout.root.mkdir(parents=True, exist_ok=True)
+    write_text(layout.root / "recipe.yaml", text)
+    write_text(layout.root / "resolved.yaml", resolved)
+    write_text(layout.root / "seed.txt", f"{r.seed}\n")
+    write_json(layout.root / "versions.json", {**versions(), "mitsuba_variant": choose_variant(), "workers": workers,
+                                               "render_threads_per_worker": threads})
+    print(f"{r.name}: {n_todo} of {r.sequences} sequence(s) to render into {layout.root}"
+          + (f" ({r.sequences - n_todo} kept, {removed} partial removed)" if resume else ""))
+    return ctx
 
 
 def _dry_run(r: Recipe, base: Path) -> int:

@@ -22,8 +22,13 @@ MAX_RETRIES = 3
 _CONTEXTS: dict[tuple[str, str], Any] = {}
 
 
-def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: int = 1) -> dict[str, Any]:
-    """Runs inside a Ray worker process: build (or reuse) the run context, render sequence ``index``."""
+def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: int = 1,
+                   env: dict[str, str] | None = None) -> dict[str, Any]:
+    """Runs inside a Ray worker process: build (or reuse) the run context, render sequence ``index``.
+    ``env``: the driver's Mitsuba variant choice (same machine only), set before drjit is imported."""
+    import os
+
+    os.environ.update(env or {})
     from ..recipe.schema import Recipe
     from .pipeline import RunContext, run_sequence
 
@@ -49,6 +54,7 @@ def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: in
         import ray
     except ImportError as exc:
         raise AugmentError("--backend ray needs the optional package ray (pip install 'augment[ray]')") from exc
+    from ..render.variant import child_env
     from .local import progress_bar
 
     started = not ray.is_initialized()
@@ -58,7 +64,9 @@ def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: in
     try:
         task = ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task)
         args = (ctx.recipe.model_dump_json(), str(ctx.base.resolve()), str(layout.root.resolve()))
-        pending = {task.remote(*args, i, threads): i for i in indices}
+        # a local instance shares this machine, so its workers can skip the variant probes
+        env = None if address else child_env()
+        pending = {task.remote(*args, i, threads, env): i for i in indices}
         rows: list[dict[str, Any]] = []
         with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
             while pending:

@@ -49,3 +49,23 @@ def test_pattern_spp_is_what_mitsubas_samplers_take():
         assert pattern_spp("multijitter", n) == taken, n
         assert pattern_spp("independent", n) == n
     assert pattern_spp("multijitter", 32) == 35
+
+
+def test_workers_take_the_parents_choice_without_probing(monkeypatch):
+    """child_env() carries the choice; a process started with it never runs a probe."""
+    env = variant.child_env()
+    assert env["AUGMENT_MI_VARIANT"] == variant.choose_variant()
+    if env["AUGMENT_MI_VARIANT"].startswith("llvm"):
+        assert env["DRJIT_LIBLLVM_PATH"] == os.environ["DRJIT_LIBLLVM_PATH"]
+
+    def no_probe(*args, **kwargs):
+        raise AssertionError("probed although the variant was handed over")
+
+    monkeypatch.setattr(variant, "_probe", no_probe)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    variant.choose_variant.cache_clear()
+    try:
+        assert variant.choose_variant() == env["AUGMENT_MI_VARIANT"]
+    finally:
+        variant.choose_variant.cache_clear()

@@ -134,6 +134,8 @@ def _kill_run(recipe: Path, out: Path, delay_s: float | None) -> list[int]:
         if (delay_s is None and layout.committed()) or (delay_s is not None and time.time() - start > delay_s):
             break
         time.sleep(0.02)
+    if proc.poll() is not None:
+        pytest.fail(f"the run ended (exit {proc.returncode}) before it could be killed; make the recipe longer")
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     return layout.committed()
@@ -143,8 +145,9 @@ def _kill_run(recipe: Path, out: Path, delay_s: float | None) -> list[int]:
 def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path, seed):
     recipe, root = reference_run
     out = tmp_path / "killed"
-    # None: right after the first commit; otherwise at a random moment from start-up to the end.
-    delay = None if seed is None else float(np.random.default_rng(seed).uniform(1.0, 8.0))
+    # None: right after the first commit; otherwise at a random moment between start-up and the end
+    # (the uninterrupted run takes about 4 s here, most of it importing and loading).
+    delay = None if seed is None else float(np.random.default_rng(seed).uniform(0.5, 3.5))
     kept = _kill_run(recipe, out, delay)
     layout = DatasetLayout(out / "rigrun")
     if seed is None:
@@ -212,3 +215,18 @@ def test_inspect_preview_and_exports(reference_run, tmp_path):
         vis = lab["cam0.landmarks_visible"][0]
         assert [v for v in ann["keypoints"][2::3]] == [2 if x else int(f) for x, f in
                                                        zip(vis, lab["cam0.landmarks_in_frame"][0])]
+
+
+def test_bad_checkpoint_with_workers_fails_before_writing_and_leaves_no_workers(reference_run, tmp_path, capsys):
+    """Workers start loading while the main process checks the inputs; when that check fails, the
+    error is the main process's own message and the workers are gone when `run` returns."""
+    import multiprocessing as mp
+
+    recipe, _ = reference_run
+    bad = tmp_path / "no_such_checkpoint"
+    args = ["run", str(recipe), "--out", str(tmp_path / "o"), "--workers", "2", "--no-progress",
+            "--set", "decoder=model", "--set", f"checkpoint={bad}"]
+    assert main(args) == 2
+    assert str(bad) in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+    assert mp.active_children() == []

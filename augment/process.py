@@ -1,0 +1,34 @@
+"""Process exit without the interpreter's teardown, for processes whose work is complete.
+
+With torch and Mitsuba loaded, Python's own teardown (the final garbage collection, then every
+module's objects) takes 0.5-0.9 s per process, and a run waits for its own and its workers'.
+Skipping it is safe once every output is written and closed: files are committed by rename,
+so there is nothing left to flush but the standard streams and logging.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import os
+import sys
+
+
+def exit_now(code: int) -> None:
+    """Flush the standard streams and logging, then end the process with ``code`` at once."""
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed or a broken pipe: nothing more can be said
+            pass
+    os._exit(code)
+
+
+def exit_without_teardown_at_exit() -> None:
+    """For a spawned worker: end the process right after the other ``atexit`` hooks have run.
+
+    Call it before importing anything that registers its own hooks: ``atexit`` runs hooks last
+    registered first, so this one runs after theirs. The exit code is 0; a pool notices a worker
+    that died early by its closed pipe, not by its exit code."""
+    atexit.register(exit_now, 0)
