@@ -20,6 +20,7 @@ from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
+from .denoise import denoise, set_denoise_threads
 from .materials import LUMA as _LUMA, lash_mask, lash_opacity, vertex_appearance, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
@@ -154,9 +155,11 @@ def take_kernel_history() -> list[dict]:
 
 
 def set_render_threads(n: int) -> None:
-    """Size drjit's thread pool: a worker among N on a machine gets its share of the cores, so
-    workers do not fight over every core (one Mitsuba process would otherwise use them all)."""
+    """Size drjit's thread pool and the OIDN denoiser's: a worker among N on a machine gets its
+    share of the cores, so workers do not fight over every core (one Mitsuba process would
+    otherwise use them all)."""
     dr.set_thread_count(max(1, int(n)))
+    set_denoise_threads(max(1, int(n)))
 
 
 def release_caches() -> None:
@@ -171,19 +174,6 @@ def release_caches() -> None:
     gc.collect()  # drop unreferenced scenes first so their kernels and buffers can go
     dr.flush_kernel_cache()
     dr.flush_malloc_cache()
-
-
-def _denoise(rgb: np.ndarray) -> np.ndarray | None:
-    """OIDN (``pyoidn``) on linear HDR RGB (box-filtered film, so pixel noise is uncorrelated as OIDN
-    expects); None with a warning when the optional package is missing."""
-    try:
-        import pyoidn
-    except ImportError:
-        log.warning("scene.denoise is set but the optional package pyoidn is missing (pip install pyoidn); "
-                    "writing noisy RGB")
-        return None
-    out = pyoidn.denoise(np.ascontiguousarray(rgb, dtype=np.float32), hdr=True)
-    return np.asarray(out, dtype=np.float32).reshape(rgb.shape)
 
 
 class FaceRenderer:
@@ -448,7 +438,7 @@ class FaceRenderer:
         lin[..., :3] *= (2.0 ** scene.exposure_ev) * self.white_balance
         out: dict[str, np.ndarray] = {}
         if scene.denoise:
-            clean = _denoise(lin[..., :3])
+            clean = denoise(lin[..., :3])
             out["denoised"] = np.bool_(clean is not None)
             if clean is not None:
                 lin[..., :3] = clean
