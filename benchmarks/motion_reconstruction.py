@@ -14,7 +14,8 @@ Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and th
 held-out takes (``facial`` and ``MySlate_3_Jason_Millers_iPhone`` by default) × ``identities``
 held-out prior identities; face region (``rig.face_region()``) and whole mesh. Writes JSON beside
 the output (``eval``: benchmarks/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
-OUT/ablation.png).
+OUT/ablation.png). ``eval`` also decodes 16 prior identities at zero expression weights: the
+identity path alone ("neutral id", whole mesh), beside the size of those identities' offsets.
 """
 
 from __future__ import annotations
@@ -74,6 +75,23 @@ def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, 
     return {"linear_face_mm": res["face_mm"], "linear_all_mm": res["all_mm"], "linear_motion_face_mm": motion}
 
 
+def neutral_identity_mm(model, rig, n_identities: int, seed: int, frames: int = 60) -> dict[str, float]:
+    """Identity alone: prior identities at zero expression weights for ``frames`` frames, decoded
+    from their codes; whole-mesh error in mm, beside the size of the identity offsets themselves."""
+    rng = np.random.default_rng(seed)
+    times = torch.arange(frames, dtype=torch.float32)[None] / 30.0
+    errors, sizes = [], []
+    with torch.no_grad():
+        z_perf = model.encode_performance(torch.zeros(1, frames, rig.n_expressions), times)
+        for _ in range(n_identities):
+            neutral = rig.evaluate(rng.standard_normal(rig.n_identity), np.zeros(rig.n_expressions))
+            offsets = torch.from_numpy((neutral - rig.canonical).astype(np.float32))[None]
+            verts = model.decode(model.encode_identity(model.space.encode(offsets)), z_perf, times)[0].numpy()
+            errors.append(float(np.linalg.norm(verts - neutral[None], axis=-1).mean()))
+            sizes.append(float(np.linalg.norm(neutral - rig.canonical, axis=-1).mean()))
+    return {"neutral_identity_all_mm": 1000 * float(np.mean(errors)), "identity_size_all_mm": 1000 * float(np.mean(sizes))}
+
+
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     meta = read_config(folder)
     train_cfg = TrainConfig.model_validate(meta["train"])
@@ -89,6 +107,7 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
                                         within_window=True)["face_mm"]
     res.update(static_baseline_mm(layer, data.validation, face))
     res.update(linear_code_mm(layer, data.train, data.validation, face, ckpt.config.dim))
+    res.update(neutral_identity_mm(ckpt.model, rig, 16, train_cfg.seed + 2000))
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
             "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
             "validation_takes": train_cfg.validation_takes, **res}
@@ -100,12 +119,13 @@ def cmd_eval(args: argparse.Namespace) -> int:
           "mean mesh removed). still face: every frame gets its window's mean weights; linear code: PCA of "
           "training windows with as many numbers as z_perf.")
     print(f"{'run':28} {'kind':7} {'steps':>6} {'face':>6} {'whole':>6} {'motion':>7} | {'still face':>16} "
-          f"{'motion':>7} | {'linear code':>16} {'motion':>7}")
+          f"{'motion':>7} | {'linear code':>16} {'motion':>7} | {'neutral id':>10} {'id size':>7}")
     for r in rows:
         print(f"{Path(r['run']).name:28} {r['kind']:7} {r['step']:>6} {r['face_mm']:>6.3f} {r['all_mm']:>6.3f} "
               f"{r['motion_face_mm']:>7.3f} | {r['static_face_mm']:>7.3f} / {r['static_all_mm']:>6.3f} "
               f"{r['motion_size_face_mm']:>7.3f} | {r['linear_face_mm']:>7.3f} / {r['linear_all_mm']:>6.3f} "
-              f"{r['linear_motion_face_mm']:>7.3f}")
+              f"{r['linear_motion_face_mm']:>7.3f} | {r['neutral_identity_all_mm']:>10.3f} "
+              f"{r['identity_size_all_mm']:>7.3f}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0

@@ -108,6 +108,12 @@ class MotionConfig(BaseModel):
     is 1.39 mm without it against 1.08 mm with it, where a still face scores 1.36 mm (built-in head,
     expressions only, benchmarks/motion_layout.json). Off is the layout of checkpoints made before
     this option existed (their config.json lacks the key)."""
+    identity_whiten: bool = False
+    """Feed the identity encoder prior-whitened offsets: a fixed linear map (from the rig's identity
+    modes) that gives every identity direction unit variance under the rig's prior, and leaves the
+    directions outside the identity span at the largest mode's gain (no amplification). ICT's 100
+    identity modes span a 60× range of sizes, so without it the small modes barely move the encoder's
+    first layer. Off is the layout of checkpoints made before this option existed."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""
     simple_ffn_hidden: int | None = None
@@ -220,14 +226,33 @@ def _orthonormal_mix(rows: np.ndarray, rel_tol: float) -> np.ndarray:
 
 
 class IdentityEncoder(nn.Module):
-    """Residual MLP (GeLU) on the neutral-minus-canonical offsets (as coefficients) → z_id (B, D)."""
+    """Residual MLP (GeLU) on the neutral-minus-canonical offsets (as coefficients) → z_id (B, D),
+    optionally through a fixed whitening map first (``MotionConfig.identity_whiten``)."""
 
     def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
         super().__init__()
         self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers, cfg.output_norm)
+        # (C, C), filled from the rig (``identity_whitening``) and saved with the weights; None when off,
+        # so checkpoints without the option hold no such entry
+        self.register_buffer("whiten", torch.eye(n_coeffs) if cfg.identity_whiten else None)
 
     def forward(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
+        if self.whiten is not None:
+            neutral_coeffs = neutral_coeffs @ self.whiten
         return self.mlp(neutral_coeffs)
+
+
+def identity_whitening(identity_coeffs: np.ndarray, rel_tol: float = 1e-6) -> np.ndarray:
+    """(C, C) symmetric map W for (K, C) identity coefficients A (rows: the coefficients of one
+    unit identity weight each): ``(a @ A) @ W`` has unit variance along every identity direction
+    for a ~ N(0, I), and directions outside span(A) are scaled by 1 / (largest singular value)."""
+    a = np.asarray(identity_coeffs, np.float64)
+    _, s, vt = np.linalg.svd(a, full_matrices=False)
+    keep = s > rel_tol * s[0]
+    v, s = vt[keep].T, s[keep]  # (C, k), (k,)
+    inside = (v / s) @ v.T
+    outside = (np.eye(a.shape[1]) - v @ v.T) / s[0]
+    return inside + outside
 
 
 class PerformanceEncoder(nn.Module):
@@ -314,6 +339,12 @@ class MotionBase(nn.Module, abc.ABC):
     config: MotionConfig
     space: OutputSpace
 
+    def set_identity_whitening(self) -> None:
+        """Fill the identity encoder's whitening map from the rig (``MotionConfig.identity_whiten``)."""
+        if self.config.identity_whiten:
+            w = identity_whitening(self.space.identity_coeffs.numpy())
+            self.identity_encoder.whiten.copy_(torch.from_numpy(w.astype(np.float32)))
+
     def encode_identity(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
         """(B, C) neutral offsets as coefficients (``space.encode``) → z_id (B, D)."""
         return self.identity_encoder(neutral_coeffs)
@@ -367,6 +398,7 @@ class MotionModel(MotionBase):
         self.space = OutputSpace(rig, cfg.output, cfg.offset_scale, mix)
         for name, part in styled_parts(cfg, self.space.n_coeffs, rig.n_expressions).items():
             self.add_module(name, part)
+        self.set_identity_whitening()
 
     def encode_performance(self, weights, times, padding=None):
         if padding is None:

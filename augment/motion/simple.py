@@ -97,6 +97,7 @@ class SimpleModel(MotionBase):
         self.ffn_hidden = ffn
         for name, part in simple_parts(cfg, self.space.n_coeffs, rig.n_expressions, ffn).items():
             self.add_module(name, part)
+        self.set_identity_whitening()
 
     def _posterior(self, weights, times, padding):
         if padding is None:

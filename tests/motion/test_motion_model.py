@@ -126,3 +126,31 @@ def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time
         moved = float((model.encode_performance(w, t + 1.5) - model.encode_performance(w, t)).abs().max())
     # ALiBi reads only distances between frames; γ(t) adds where in time the window lies
     assert moved > 1e-3 if encoder_time else moved < 1e-5, moved
+
+
+def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(motion_rig):
+    from augment.motion.model import identity_whitening
+
+    a = OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy().astype(np.float64)  # (K, C)
+    w = identity_whitening(a)
+    # a ~ N(0, I) gives coefficients of covariance AᵀA; whitened: the projector onto span(A)
+    cov = w.T @ (a.T @ a) @ w
+    _, s, vt = np.linalg.svd(a, full_matrices=False)
+    np.testing.assert_allclose(cov, vt.T @ vt, atol=1e-8)
+    np.testing.assert_allclose(np.linalg.eigvalsh(cov)[-len(a):], 1.0, atol=1e-8)
+    # outside the span: scaled like the largest identity mode, never amplified
+    outside = np.random.default_rng(0).standard_normal(a.shape[1])
+    outside -= vt.T @ (vt @ outside)
+    np.testing.assert_allclose(outside @ w, outside / s[0], atol=1e-10)
+
+
+def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_config):
+    from augment.motion.model import identity_whitening
+
+    want = identity_whitening(OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy())
+    for kind in ("styled", "simple"):
+        model = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": True}), motion_rig)
+        np.testing.assert_allclose(model.identity_encoder.whiten.numpy(), want, atol=1e-6)
+        plain = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig)
+        assert plain.identity_encoder.whiten is None  # and nothing in the weights of checkpoints without it
+        assert not [k for k in plain.state_dict() if "whiten" in k]
