@@ -51,7 +51,7 @@ def worker_pool(recipe: Recipe, base: Path, layout: DatasetLayout, workers: int,
                 ) -> Iterator[ProcessPoolExecutor | None]:
     """``workers`` spawned processes, started now; None when ``workers <= 1`` (render in-process).
 
-    Each worker imports torch and Mitsuba and loads rig and model (about 4 s), so they are started
+    Each worker imports torch and Mitsuba and loads rig and model (2.5-4 s here), so they are started
     before the main process loads its own context to check the inputs, and both overlap. On an
     error in the block the workers are terminated rather than waited for, since none has been
     given a sequence yet or every sequence they finished is already committed."""
