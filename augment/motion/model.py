@@ -24,22 +24,12 @@ The learned query token P sits at distance 0 from every frame (zero bias row and
 pools the whole sequence with no preference for its end, and it means the same thing for every
 sequence length and padding.
 
-Output space
-------------
-``OutputSpace`` maps per-vertex offsets from the canonical face to the network's coefficients.
-``direct``: all V×3 coordinates. ``basis``: coefficients of an orthonormal basis of
-span(identity_basis ∪ expression_basis), computed by SVD from the rig when the model is built
-(float64, sign-fixed, so it is the same on every load); exact for any rig-generated mesh, and it
-keeps the identity encoder's input layer and the shape decoder's last layer small for ICT
-(26,719 vertices). The basis lives in non-persistent buffers: checkpoints hold no rig geometry.
-Coefficients are scaled so that ``sum(Δc²) = offset_scale² · mean_v |Δx_v|²`` in both modes.
+The output space (rig-span basis or direct offsets) is in ``augment.motion.space``.
 """
 
 from __future__ import annotations
 
 import abc
-import math
-import weakref
 from typing import Literal
 
 import numpy as np
@@ -49,6 +39,7 @@ from torch import nn
 
 from ..rig.model import FaceRig
 from .layers import ResidualMLP, SirenMLP, StyledBlock, TransformerBlock, alibi_bias, alibi_slopes, attention_mask
+from .space import OutputSpace, identity_whitening
 
 
 class MotionConfig(BaseModel):
@@ -120,111 +111,6 @@ class MotionConfig(BaseModel):
     """``simple`` only: feed-forward width; None picks the width matching the styled model's size."""
 
 
-class OutputSpace(nn.Module):
-    """Offsets (..., V, 3) in metres ↔ coefficients (..., C) in network units; rig data as buffers."""
-
-    def __init__(self, rig: FaceRig, mode: str, offset_scale: float, mix: np.ndarray | None = None) -> None:
-        super().__init__()
-        self.mode = mode
-        self.n_vertices = rig.n_vertices
-        self.offset_scale = float(offset_scale)
-        self.register_buffer("canonical", torch.from_numpy(rig.canonical.astype(np.float32)), persistent=False)
-        if mode not in ("basis", "direct"):
-            raise ValueError(f"unknown output mode {mode!r}")
-        basis, mix = rig_span_basis(rig, mix) if mode == "basis" else (None, np.zeros((0, 0)))  # (R, V*3) rows
-        # The basis as combinations of the rig's own modes (R, K+E): saved with the weights so every
-        # load rebuilds exactly this basis. A fresh eigendecomposition is not unique where singular
-        # values repeat (mirror-symmetric L/R shapes) and then depends on the BLAS thread count.
-        self.register_buffer("mix", torch.from_numpy(np.ascontiguousarray(mix, np.float64)))
-        self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices) if basis is not None else self.offset_scale
-        self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)) if basis is not None else torch.zeros(0),
-                             persistent=False)
-        ident_c, expr_c = weight_tables(rig, basis)
-        # (K, C) and (E, C): rig weights straight to coefficients, so training never builds meshes.
-        self.register_buffer("identity_coeffs", torch.from_numpy(ident_c * self.coeff_gain), persistent=False)
-        self.register_buffer("expression_coeffs", torch.from_numpy(expr_c * self.coeff_gain), persistent=False)
-
-    @property
-    def n_coeffs(self) -> int:
-        return int(self.identity_coeffs.shape[1])
-
-    def encode(self, offsets: torch.Tensor) -> torch.Tensor:
-        """(..., V, 3) metres → (..., C); the orthogonal projection onto the basis in ``basis`` mode."""
-        flat = offsets.flatten(-2)
-        if self.mode == "basis":
-            flat = flat @ self.basis.T
-        return flat * self.coeff_gain
-
-    def decode(self, coeffs: torch.Tensor) -> torch.Tensor:
-        """(..., C) → (..., V, 3) offsets in metres."""
-        flat = coeffs.float() / self.coeff_gain
-        if self.mode == "basis":
-            flat = flat @ self.basis
-        return flat.unflatten(-1, (self.n_vertices, 3))
-
-    def sq_error(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        """(..., C) pair → (...) mean over vertices of the squared per-vertex distance, network units²."""
-        sq = (pred.float() - target.float()).square().sum(-1)
-        return sq if self.mode == "basis" else sq / self.n_vertices
-
-
-_BASIS_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
-
-
-def rig_span_basis(rig: FaceRig, mix: np.ndarray | None = None, rel_tol: float = 1e-6
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """((R, V*3) float64 orthonormal basis of span(identity_basis ∪ expression_basis), (R, K+E) mix).
-
-    ``basis = mix @ stacked modes``. With ``mix`` given (from a checkpoint) the basis is rebuilt
-    from it exactly. Otherwise it is computed from the (K+E, K+E) Gram matrix (an SVD of the wide
-    (K+E, V*3) matrix takes ~15 s for ICT; this ~0.5 s) with one re-orthonormalisation pass;
-    directions whose singular value is below ``rel_tol`` × the largest are dropped, and each
-    vector's sign is fixed so that its largest-magnitude entry is positive. Cached per rig.
-    """
-    stacked = np.concatenate([rig.identity_basis.reshape(rig.n_identity, -1),
-                              rig.expression_basis.reshape(rig.n_expressions, -1)]).astype(np.float64)
-    if mix is not None:
-        mix = np.asarray(mix, np.float64)
-        if mix.ndim != 2 or mix.shape[1] != stacked.shape[0]:
-            raise ValueError(f"output-space mix must be (R, {stacked.shape[0]}), got {mix.shape}")
-        return mix @ stacked, mix
-    if rig in _BASIS_CACHE:
-        return _BASIS_CACHE[rig]
-    w1 = _orthonormal_mix(stacked, rel_tol)      # (R, K+E): w1 @ stacked is orthonormal
-    w2 = _orthonormal_mix(w1 @ stacked, 1e-3)    # second pass: orthonormal to float64 round-off
-    mix = w2 @ w1
-    basis = mix @ stacked
-    pivot = np.abs(basis).argmax(axis=1)
-    sign = np.sign(basis[np.arange(len(basis)), pivot])[:, None]
-    _BASIS_CACHE[rig] = (basis * sign, mix * sign)
-    return _BASIS_CACHE[rig]
-
-
-_TABLE_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
-
-
-def weight_tables(rig: FaceRig, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """(K, C) and (E, C) float32 unscaled coefficients of the identity and expression modes
-    (their projections onto ``basis``, or the flat offsets when ``basis`` is None); cached per rig."""
-    ident = rig.identity_basis.reshape(rig.n_identity, -1)
-    expr = rig.expression_basis.reshape(rig.n_expressions, -1)
-    if basis is None:
-        return ident.astype(np.float32), expr.astype(np.float32)
-    if rig not in _TABLE_CACHE:
-        _TABLE_CACHE[rig] = ((ident.astype(np.float64) @ basis.T).astype(np.float32),
-                             (expr.astype(np.float64) @ basis.T).astype(np.float32))
-    return _TABLE_CACHE[rig]
-
-
-def _orthonormal_mix(rows: np.ndarray, rel_tol: float) -> np.ndarray:
-    """(R, N) W such that W @ rows is an orthonormal basis of the row span (principal directions first)."""
-    vals, vecs = np.linalg.eigh(rows @ rows.T)
-    order = np.argsort(vals)[::-1]
-    vals, vecs = vals[order], vecs[:, order]
-    keep = vals > (rel_tol ** 2) * vals[0]
-    return (vecs[:, keep] / np.sqrt(vals[keep])).T
-
-
 class IdentityEncoder(nn.Module):
     """Residual MLP (GeLU) on the neutral-minus-canonical offsets (as coefficients) → z_id (B, D),
     optionally through a fixed whitening map first (``MotionConfig.identity_whiten``)."""
@@ -240,19 +126,6 @@ class IdentityEncoder(nn.Module):
         if self.whiten is not None:
             neutral_coeffs = neutral_coeffs @ self.whiten
         return self.mlp(neutral_coeffs)
-
-
-def identity_whitening(identity_coeffs: np.ndarray, rel_tol: float = 1e-6) -> np.ndarray:
-    """(C, C) symmetric map W for (K, C) identity coefficients A (rows: the coefficients of one
-    unit identity weight each): ``(a @ A) @ W`` has unit variance along every identity direction
-    for a ~ N(0, I), and directions outside span(A) are scaled by 1 / (largest singular value)."""
-    a = np.asarray(identity_coeffs, np.float64)
-    _, s, vt = np.linalg.svd(a, full_matrices=False)
-    keep = s > rel_tol * s[0]
-    v, s = vt[keep].T, s[keep]  # (C, k), (k,)
-    inside = (v / s) @ v.T
-    outside = (np.eye(a.shape[1]) - v @ v.T) / s[0]
-    return inside + outside
 
 
 class PerformanceEncoder(nn.Module):

@@ -17,8 +17,9 @@ from torch import nn
 
 from ..rig.model import FaceRig
 from .layers import TransformerBlock, attention_mask, sinusoidal_encoding
-from .model import (IdentityEncoder, MotionBase, MotionConfig, MotionModel, OutputSpace, ShapeDecoder,
+from .model import (IdentityEncoder, MotionBase, MotionConfig, MotionModel, ShapeDecoder,
                     count_parameters, styled_parts)
+from .space import OutputSpace
 
 _MAX_PERIOD = 10_000.0  # the transformer's positional-encoding period, in frame units
 

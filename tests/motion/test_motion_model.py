@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from augment.motion import model as model_module
+from augment.motion import space as space_module
 from augment.motion.data import pad_windows
-from augment.motion.model import MotionConfig, OutputSpace, count_parameters, rig_span_basis
+from augment.motion.model import MotionConfig, count_parameters
+from augment.motion.space import OutputSpace, identity_whitening, rig_span_basis
 from augment.motion.simple import build_model
 
 
@@ -39,7 +40,7 @@ def test_output_basis_is_orthonormal_exact_and_deterministic(motion_rig):
     basis, mix = rig_span_basis(motion_rig)
     assert basis.shape == (motion_rig.n_identity + motion_rig.n_expressions, motion_rig.n_vertices * 3)
     np.testing.assert_allclose(basis @ basis.T, np.eye(len(basis)), atol=1e-9)
-    model_module._BASIS_CACHE.clear()  # recompute, not the cached array
+    space_module._BASIS_CACHE.clear()  # recompute, not the cached array
     np.testing.assert_array_equal(basis, rig_span_basis(motion_rig)[0])
     # The stored mix rebuilds the same basis from the rig's modes (what a checkpoint load does).
     np.testing.assert_allclose(rig_span_basis(motion_rig, mix)[0], basis, atol=1e-12)
@@ -129,8 +130,6 @@ def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time
 
 
 def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(motion_rig):
-    from augment.motion.model import identity_whitening
-
     a = OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy().astype(np.float64)  # (K, C)
     w = identity_whitening(a)
     # a ~ N(0, I) gives coefficients of covariance AᵀA; whitened: the projector onto span(A)
@@ -145,8 +144,6 @@ def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(mo
 
 
 def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_config):
-    from augment.motion.model import identity_whitening
-
     want = identity_whitening(OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy())
     for kind in ("styled", "simple"):
         model = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": True}), motion_rig)
