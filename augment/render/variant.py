@@ -64,6 +64,13 @@ def _probe(variant: str, llvm_path: str | None, timeout: float = 120.0) -> bool:
     return out.returncode == 0 and "ok" in out.stdout
 
 
+def cuda_possible() -> bool:
+    """False only where no NVIDIA device node, driver or CUDA driver library exists at all: there the
+    CUDA probe cannot succeed, and skipping it saves a child interpreter importing Mitsuba."""
+    return bool(glob.glob("/dev/nvidia*") or os.path.exists("/proc/driver/nvidia") or os.path.exists("/dev/dxg")
+                or ctypes.util.find_library("cuda"))
+
+
 @lru_cache(maxsize=1)
 def choose_variant() -> str:
     """The variant to use; sets ``DRJIT_LIBLLVM_PATH`` for llvm. ``AUGMENT_MI_VARIANT`` forces one."""
@@ -75,8 +82,7 @@ def choose_variant() -> str:
                 os.environ["DRJIT_LIBLLVM_PATH"] = cands[0]
         log.info("mitsuba variant %s (set by AUGMENT_MI_VARIANT)", forced)
         return forced
-    # without a CUDA driver library the probe cannot succeed; skipping it saves a child interpreter
-    if ctypes.util.find_library("cuda") and _probe("cuda_ad_rgb", None, timeout=60.0):
+    if cuda_possible() and _probe("cuda_ad_rgb", None, timeout=60.0):
         log.info("mitsuba variant cuda_ad_rgb (GPU found)")
         return "cuda_ad_rgb"
     for path in llvm_candidates():

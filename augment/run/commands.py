@@ -5,11 +5,15 @@ from __future__ import annotations
 import json as jsonlib
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..dataset.layout import DatasetLayout, write_json, write_text
 from ..errors import InputError
 from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
 from ..recipe.schema import Recipe
+
+if TYPE_CHECKING:
+    from .pipeline import RunContext
 
 
 def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str, Path]:
@@ -84,7 +88,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
 
 
 def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, resolved: str, resume: bool,
-                   n_todo: int, workers: int, threads: int | None):
+                   n_todo: int, workers: int, threads: int | None) -> "RunContext":
     """Load the run context (bad rig, checkpoint or takes fail here, before anything is written),
     then clear partial sequences and write the recipe, seed and versions. Returns the context."""
     from ..render.variant import choose_variant

@@ -69,3 +69,18 @@ def test_workers_take_the_parents_choice_without_probing(monkeypatch):
         assert variant.choose_variant() == env["AUGMENT_MI_VARIANT"]
     finally:
         variant.choose_variant.cache_clear()
+
+
+def test_the_cuda_probe_is_skipped_only_where_nothing_of_cuda_exists(monkeypatch):
+    calls = []
+    monkeypatch.setattr(variant, "_probe", lambda v, *a, **k: calls.append(v) or v.startswith("llvm"))
+    monkeypatch.delenv("AUGMENT_MI_VARIANT", raising=False)
+    for possible in (False, True):
+        monkeypatch.setattr(variant, "cuda_possible", lambda: possible)
+        variant.choose_variant.cache_clear()
+        calls.clear()
+        try:
+            variant.choose_variant()
+        finally:
+            variant.choose_variant.cache_clear()
+        assert ("cuda_ad_rgb" in calls) == possible, calls
