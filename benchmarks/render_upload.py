@@ -31,7 +31,8 @@ def median_ms(fn, repeat: int) -> float:
     return float(np.median(times[1:]) * 1000)  # the first call may compile
 
 
-def renderer_parts(rig, repeat: int) -> dict[str, float]:
+def renderer_parts(rig, neutral: np.ndarray, repeat: int) -> dict[str, float]:
+    """The upload's parts in the project's renderer for ``neutral`` (V, 3), the rig's rest face."""
     from augment.render import mitsuba as R
     from augment.render.materials import vertex_normals
     from augment.scene.templates import load_scene
@@ -40,8 +41,8 @@ def renderer_parts(rig, repeat: int) -> dict[str, float]:
     sc = dataclasses.replace(sc, spp=16, denoise=False,
                              cameras=tuple(dataclasses.replace(c, width=256, height=256) for c in sc.cameras))
     r = R.build_renderer(rig, sc)
-    world = r.world_vertices(rig.evaluate(None, np.zeros(rig.n_expressions)), None)
-    r.render_frame(rig.evaluate(None, np.zeros(rig.n_expressions)))
+    world = r.world_vertices(neutral, None)
+    r.render_frame(neutral)
     normals = vertex_normals(world.astype(np.float32), rig.triangles)
 
     def set_arrays(k: int, meshes=r.meshes) -> None:
@@ -105,8 +106,9 @@ def main() -> None:
     from augment.rig.ict import ict_rig
 
     rig = ict_rig(args.ict)
-    res = renderer_parts(rig, args.repeat)
-    head = rig.evaluate(None, np.zeros(rig.n_expressions)).astype(np.float32)
+    neutral = rig.evaluate(None, np.zeros(rig.n_expressions))
+    res = renderer_parts(rig, neutral, args.repeat)
+    head = neutral.astype(np.float32)
     faces = rig.triangles.astype(np.uint32)
     res["plain_ict_head_update_ms"] = plain_scene_update_ms(head, faces, args.repeat)
     res["plain_grid_update_ms"] = plain_scene_update_ms(*grid_mesh(len(faces)), args.repeat)

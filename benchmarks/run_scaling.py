@@ -41,6 +41,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
+def sequence_seconds(stages: dict[str, float]) -> float:
+    """The sequences' own time from their summed meta.json stages: plan + decode + scene build + render and write."""
+    return sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
+
+
 def run_once(recipe: Path, out: Path, workers: int, threads: int | None, backend: str, overrides: list[str]) -> dict:
     cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--workers", str(workers),
            "--backend", backend, "--no-progress"] + ([] if threads is None else ["--threads", str(threads)])
@@ -58,7 +63,7 @@ def run_once(recipe: Path, out: Path, workers: int, threads: int | None, backend
     for meta in root.glob("seq_*/meta.json"):
         for key, value in json.loads(meta.read_text())["timing_s"].items():
             stages[key] = stages.get(key, 0.0) + value
-    sequence_s = sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
+    sequence_s = sequence_seconds(stages)
     return {"backend": backend, "workers": workers, "threads_per_worker": threads, "wall_s": wall, "frames": frames,
             "frames_per_hour": frames / wall * 3600, "stage_s": stages, "sequence_s": sequence_s,
             # wall time not spent rendering sequences on every worker: start-up, loading, the last
@@ -94,7 +99,7 @@ def machine_ceiling(n: int) -> dict[str, float]:
 
 def stage_shares(stages: dict[str, float]) -> dict[str, float]:
     """Shares of the sequences' own time (plan + decode + scene build + render and write)."""
-    total = sum(stages[k] for k in ("plan", "decode", "scene_build", "render_and_write"))
+    total = sequence_seconds(stages)
     shares = {k: stages[k] / total for k in ("decode", "labels", "rgb", "upload", "post", "write", "scene_build")}
     shares["decode_plus_labels"] = shares["decode"] + shares["labels"]
     return shares
