@@ -163,17 +163,19 @@ def cmd_ablation(args: argparse.Namespace) -> int:
         motion = evaluate_mm(model, layer, data.validation, face, torch.device("cpu"), within_window=True)
         rows.append({"variant": variant, "parameters": summary["parameters"], "seconds": summary["seconds"],
                      **{k: curve[-1][k] for k in ("step", "face_mm", "all_mm")}, "motion_face_mm": motion["face_mm"],
-                     "motion_size_face_mm": motion_size})
+                     "motion_size_face_mm": motion_size,
+                     **(neutral_identity_mm(model, data.rig, 16, args.seed + 2000) if not args.zero_identity else {})})
         print(json.dumps(rows[-1]), flush=True)
     plot_curves(curves, out / "ablation.png")
     plot_curves(curves, out / "ablation_whole.png", key="all_mm")
     ref = rows[0]
     print(f"\nmotion: within-window face error (each window's mean mesh removed); a still face scores {motion_size:.3f}")
     print(f"{'variant':56} {'params':>10} {'steps':>6} {'face mm':>8} {'whole mm':>9} {'motion':>7} "
-          f"{'face ratio':>10} {'s':>6}")
+          f"{'face ratio':>10} {'id alone':>8} {'s':>6}")
     for r in rows:
         print(f"{r['variant']:56} {r['parameters']:>10,} {r['step']:>6} {r['face_mm']:>8.3f} {r['all_mm']:>9.3f} "
-              f"{r['motion_face_mm']:>7.3f} {r['face_mm'] / ref['face_mm']:>10.2f} {r['seconds']:>6.0f}")
+              f"{r['motion_face_mm']:>7.3f} {r['face_mm'] / ref['face_mm']:>10.2f} "
+              f"{r.get('neutral_identity_all_mm', float('nan')):>8.3f} {r['seconds']:>6.0f}")
     with atomic_path(out / "ablation.json") as tmp:
         tmp.write_text(json.dumps({"config": base.model_dump(mode="json"), "rows": rows, "curves": curves}, indent=2))
     return 0

@@ -105,6 +105,12 @@ class MotionConfig(BaseModel):
     directions outside the identity span at the largest mode's gain (no amplification). ICT's 100
     identity modes span a 60× range of sizes, so without it the small modes barely move the encoder's
     first layer. Off is the layout of checkpoints made before this option existed."""
+    shape_identity: bool = False
+    """``styled`` only: the shape decoder reads each frame's identity token (z_id + γ(t)) beside the
+    decoder's output token. The decoder's stream is ``dim`` wide and must otherwise carry the
+    identity and the expression at once: ICT needs 100 identity + 53 expression directions, more
+    than 128, and a trained model drops its smallest identity modes (identity alone 0.85 mm; see
+    BENCHMARKS.md). Off is the layout of checkpoints made before this option existed."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""
     simple_ffn_hidden: int | None = None
@@ -194,16 +200,19 @@ class StyledDecoder(nn.Module):
 
 
 class ShapeDecoder(nn.Module):
-    """Residual MLP per frame (B, T, D) → offset coefficients (B, T, C); starts at the canonical face."""
+    """Residual MLP per frame (B, T, D) → offset coefficients (B, T, C); starts at the canonical face.
 
-    def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
+    ``n_in`` = D, or 2D when it also reads the frame's identity token (``MotionConfig.shape_identity``)."""
+
+    def __init__(self, n_coeffs: int, cfg: MotionConfig, n_in: int | None = None) -> None:
         super().__init__()
-        self.mlp = ResidualMLP(cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers, cfg.output_norm)
+        self.mlp = ResidualMLP(n_in or cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers, cfg.output_norm)
         nn.init.zeros_(self.mlp.out.weight)
         nn.init.zeros_(self.mlp.out.bias)
 
-    def forward(self, h: torch.Tensor) -> torch.Tensor:
-        return self.mlp(h)
+    def forward(self, h: torch.Tensor, id_tokens: torch.Tensor | None = None) -> torch.Tensor:
+        """h: (B, T, D); id_tokens: (B, T, D) when the decoder reads them, else None → (B, T, C)."""
+        return self.mlp(h if id_tokens is None else torch.cat([h, id_tokens], dim=-1))
 
 
 class MotionBase(nn.Module, abc.ABC):
@@ -259,7 +268,7 @@ def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> dict[s
             "performance_encoder": PerformanceEncoder(n_expressions, cfg),
             "time_encoder": TimeEncoder(cfg),
             "decoder": StyledDecoder(cfg),
-            "shape_decoder": ShapeDecoder(n_coeffs, cfg)}
+            "shape_decoder": ShapeDecoder(n_coeffs, cfg, 2 * cfg.dim if cfg.shape_identity else cfg.dim)}
 
 
 class MotionModel(MotionBase):
@@ -283,8 +292,9 @@ class MotionModel(MotionBase):
         if padding is None:
             padding = torch.zeros(times.shape, dtype=torch.bool, device=times.device)
         gamma = self.time_encoder(times)  # (B, T, D)
-        h = self.decoder(z_id[:, None] + gamma, z_perf[:, None] + gamma, padding)
-        return self.shape_decoder(h)
+        id_tokens = z_id[:, None] + gamma
+        h = self.decoder(id_tokens, z_perf[:, None] + gamma, padding)
+        return self.shape_decoder(h, id_tokens if self.config.shape_identity else None)
 
 
 def count_parameters(*modules: nn.Module) -> int:

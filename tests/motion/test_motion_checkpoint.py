@@ -15,11 +15,12 @@ from augment.motion.latents import Gaussian, fit_latents
 from augment.motion.simple import build_model
 
 
-@pytest.fixture(params=[False, True], ids=["plain", "identity_whiten"])
+@pytest.fixture(params=[{}, {"identity_whiten": True}, {"shape_identity": True}],
+                ids=["plain", "identity_whiten", "shape_identity"])
 def trained_folder(request, tmp_path, motion_rig, motion_takes, tiny_config):
     with torch.random.fork_rng():
         torch.manual_seed(4)
-        model = build_model(tiny_config.model_copy(update={"identity_whiten": request.param}), motion_rig)
+        model = build_model(tiny_config.model_copy(update=request.param), motion_rig)
     takes = [motion_takes["apfel"], motion_takes["S07-001"]]
     latents = fit_latents(model, takes, np.random.default_rng(0), 16, 16, 30, 60)
     save_checkpoint(tmp_path / "ckpt", model, motion_rig, 7, {"note": "test"}, latents)

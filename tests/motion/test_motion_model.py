@@ -13,10 +13,11 @@ from augment.motion.space import OutputSpace, identity_whitening, rig_span_basis
 from augment.motion.simple import build_model
 
 
-@pytest.mark.parametrize("kind", ["styled", "simple"])
-def test_sequence_decodes_the_same_alone_and_padded_in_a_batch(kind, motion_rig, motion_takes, tiny_config):
+@pytest.mark.parametrize("options", [{"kind": "styled"}, {"kind": "styled", "shape_identity": True}, {"kind": "simple"}],
+                         ids=["styled", "styled-shape_identity", "simple"])
+def test_sequence_decodes_the_same_alone_and_padded_in_a_batch(options, motion_rig, motion_takes, tiny_config):
     torch.manual_seed(1)
-    model = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig).eval()
+    model = build_model(tiny_config.model_copy(update=options), motion_rig).eval()
     short = motion_takes["apfel"].window(100, 37)
     longer = motion_takes["alex_rom_3"].window(400, 90)
     rng = np.random.default_rng(0)
@@ -117,6 +118,21 @@ def test_decoder_runs_the_stream_its_config_names(tiny_config):
         assert float((drop_stream() - out).abs().max()) > 1e-3
 
 
+@pytest.mark.parametrize("shape_identity", [True, False])
+def test_identity_reaches_the_shape_decoder_past_the_stream_only_with_shape_identity(shape_identity, motion_rig, tiny_config):
+    torch.manual_seed(6)
+    model = _perturbed(build_model(tiny_config.model_copy(update={"shape_identity": shape_identity}), motion_rig), 2)
+    for block in model.decoder.blocks:  # cut the identity's only way into the decoder's stream
+        block.modulation.weight.data.zero_(), block.modulation.bias.data.zero_()
+    times = torch.arange(12, dtype=torch.float32)[None] / 30
+    z_perf, z_id = torch.randn(2, 1, tiny_config.dim).unbind(0)
+    with torch.no_grad():
+        moved = float((model.decode_coeffs(z_id, z_perf, times) - model.decode_coeffs(z_id * 0, z_perf, times)).abs().max())
+    assert moved > 1e-3 if shape_identity else moved < 1e-6, moved
+    expected = 2 * tiny_config.dim if shape_identity else tiny_config.dim
+    assert model.shape_decoder.mlp.inp.in_features == expected
+
+
 @pytest.mark.parametrize("encoder_time", [True, False])
 def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time, motion_rig, motion_takes, tiny_config):
     torch.manual_seed(2)
@@ -151,3 +167,4 @@ def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_c
         plain = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig)
         assert plain.identity_encoder.whiten is None  # and nothing in the weights of checkpoints without it
         assert not [k for k in plain.state_dict() if "whiten" in k]
+
