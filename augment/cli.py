@@ -224,7 +224,10 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
     def sample(p: argparse.ArgumentParser) -> None:
         common(p)
         p.add_argument("--count", type=int, default=4, help="sequences to sample")
-        p.add_argument("--seconds", type=float, default=4.0, help="length of each sequence (any length)")
+        p.add_argument("--seconds", type=float, default=4.0,
+                       help="length of each sequence (any length: past the training window, in cross-faded segments)")
+        p.add_argument("--overlap", type=float, default=1.0,
+                       help="cross-fade between segments, seconds (at most a third of the training window)")
         p.add_argument("--temperature", type=float, default=1.0, help="spread of the z_perf Gaussian (0 = its mean)")
         p.add_argument("--identity", choices=["prior", "gaussian"], default="prior",
                        help="identities from the rig prior (through the encoder) or the z_id Gaussian")

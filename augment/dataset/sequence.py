@@ -75,7 +75,7 @@ class SequenceWriter:
         geo = {k: np.asarray(v) for k, v in geometry.items() if v is not None}
         if "npz" in self.geometry:
             if "codes" not in self.labels:
-                geo = {k: v for k, v in geo.items() if k not in ("z_id", "z_perf")}
+                geo = {k: v for k, v in geo.items() if k not in ("z_id", "z_perf", "segment_start_s")}
             write_npz(self.folder / "geometry.npz", triangles=np.asarray(triangles, np.int32), **geo)
         if "ply" in self.geometry:
             for i, v in enumerate(geo["vertices"]):

@@ -12,7 +12,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..sampling.segments import segment_starts
 from . import edit
+from .chain import decode_segments
 from .edit_output import OutputSequence, finish, load_take, open_context, take_identity
 
 _COMMON = ("rig", "checkpoint", "out", "fps", "seed", "mesh_format", "preview", "plot_vertex")
@@ -32,18 +34,30 @@ def _code_take(ctx, take, mean_face: bool):
     return ident, z_id, z_perf, times, ctx.rig.evaluate(ident, take.weights)
 
 
-def sample(count: int, seconds: float, temperature: float, identity: str, json: bool = False, **opts: Any) -> int:
-    """Random performances from the z_perf Gaussian on sampled identities."""
+def sample(count: int, seconds: float, temperature: float, identity: str, overlap: float = 1.0, json: bool = False,
+           **opts: Any) -> int:
+    """Random performances from the z_perf Gaussian on sampled identities. Longer than the model's
+    training window, each is made of segments with codes of their own, cross-faded over ``overlap``
+    seconds (``motion.chain``; ``extrapolate`` decodes one code past the window instead)."""
     if count < 1 or seconds <= 0:
         raise InputError(f"--count must be >= 1 and --seconds > 0, got {count}, {seconds}")
     ctx = _context(opts)
-    model = ctx.checkpoint.model
-    z_perf = edit.sample_performance_codes(ctx.checkpoint.latents, ctx.rng, count, temperature)
-    z_id, _ = edit.sample_identity_codes(model, ctx.rng, count, identity, 1.0, ctx.checkpoint.latents)
+    model, window = ctx.checkpoint.model, ctx.checkpoint.window_s
+    if not 0 <= overlap <= window / 3:
+        raise InputError(f"--overlap must be in [0, {window / 3:g}] s (a third of the {window:g} s training window), "
+                         f"got {overlap}")
     times = edit.frame_times(int(round(seconds * ctx.fps)) + 1, ctx.fps)
-    verts = edit.decode_many(model, z_id, z_perf, times)
-    seqs = [OutputSequence(f"sample_{i:03d}", times, verts[i], z_id[i], z_perf[i]) for i in range(count)]
-    return finish(ctx, "sample", seqs, json, temperature=temperature, identity=identity)
+    starts = segment_starts(float(times[-1]), window, overlap)
+    z_perf = edit.sample_performance_codes(ctx.checkpoint.latents, ctx.rng, count * len(starts), temperature)
+    z_perf = z_perf.reshape(count, len(starts), -1)
+    z_id, _ = edit.sample_identity_codes(model, ctx.rng, count, identity, 1.0, ctx.checkpoint.latents)
+    seqs = []
+    for i in range(count):
+        verts = decode_segments(model, z_id[i], z_perf[i], times, starts, window, overlap)
+        one = len(starts) == 1
+        seqs.append(OutputSequence(f"sample_{i:03d}", times, verts, z_id[i], z_perf[i, 0] if one else z_perf[i],
+                                   segment_start_s=None if one else starts))
+    return finish(ctx, "sample", seqs, json, temperature=temperature, identity=identity, segments=len(starts))
 
 
 def retarget(take: str, frames: str, identities: int, mean_face: bool, json: bool = False, **opts: Any) -> int:

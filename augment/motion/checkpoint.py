@@ -44,6 +44,16 @@ class Checkpoint:
     step: int
     folder: Path
 
+    @property
+    def window_s(self) -> float:
+        """Longest training window in seconds (``max_frames / fps`` of the training config; the
+        network's fixed time unit ``time_scale_s`` where the config does not say). Decoding past it
+        extrapolates; ``motion.chain`` splits longer sequences into windows of this length."""
+        t = self.train_config
+        if "max_frames" in t and "fps" in t:
+            return float(t["max_frames"]) / float(t["fps"])
+        return float(self.config.time_scale_s)
+
 
 def write_json(path: Path, data: Any) -> None:
     with atomic_path(path) as tmp:

@@ -43,10 +43,11 @@ class OutputSequence:
     times: np.ndarray  # (T,)
     vertices: np.ndarray  # (T, V, 3)
     z_id: np.ndarray | None = None
-    z_perf: np.ndarray | None = None
+    z_perf: np.ndarray | None = None  # (D,), or (S, D) with one code per segment
     weights: np.ndarray | None = None  # (T, E)
     inputs: list[tuple[str, np.ndarray, np.ndarray]] = dataclasses.field(default_factory=list)
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+    segment_start_s: np.ndarray | None = None  # (S,) when the sequence is decoded in segments
 
 
 def open_context(rig: str, checkpoint: str, out: str, fps: float, seed: int, mesh_format: str,
@@ -115,7 +116,7 @@ def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
 
     folder = ctx.out / seq.name
     arrays = {"vertices": seq.vertices.astype(np.float32), "times": seq.times.astype(np.float32)}
-    for key in ("z_id", "z_perf", "weights"):
+    for key in ("z_id", "z_perf", "weights", "segment_start_s"):
         if getattr(seq, key) is not None:
             arrays[key] = np.asarray(getattr(seq, key), np.float32)
     write_npz(folder / "sequence.npz", **arrays)

@@ -59,6 +59,10 @@ class PerformanceSpec(_Section):
     """``keyframes``: spacing of the observed key-frames (the last frame is always a key)."""
     projection_steps: int = Field(150, ge=1, le=5000)
     """``keyframes``: optimiser steps of the projection."""
+    chain_overlap_s: float = Field(1.0, ge=0.0, le=10.0)
+    """Sequences longer than the motion model's training window are decoded as overlapping windows
+    of that length, each from its own code, cross-faded over this many seconds (at most a third of
+    the window; see ``augment.motion.chain``). Shorter sequences are one window."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 

@@ -22,7 +22,7 @@ class DecodedSequence:
     z_id: np.ndarray | None
     """(D,) float32 identity code (None when the rig evaluated the meshes)."""
     z_perf: np.ndarray | None
-    """(D,) float32 performance code (None when the rig evaluated the meshes)."""
+    """(S, D) float32 performance codes, one per segment (None when the rig evaluated the meshes)."""
     weights: np.ndarray | None
     """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None."""
 
@@ -38,13 +38,16 @@ def source_weights(plan: SequencePlan) -> np.ndarray | None:
 def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSequence:
     """Codes for the plan's identity and performance, decoded at the plan's frame times.
 
-    ``keyframes``: the take on this identity is observed only at every k-th frame, and the codes
-    are found by projection (``motion.edit_project.project``); the model fills the frames between.
+    A sequence longer than the model's training window has several segments
+    (``sampling.segments``), each with its own performance code: drawn (``sample``), encoded from
+    its part of the take window(s) (``take``, ``interpolate``) or projected onto its key-frames
+    (``keyframes``); ``motion.chain.decode_segments`` cross-fades them.
     """
-    from ..motion.edit import decode, encode_identities, encode_performance, rest_face
-    from ..motion.edit_project import ProjectionConfig, keyframe_mask, project
+    from ..motion.chain import decode_segments, segment_codes
+    from ..motion.edit import encode_identities, rest_face
 
     model, perf = checkpoint.model, plan.performance
+    starts = np.asarray(perf.segment_starts, np.float64)
     if plan.identity_weights is not None:
         z_id = encode_identities(model, plan.identity_weights)[0]
         rest = rig.evaluate(plan.identity_weights, None)
@@ -55,20 +58,45 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     if perf.source == "sample":
         z_perf = np.asarray(perf.z_perf, np.float32)
     elif perf.source == "keyframes":
-        mask = keyframe_mask(plan.n_frames, perf.keyframe_every)
-        target = rig.evaluate(plan.identity_weights, weights)  # (T, V, 3) the take on this face
-        target[~mask] = np.nan  # only the key-frames are observed
-        found = project(model, rig, target, plan.times, frame_mask=mask, latents=checkpoint.latents,
-                        config=ProjectionConfig(steps=perf.projection_steps),
-                        identity_weights=plan.identity_weights, weights=np.where(mask[:, None], weights, np.nan))
-        z_id, z_perf = found.z_id, found.z_perf
+        z_id, z_perf = _keyframe_codes(plan, rig, checkpoint, weights, starts)
     else:
-        codes = [encode_performance(model, w.weights, plan.times) for w in perf.windows]
+        codes = [segment_codes(model, w.weights, plan.times, starts, checkpoint.window_s) for w in perf.windows]
         z_perf = codes[0] if len(codes) == 1 else (1 - perf.alpha) * codes[0] + perf.alpha * codes[1]
-    vertices = decode(model, z_id, z_perf, plan.times)
+    vertices = decode_segments(model, z_id, z_perf, plan.times, starts, checkpoint.window_s, perf.segment_overlap_s)
     return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
                            z_perf=np.asarray(z_perf, np.float32),
                            weights=None if weights is None else np.asarray(weights, np.float32))
+
+
+def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: np.ndarray, starts: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(z_id (D,), z_perf (S, D)) projected onto the take on this identity, seen only at every k-th
+    frame (``motion.edit_project.project``). Segments after the first keep the first one's z_id, so
+    the sequence has one identity code."""
+    from dataclasses import replace
+
+    from ..motion.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
+    from ..sampling.segments import segment_frames
+
+    perf = plan.performance
+    mask = keyframe_mask(plan.n_frames, perf.keyframe_every)
+    target = rig.evaluate(plan.identity_weights, weights)  # (T, V, 3) the take on this face
+    target[~mask] = np.nan  # only the key-frames are observed
+    observed = np.where(mask[:, None], weights, np.nan)
+    config = ProjectionConfig(steps=perf.projection_steps)
+    z_id, z_perfs = None, []
+    for frames in segment_frames(plan.times, starts, checkpoint.window_s):
+        args = (checkpoint.model, rig, target[frames], plan.times[frames], mask[frames])
+        if z_id is None:
+            found = project(*args, latents=checkpoint.latents, config=config, identity_weights=plan.identity_weights,
+                            weights=observed[frames])
+            z_id = found.z_id
+        else:
+            _, z_perf0 = initial_codes(*args, np.ones(rig.n_vertices, bool), plan.identity_weights, observed[frames])
+            found = project(*args, latents=checkpoint.latents, config=replace(config, optimise_identity=False),
+                            init=(z_id, z_perf0))
+        z_perfs.append(found.z_perf)
+    return z_id, np.stack(z_perfs)
 
 
 def evaluate_plan(plan: SequencePlan, rig: FaceRig) -> DecodedSequence:

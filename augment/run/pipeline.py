@@ -13,6 +13,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 
 from ..dataset.layout import DatasetLayout
 from ..dataset.sequence import SequenceWriter
@@ -58,6 +59,10 @@ class RunContext:
         if recipe.decoder == "model":
             folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
             ckpt = load_checkpoint(folder, rig)
+            overlap = recipe.performance.chain_overlap_s
+            if overlap > ckpt.window_s / 3:
+                raise InputError(f"performance.chain_overlap_s: {overlap:g} s is more than a third of the motion "
+                                 f"model's {ckpt.window_s:g} s training window ({str(folder)!r})")
         takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
         return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
 
@@ -67,7 +72,9 @@ def _rel(base: Path, p: str) -> Path:
 
 
 def plan(ctx: RunContext, index: int) -> SequencePlan:
-    return plan_sequence(ctx.recipe, index, ctx.rig, ctx.takes, ctx.checkpoint.latents if ctx.checkpoint else None)
+    ckpt = ctx.checkpoint
+    return plan_sequence(ctx.recipe, index, ctx.rig, ctx.takes, ckpt.latents if ckpt else None,
+                         ckpt.window_s if ckpt else None)
 
 
 def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str, Any]:
@@ -102,6 +109,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
         writer.finish(meta, {
             "vertices": decoded.vertices, "times": seq.times, "head_pose": seq.head_pose,
             "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
+            "segment_start_s": np.asarray(seq.performance.segment_starts) if decoded.z_perf is not None else None,
             "weights": decoded.weights, "rest": decoded.rest,
         }, rig.triangles, CLASS_NAMES)
     del renderer

@@ -18,6 +18,7 @@ from ..perf.performance import Performance, load_performances
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.head_pose import HeadPoseProcess
+from ..sampling.segments import segment_starts
 from ..sampling.seeds import sequence_rng, sequence_seed
 
 
@@ -28,7 +29,12 @@ class PerformanceChoice:
     source: str
     """``sample``, ``take`` or ``interpolate``."""
     z_perf: np.ndarray | None = None
-    """(D,) code drawn from the z_perf Gaussian (``sample``)."""
+    """(S, D) codes drawn from the z_perf Gaussian, one per segment (``sample``)."""
+    segment_starts: tuple[float, ...] = (0.0,)
+    """Start time of each decoded window (``augment.motion.chain``): one segment unless the sequence is
+    longer than the motion model's training window."""
+    segment_overlap_s: float = 0.0
+    """Cross-fade length between segments, seconds."""
     windows: tuple[Performance, ...] = ()
     """One (``take``) or two (``interpolate``) real take windows at the sequence's frame times."""
     window_starts: tuple[float, ...] = ()
@@ -74,7 +80,8 @@ class SequencePlan:
             "identity": {"source": "prior" if self.identity_weights is not None else "gaussian"},
             "performance": {"source": perf.source, "takes": [w.source for w in perf.windows],
                             "window_starts_s": list(perf.window_starts), "alpha": perf.alpha,
-                            "keyframe_every": perf.keyframe_every or None},
+                            "keyframe_every": perf.keyframe_every or None,
+                            "segment_starts_s": list(perf.segment_starts)},
             "scene": self.scene_params,
         }
 
@@ -130,11 +137,18 @@ def sequence_timing(recipe: Recipe, index: int) -> tuple[float, np.ndarray]:
 
 
 def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Performance],
-                  latents: dict[str, Any] | None) -> SequencePlan:
-    """Sample sequence ``index`` of ``recipe``: timing, identity, performance, head pose."""
+                  latents: dict[str, Any] | None, window_s: float | None = None) -> SequencePlan:
+    """Sample sequence ``index`` of ``recipe``: timing, identity, performance, head pose.
+
+    ``window_s``: the motion model's training window; a longer sequence is planned as segments of
+    it (``motion.chain``), each with its own code. None (rig decoding): one segment.
+    """
     seed = recipe.seed
     fps, times = sequence_timing(recipe, index)
     n = times.shape[0]
+    overlap = recipe.performance.chain_overlap_s
+    starts = (0.0,) if window_s is None else tuple(float(x) for x in segment_starts(float(times[-1]), window_s, overlap))
+    chain = {"segment_starts": starts, "segment_overlap_s": overlap if len(starts) > 1 else 0.0}
 
     rng_i = sequence_rng(seed, index, "identity")
     ident, z_id = None, None
@@ -146,18 +160,19 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
     rng_p = sequence_rng(seed, index, "performance")
     source = str(recipe.performance.source.sample(rng_p))
     if source == "sample":
+        # one code per segment; the first is the draw a one-segment sequence has always had
         perf = PerformanceChoice("sample", z_perf=_gaussian(latents, "z_perf").sample(
-            rng_p, 1, recipe.performance.temperature)[0])
+            rng_p, len(starts), recipe.performance.temperature), **chain)
     elif source in ("take", "keyframes"):
         _, w, start = _window(takes, rng_p, times, fps)
         spec = recipe.performance
         perf = PerformanceChoice(source, windows=(w,), window_starts=(start,), keyframe_every=spec.keyframe_every,
-                                 projection_steps=spec.projection_steps)
+                                 projection_steps=spec.projection_steps, **chain)
     else:
         i, w0, s0 = _window(takes, rng_p, times, fps)
         _, w1, s1 = _window(takes, rng_p, times, fps, exclude=i)
         perf = PerformanceChoice("interpolate", windows=(w0, w1), window_starts=(s0, s1),
-                                 alpha=float(rng_p.uniform(0.0, 1.0)))
+                                 alpha=float(rng_p.uniform(0.0, 1.0)), **chain)
 
     hp = recipe.head_pose
     rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,

@@ -50,6 +50,24 @@ def test_sample_writes_meshes_preview_and_plot(ckpt, tmp_path):
     assert np.abs(other["z_perf"] - seq["z_perf"]).max() > 1e-3  # two different draws
 
 
+def test_sample_past_the_training_window_is_made_of_cross_faded_segments(ckpt, tmp_path):
+    from augment.motion.chain import decode_segments
+    from augment.motion.checkpoint import load_checkpoint
+
+    info = _run(ckpt, tmp_path, "sample", "--count", "1", "--seconds", "7", "--fps", "10", "--mesh-format", "none",
+                "--overlap", "0.5", "--seed", "2")
+    assert info["segments"] == 3  # 7 s from windows of the tiny model's 3 s
+    seq = _npz(tmp_path / "sample_000" / "sequence.npz")
+    assert seq["z_perf"].shape == (3, 32) and seq["segment_start_s"].tolist() == pytest.approx([0.0, 2.0, 4.0])
+    loaded = load_checkpoint(ckpt[0], ckpt[1])
+    again = decode_segments(loaded.model, seq["z_id"], seq["z_perf"], seq["times"], seq["segment_start_s"],
+                            loaded.window_s, 0.5)
+    np.testing.assert_allclose(seq["vertices"], again, atol=1e-6)  # the stored codes remake the sequence
+    assert main(["animate", "sample", "--checkpoint", str(ckpt[0]), "--out", str(tmp_path / "bad"),
+                 "--seconds", "7", "--overlap", "1.5"]) == 2
+    assert not (tmp_path / "bad").exists()
+
+
 def test_retarget_obj_and_weights(ckpt, tmp_path, perf_dir):
     rig = ckpt[1]
     info = _run(ckpt, tmp_path, "retarget", "--take", str(perf_dir / HELD_OUT), "--frames", "300:320",

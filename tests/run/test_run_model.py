@@ -31,7 +31,8 @@ def test_model_decoder_with_every_source(tmp_path, perf_dir):
     for row in rows:
         seq = layout.sequence_dir(row["id"])
         with np.load(seq / "geometry.npz") as g:
-            assert g["z_id"].shape == (128,) and g["z_perf"].shape == (128,)
+            assert g["z_id"].shape == (128,) and g["z_perf"].shape == (1, 128)  # 0.8 s: one segment
+            assert g["segment_start_s"].tolist() == [0.0]
             assert g["vertices"].shape == (row["n_frames"], rig.n_vertices, 3)
             if row["performance"]["source"] == "keyframes":
                 take = rig.evaluate(g["identity_weights"][None], g["weights"])
@@ -52,3 +53,34 @@ def test_ict_recipe_uses_the_shipped_ict_model(tmp_path, ict_env):
         v = g["vertices"]
         assert v.shape == (4, 26719, 3) and np.isfinite(v).all()
         assert g["z_perf"].shape[-1] == 128
+
+
+def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, perf_dir, capsys):
+    """5 s sequences from a model trained on 4 s windows: two segments, each with its own code, and the
+    stored codes remake the stored vertices; a cross-fade longer than a third of the window is refused."""
+    from augment.motion.chain import decode_segments
+    from augment.motion.checkpoint import load_checkpoint, shipped_checkpoint
+
+    takes = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]
+    recipe = {"name": "long", "seed": 0, "sequences": 2, "rig": "builtin",
+              "performance": {"source": {"dist": "choice", "values": ["sample", "take"]}, "takes": takes},
+              "timing": {"duration_s": 5.0, "fps": 4}, "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    rig = builtin_rig()
+    ckpt = load_checkpoint(shipped_checkpoint("builtin_motion"), rig)
+    layout = DatasetLayout(tmp_path / "o" / "long")
+    for row in layout.read_manifest():
+        assert row["performance"]["segment_starts_s"] == [0.0, 0.75]  # 20 frames: the last at 4.75 s
+        with np.load(layout.sequence_dir(row["id"]) / "geometry.npz") as g:
+            assert g["z_perf"].shape == (2, 128) and g["segment_start_s"].tolist() == [0.0, 0.75]
+            again = decode_segments(ckpt.model, g["z_id"], g["z_perf"], g["times"], g["segment_start_s"],
+                                    ckpt.window_s, 1.0)
+            np.testing.assert_allclose(g["vertices"], again, atol=1e-6)
+    recipe["performance"]["chain_overlap_s"] = 2.0
+    path.write_text(yaml.safe_dump(recipe))
+    capsys.readouterr()
+    assert main(["run", str(path), "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    assert "performance.chain_overlap_s" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
