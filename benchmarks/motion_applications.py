@@ -18,10 +18,12 @@ face region (``rig.face_region()``) on the frames that were not observed.
   coordinates whose offset from the model's own neutral face (for that z_id) leaves the range of
   the training takes' expression offsets by more than 1 mm, the largest excess, and the mean
   frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
-- sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity;
+- sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity, made
+  as datasets make them (segments of the training window with codes of their own, cross-faded:
+  ``motion.chain``) and, for comparison, from one code decoded past the window;
   diversity = mean pairwise distance between sequences (vs the same for real windows);
   plausibility = blink rate (per minute) and jawOpen 5-95 % range of weights recovered from the
-  decoded meshes with ``perf.fit.fit_weights`` vs the real takes.
+  decoded meshes with ``perf.fit.fit_weights`` vs the real takes; range excess as for extrapolation.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.motion import edit  # noqa: E402
+from augment.motion.chain import decode_segments  # noqa: E402
 from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
 from augment.motion.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
                                          keyframe_mask, linear_fill, project)
@@ -46,6 +49,7 @@ from augment.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402
+from augment.sampling.segments import segment_starts  # noqa: E402
 
 HELD_OUT = ["facial", "MySlate_3_Jason_Millers_iPhone"]
 FRAMES = 121
@@ -128,8 +132,10 @@ def run(args) -> dict:
     cfg = ProjectionConfig(steps=args.steps)
     times = edit.frame_times(FRAMES, FPS)
     rows: dict[str, list] = {k: [] for k in ("recon", "key", "gap", "noise_v", "noise_w", "extrap", "speed_real")}
-    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples)  # first: it fails fast without latents
+    if not ck.latents:
+        raise SystemExit(f"checkpoint {ck.folder} has no fitted latents: sampling cannot be measured")
     lo, hi = offset_range(rig, train)
+    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples, lo, hi)
     for w, ident in zip(wins, idents):
         truth = rig.evaluate(ident, w.weights)
         z_id = edit.encode_identities(ck.model, ident[None])[0]
@@ -151,30 +157,48 @@ def run(args) -> dict:
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
-    off = v4 - edit.rest_face(ck.model, z_id)  # the model's own neutral: identity error is not range excess
-    excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
+    outside, worst = range_excess(ck, z_id, v4, lo, hi)
     quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
-    return {"outside_fraction": float((excess > 0).mean()), "max_excess_mm": float(excess.max() * 1e3),
+    off = v4 - edit.rest_face(ck.model, z_id)
+    return {"outside_fraction": outside, "max_excess_mm": worst,
             "speed_quarters_mm": quarters, "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
 
 
-def sampling_rows(ck, rig, rng, held, wins, n):
+def range_excess(ck, z_id, verts, lo, hi):
+    """(fraction of coordinates outside the training meshes' offset range, max excess mm) of (..., V, 3)
+    vertices, offsets taken from the model's own neutral (identity error is not range excess)."""
+    off = verts - edit.rest_face(ck.model, z_id)
+    excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
+    return float((excess > 0).mean()), float(excess.max() * 1e3)
+
+
+def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0):
+    """Sampled performances of ``seconds`` on one prior identity, made the way datasets make them
+    (segments of the training window, each with its own code, cross-faded: ``motion.chain``), and,
+    for comparison, from one code decoded past the window (extrapolation)."""
     ident = rng.standard_normal(rig.n_identity).astype(np.float32)
     z_id = edit.encode_identities(ck.model, ident[None])[0]
-    times = edit.frame_times(int(10 * FPS) + 1, FPS)
-    z_perf = edit.sample_performance_codes(ck.latents, rng, n, 1.0)
-    verts = edit.decode_many(ck.model, z_id[None], z_perf, times)  # (n, T, V, 3)
+    times = edit.frame_times(int(seconds * FPS) + 1, FPS)
+    starts = segment_starts(float(times[-1]), ck.window_s, overlap)
+    z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
     real = np.stack([rig.evaluate(ident, w.weights) for w in wins])
+    real_w = np.concatenate([t.weights for t in held])
     pair = lambda x: float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
     names = list(rig.expression_names)
-    recovered, how = zip(*[recover_weights(rig, v, ident) for v in verts])
-    all_w = np.concatenate(recovered)
-    real_w = np.concatenate([t.weights for t in held])
-    return {"samples": n, "seconds": 10.0, "diversity_mm": pair(verts[:, :FRAMES]), "real_diversity_mm": pair(real),
-            "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
-            "blinks_per_min": blink_rate(all_w, names, FPS), "real_blinks_per_min": blink_rate(real_w, names, FPS),
-            "jaw_open_range": jaw_range(all_w, names), "real_jaw_open_range": jaw_range(real_w, names),
-            "weights_recovered_with": how[0]}
+    out = {"samples": n, "seconds": seconds, "n_segments": len(starts), "overlap_s": overlap,
+           "real_diversity_mm": pair(real), "real_blinks_per_min": blink_rate(real_w, names, FPS),
+           "real_jaw_open_range": jaw_range(real_w, names)}
+    made = {"segments": np.stack([decode_segments(ck.model, z_id, z, times, starts, ck.window_s, overlap)
+                                  for z in z_perf]),
+            "one_code": edit.decode_many(ck.model, z_id[None], z_perf[:, 0], times)}  # (n, T, V, 3) each
+    for name, verts in made.items():
+        recovered, how = zip(*[recover_weights(rig, v, ident) for v in verts])
+        all_w = np.concatenate(recovered)
+        outside, worst = range_excess(ck, z_id, verts, lo, hi)
+        out[name] = {"diversity_mm": pair(verts[:, :FRAMES]), "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
+                     "blinks_per_min": blink_rate(all_w, names, FPS), "jaw_open_range": jaw_range(all_w, names),
+                     "outside_fraction": outside, "max_excess_mm": worst, "weights_recovered_with": how[0]}
+    return out
 
 
 def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
@@ -224,9 +248,13 @@ def print_table(res: dict) -> None:
           f"{e['max_excess_mm']:.2f} mm), speed {e['speed_mm']:.3f} vs real {e['real_speed_mm']:.3f} mm/frame "
           f"(x{e['speed_ratio']:.2f}), quarters {[round(q, 3) for q in e['speed_quarters_mm']]}")
     s = res["sampling"]
-    print(f"  sampling ({s['samples']} x {s['seconds']:.0f} s)     diversity {s['diversity_mm']:.3f} mm (real "
-          f"{s['real_diversity_mm']:.3f}), blinks {s['blinks_per_min']:.1f}/min (real {s['real_blinks_per_min']:.1f}), "
-          f"jawOpen range {s['jaw_open_range']:.3f} (real {s['real_jaw_open_range']:.3f})")
+    print(f"  sampling ({s['samples']} x {s['seconds']:.0f} s; real: diversity {s['real_diversity_mm']:.3f} mm, "
+          f"blinks {s['real_blinks_per_min']:.1f}/min, jawOpen range {s['real_jaw_open_range']:.3f})")
+    for name, label in (("segments", f"{s['n_segments']} cross-faded segments"), ("one_code", "one code, extrapolated")):
+        r = s[name]
+        print(f"    {label:<28} diversity {r['diversity_mm']:.3f} mm, blinks {r['blinks_per_min']:.1f}/min, "
+              f"jawOpen range {r['jaw_open_range']:.3f}, speed {r['speed_mm']:.3f} mm/frame, outside range "
+              f"{100 * r['outside_fraction']:.2f} % (max {r['max_excess_mm']:.1f} mm)")
 
 
 def main() -> None:

@@ -62,8 +62,9 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
     from augment.motion.checkpoint import load_checkpoint, shipped_checkpoint
 
     takes = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]
-    recipe = {"name": "long", "seed": 0, "sequences": 2, "rig": "builtin",
-              "performance": {"source": {"dist": "choice", "values": ["sample", "take"]}, "takes": takes},
+    recipe = {"name": "long", "seed": 5, "sequences": 3, "rig": "builtin",  # seed 5 draws each source once
+              "performance": {"source": {"dist": "choice", "values": ["sample", "take", "keyframes"]}, "takes": takes,
+                              "keyframe_every": 4, "projection_steps": 20},
               "timing": {"duration_s": 5.0, "fps": 4}, "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
     path = tmp_path / "r.yaml"
     path.write_text(yaml.safe_dump(recipe))
@@ -71,13 +72,19 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
     rig = builtin_rig()
     ckpt = load_checkpoint(shipped_checkpoint("builtin_motion"), rig)
     layout = DatasetLayout(tmp_path / "o" / "long")
-    for row in layout.read_manifest():
+    rows = layout.read_manifest()
+    assert sorted(r["performance"]["source"] for r in rows) == ["keyframes", "sample", "take"]
+    for row in rows:
         assert row["performance"]["segment_starts_s"] == [0.0, 0.75]  # 20 frames: the last at 4.75 s
         with np.load(layout.sequence_dir(row["id"]) / "geometry.npz") as g:
             assert g["z_perf"].shape == (2, 128) and g["segment_start_s"].tolist() == [0.0, 0.75]
             again = decode_segments(ckpt.model, g["z_id"], g["z_perf"], g["times"], g["segment_start_s"],
                                     ckpt.window_s, 1.0)
             np.testing.assert_allclose(g["vertices"], again, atol=1e-6)
+            if row["performance"]["source"] != "sample":  # the take (seen at key-frames only for keyframes)
+                take = rig.evaluate(g["identity_weights"][None], g["weights"])
+                err_mm = np.linalg.norm(g["vertices"] - take, axis=-1)[:, rig.face_region()].mean() * 1e3
+                assert err_mm < 3.0, (row["performance"]["source"], err_mm)
     recipe["performance"]["chain_overlap_s"] = 2.0
     path.write_text(yaml.safe_dump(recipe))
     capsys.readouterr()
