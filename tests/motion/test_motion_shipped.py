@@ -73,3 +73,27 @@ def test_shipped_latents_sample_plausible_motion(name, request):
     speed = (verts[:, 1:] - verts[:, :-1]).norm(dim=-1).mean()
     assert 0 < float(speed) < 2e-3  # moving, and smoothly (< 2 mm per frame on average)
     assert float((verts[0] - verts[1]).norm(dim=-1).mean()) > 1e-4  # different samples differ
+
+
+def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bounded():
+    """12 s samples (3× the 4 s training window) from the shipped built-in model, made as datasets
+    make them: no decoded time leaves the window, and the motion neither blows up nor freezes."""
+    from augment.motion.chain import decode_segments
+    from augment.motion.edit import encode_identities, frame_times
+    from augment.sampling.segments import segment_frames, segment_starts
+
+    rig = resolve_rig("builtin")
+    ckpt = load_checkpoint(resolve_checkpoint("builtin"), rig)
+    assert ckpt.window_s == pytest.approx(4.0)
+    times = frame_times(121, 10.0)
+    starts = segment_starts(float(times[-1]), ckpt.window_s, 1.0)
+    assert len(starts) == 4
+    assert all((times[f] - s).max() <= ckpt.window_s + 1e-5 for s, f in zip(starts, segment_frames(times, starts, 4.0)))
+    rng = np.random.default_rng(3)
+    z_id = encode_identities(ckpt.model, rng.standard_normal((1, rig.n_identity)).astype(np.float32))[0]
+    verts = decode_segments(ckpt.model, z_id, ckpt.latents["z_perf"].sample(rng, len(starts)), times, starts,
+                            ckpt.window_s, 1.0)
+    offsets = np.linalg.norm(verts - rig.canonical, axis=-1)
+    assert np.isfinite(verts).all() and offsets.max() < 0.05
+    speed = np.linalg.norm(np.diff(verts, axis=0), axis=-1).mean(1)  # (T-1,) mean metres per frame at 10 fps
+    assert speed.max() < 2e-3 and np.median(speed) > 3e-5, (speed.max(), np.median(speed))  # measured 0.51, 0.11 mm
