@@ -179,7 +179,7 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     ident = rng.standard_normal(rig.n_identity).astype(np.float32)
     z_id = edit.encode_identities(ck.model, ident[None])[0]
     times = edit.frame_times(int(seconds * FPS) + 1, FPS)
-    starts = segment_starts(float(times[-1]), ck.window_s, overlap)
+    starts = segment_starts(float(times[-1]), ck.window_s, overlap, FPS)
     z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
     real = np.stack([rig.evaluate(ident, w.weights) for w in wins])
     real_w = np.concatenate([t.weights for t in held])

@@ -47,7 +47,7 @@ def sample(count: int, seconds: float, temperature: float, identity: str, overla
         raise InputError(f"--overlap must be in [0, {window / 3:g}] s (a third of the {window:g} s training window), "
                          f"got {overlap}")
     times = edit.frame_times(int(round(seconds * ctx.fps)) + 1, ctx.fps)
-    starts = segment_starts(float(times[-1]), window, overlap)
+    starts = segment_starts(float(times[-1]), window, overlap, ctx.fps)
     z_perf = edit.sample_performance_codes(ctx.checkpoint.latents, ctx.rng, count * len(starts), temperature)
     z_perf = z_perf.reshape(count, len(starts), -1)
     z_id, _ = edit.sample_identity_codes(model, ctx.rng, count, identity, 1.0, ctx.checkpoint.latents)

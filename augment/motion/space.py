@@ -42,7 +42,7 @@ class OutputSpace(nn.Module):
         self.coeff_gain = self.offset_scale / math.sqrt(rig.n_vertices) if basis is not None else self.offset_scale
         self.register_buffer("basis", torch.from_numpy(basis.astype(np.float32)) if basis is not None else torch.zeros(0),
                              persistent=False)
-        ident_c, expr_c = weight_tables(rig, basis)
+        ident_c, expr_c = weight_tables(rig, basis, mix)
         # (K, C) and (E, C): rig weights straight to coefficients, so training never builds meshes.
         self.register_buffer("identity_coeffs", torch.from_numpy(ident_c * self.coeff_gain), persistent=False)
         self.register_buffer("expression_coeffs", torch.from_numpy(expr_c * self.coeff_gain), persistent=False)
@@ -103,20 +103,32 @@ def rig_span_basis(rig: FaceRig, mix: np.ndarray | None = None, rel_tol: float =
     return _BASIS_CACHE[rig]
 
 
-_TABLE_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
+_TABLE_CACHE: "weakref.WeakKeyDictionary[FaceRig, dict[bytes, tuple[np.ndarray, np.ndarray]]]" = \
+    weakref.WeakKeyDictionary()
 
 
-def weight_tables(rig: FaceRig, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def weight_tables(rig: FaceRig, basis: np.ndarray | None, mix: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """(K, C) and (E, C) float32 unscaled coefficients of the identity and expression modes
-    (their projections onto ``basis``, or the flat offsets when ``basis`` is None); cached per rig."""
+    (their projections onto ``basis``, or the flat offsets when ``basis`` is None).
+
+    Cached per rig *and* basis (keyed by ``mix``, which determines the basis): checkpoints of one
+    rig may hold different bases (``rig_span_basis``), and one process may load several of them.
+    Without ``mix`` nothing is cached.
+    """
     ident = rig.identity_basis.reshape(rig.n_identity, -1)
     expr = rig.expression_basis.reshape(rig.n_expressions, -1)
     if basis is None:
         return ident.astype(np.float32), expr.astype(np.float32)
-    if rig not in _TABLE_CACHE:
-        _TABLE_CACHE[rig] = ((ident.astype(np.float64) @ basis.T).astype(np.float32),
-                             (expr.astype(np.float64) @ basis.T).astype(np.float32))
-    return _TABLE_CACHE[rig]
+    key = None if mix is None else np.ascontiguousarray(mix, np.float64).tobytes()
+    cached = _TABLE_CACHE.setdefault(rig, {})
+    if key is None or key not in cached:
+        tables = ((ident.astype(np.float64) @ basis.T).astype(np.float32),
+                  (expr.astype(np.float64) @ basis.T).astype(np.float32))
+        if key is None:
+            return tables
+        cached[key] = tables
+    return cached[key]
 
 
 def _orthonormal_mix(rows: np.ndarray, rel_tol: float) -> np.ndarray:

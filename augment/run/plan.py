@@ -147,7 +147,7 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
     fps, times = sequence_timing(recipe, index)
     n = times.shape[0]
     overlap = recipe.performance.chain_overlap_s
-    starts = (0.0,) if window_s is None else tuple(float(x) for x in segment_starts(float(times[-1]), window_s, overlap))
+    starts = (0.0,) if window_s is None else tuple(float(x) for x in segment_starts(float(times[-1]), window_s, overlap, fps))
     chain = {"segment_starts": starts, "segment_overlap_s": overlap if len(starts) > 1 else 0.0}
 
     rng_i = sequence_rng(seed, index, "identity")

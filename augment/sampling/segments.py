@@ -19,15 +19,29 @@ import numpy as np
 from ..errors import InputError
 
 
-def segment_starts(duration_s: float, window_s: float, overlap_s: float) -> np.ndarray:
+def segment_starts(duration_s: float, window_s: float, overlap_s: float, fps: float | None = None) -> np.ndarray:
     """(S,) float64 start times of full windows covering [0, duration_s], evenly spaced, consecutive
-    ones overlapping by at least ``overlap_s``; S = 1 (start 0) when the sequence fits one window."""
+    ones overlapping by at least ``overlap_s``; S = 1 (start 0) when the sequence fits one window.
+
+    With ``fps`` (frames at k / fps, ``duration_s`` the last frame's time) every start is a frame
+    time, so each segment begins on a frame at local time 0, as training windows do; the spacing is
+    planned two frames tighter so that rounding keeps every overlap.
+    """
     if not (window_s > 0 and 0 <= overlap_s <= window_s / 3):
         raise InputError(f"chain: need window_s > 0 and 0 <= overlap_s <= window_s / 3, got {window_s}, {overlap_s}")
     if duration_s <= window_s:
         return np.zeros(1)
-    n = 1 + math.ceil((duration_s - window_s) / (window_s - overlap_s) - 1e-9)
-    return np.linspace(0.0, duration_s - window_s, n)
+    margin = 0.0 if fps is None else 2.0 / fps
+    stride = window_s - overlap_s - margin
+    if stride <= 0:
+        raise InputError(f"chain: {fps} fps is too coarse for a {window_s} s window with {overlap_s} s overlap")
+    n = 1 + math.ceil((duration_s - window_s) / stride - 1e-9)
+    starts = np.linspace(0.0, duration_s - window_s, n)
+    if fps is not None:
+        frame = np.round(starts * fps)
+        frame[-1] = math.ceil((duration_s - window_s) * fps - 1e-6)  # the last window still reaches the end
+        starts = frame / fps
+    return starts
 
 
 def blend_weights(times: np.ndarray, starts: np.ndarray, window_s: float, overlap_s: float) -> np.ndarray:

@@ -168,3 +168,18 @@ def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_c
         assert plain.identity_encoder.whiten is None  # and nothing in the weights of checkpoints without it
         assert not [k for k in plain.state_dict() if "whiten" in k]
 
+
+
+def test_weight_tables_follow_the_basis_when_one_rig_serves_two_checkpoints(motion_rig):
+    """Two checkpoints of one rig may hold different bases (signs, order of repeated modes); the cached
+    mode coefficients must be those of each one's own basis, whichever was loaded first."""
+    first = OutputSpace(motion_rig, "basis", 100.0)
+    mix = first.mix.numpy().copy()
+    mix[[0, 1]] = mix[[1, 0]]  # another valid orthonormal basis of the same span
+    mix[2] *= -1
+    second = OutputSpace(motion_rig, "basis", 100.0, mix)
+    for space in (second, first, OutputSpace(motion_rig, "basis", 100.0, first.mix.numpy())):
+        basis = space.basis.double().numpy()
+        want = motion_rig.identity_basis.reshape(motion_rig.n_identity, -1).astype(np.float64) @ basis.T
+        np.testing.assert_allclose(space.identity_coeffs.double().numpy(), want * space.coeff_gain, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(second.identity_coeffs[:, 0].numpy(), first.identity_coeffs[:, 1].numpy(), rtol=1e-6)

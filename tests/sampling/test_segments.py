@@ -26,12 +26,29 @@ def test_segments_are_full_windows_covering_the_sequence_with_enough_overlap(dur
     assert (n - 2) * (WINDOW - OVERLAP) < duration - WINDOW
 
 
-@pytest.mark.parametrize("duration", [4.01, 5.0, 7.1, 10.0, 31.3])
-def test_blend_weights_are_a_smooth_partition_of_unity_inside_each_window(duration):
-    fps = 30.0
+@pytest.mark.parametrize("fps", [4.0, 24.0, 30.0, 59.94])
+@pytest.mark.parametrize("duration", [4.3, 5.0, 7.1, 10.0, 31.3, 120.0])
+def test_with_a_frame_rate_every_segment_starts_on_a_frame(duration, fps):
     times = np.arange(int(round(duration * fps)) + 1) / fps
+    starts = segment_starts(float(times[-1]), WINDOW, OVERLAP, fps)
+    assert len(starts) > 1 and starts[0] == 0.0 and starts[-1] + WINDOW >= times[-1]
+    assert set(starts.tolist()) <= set(times.tolist())  # exactly frame times: local time 0 is a frame
+    assert (np.diff(starts) > 0).all() and (np.diff(starts) <= WINDOW - OVERLAP + 1e-9).all()
+    frames = segment_frames(times, starts, WINDOW)
+    w = blend_weights(times, starts, WINDOW, OVERLAP)
+    np.testing.assert_allclose(w.sum(0), 1.0, atol=1e-12)
+    for k, inside in enumerate(frames):
+        assert times[inside[0]] == starts[k]
+        assert (w[k, np.setdiff1d(np.arange(len(times)), inside)] == 0).all()
+
+
+@pytest.mark.parametrize("fps", [None, 30.0])
+@pytest.mark.parametrize("duration", [4.01, 5.0, 7.1, 10.0, 31.3])
+def test_blend_weights_are_a_smooth_partition_of_unity_inside_each_window(duration, fps):
+    rate = fps or 30.0
+    times = np.arange(int(round(duration * rate)) + 1) / rate
     times[-1] = min(times[-1], duration)
-    starts = segment_starts(float(times[-1]), WINDOW, OVERLAP)
+    starts = segment_starts(float(times[-1]), WINDOW, OVERLAP, fps)
     w = blend_weights(times, starts, WINDOW, OVERLAP)
     assert w.shape == (len(starts), len(times)) and (w >= 0).all()
     np.testing.assert_allclose(w.sum(0), 1.0, atol=1e-12)
@@ -40,7 +57,7 @@ def test_blend_weights_are_a_smooth_partition_of_unity_inside_each_window(durati
         outside = np.setdiff1d(np.arange(len(times)), inside)
         assert (w[k, outside] == 0).all()  # only times local to the segment's own window are decoded
     # a smoothstep over the overlap: the steepest change is 1.5 / overlap per second
-    assert np.abs(np.diff(w, axis=1)).max() <= 1.5 / (OVERLAP * fps) + 1e-9
+    assert np.abs(np.diff(w, axis=1)).max() <= 1.5 / (OVERLAP * rate) + 1e-9
     # each segment is alone (weight 1) somewhere
     assert all((row == 1).any() for row in w)
 
