@@ -116,7 +116,8 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
                                f"({want}); got rig {rig.name!r} ({rig.fingerprint()})")
     try:
         # checkpoints from before these MotionConfig options existed had the old layouts
-        legacy = {"output_norm": True, "decoder_stream": "identity", "encoder_time": False}
+        legacy = {"output_norm": True, "decoder_stream": "identity", "encoder_time": False,
+                  "identity_whiten": False, "shape_identity": False}
         cfg = MotionConfig.model_validate({**legacy, **meta["model"]})
     except ValidationError as exc:
         raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc

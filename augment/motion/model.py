@@ -99,18 +99,21 @@ class MotionConfig(BaseModel):
     is 1.39 mm without it against 1.08 mm with it, where a still face scores 1.36 mm (built-in head,
     expressions only, benchmarks/motion_layout.json). Off is the layout of checkpoints made before
     this option existed (their config.json lacks the key)."""
-    identity_whiten: bool = False
+    identity_whiten: bool = True
     """Feed the identity encoder prior-whitened offsets: a fixed linear map (from the rig's identity
     modes) that gives every identity direction unit variance under the rig's prior, and leaves the
     directions outside the identity span at the largest mode's gain (no amplification). ICT's 100
     identity modes span a 60× range of sizes, so without it the small modes barely move the encoder's
-    first layer. Off is the layout of checkpoints made before this option existed."""
-    shape_identity: bool = False
+    first layer (900 steps on ICT: 2.50 / 2.21 mm face / whole against 2.65 / 2.42). Off is the layout
+    of checkpoints made before this option existed."""
+    shape_identity: bool = True
     """``styled`` only: the shape decoder reads each frame's identity token (z_id + γ(t)) beside the
     decoder's output token. The decoder's stream is ``dim`` wide and must otherwise carry the
     identity and the expression at once: ICT needs 100 identity + 53 expression directions, more
-    than 128, and a trained model drops its smallest identity modes (identity alone 0.85 mm; see
-    BENCHMARKS.md). Off is the layout of checkpoints made before this option existed."""
+    than 128, and a model trained without it drops its smallest identity modes (identity alone
+    0.85 mm). 900 steps on ICT (whitened): 2.29 / 1.98 mm face / whole against 2.50 / 2.21; on the
+    built-in head 1.55 / 1.10 against 1.55 / 1.11 (BENCHMARKS.md). Off is the layout of checkpoints
+    made before this option existed."""
     simple_kl_weight: float = Field(1e-4, ge=0)
     """``simple`` only: weight of the KL term of the variational encoder."""
     simple_ffn_hidden: int | None = None

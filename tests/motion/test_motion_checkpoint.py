@@ -15,8 +15,8 @@ from augment.motion.latents import Gaussian, fit_latents
 from augment.motion.simple import build_model
 
 
-@pytest.fixture(params=[{}, {"identity_whiten": True}, {"shape_identity": True}],
-                ids=["plain", "identity_whiten", "shape_identity"])
+@pytest.fixture(params=[{}, {"identity_whiten": False, "shape_identity": False}],
+                ids=["default", "without_whiten_and_shape_identity"])
 def trained_folder(request, tmp_path, motion_rig, motion_takes, tiny_config):
     with torch.random.fork_rng():
         torch.manual_seed(4)
@@ -86,14 +86,15 @@ def test_gaussian_fit_and_temperature():
 
 
 def test_checkpoint_from_before_the_layout_options_loads_in_its_layout(tmp_path, motion_rig, tiny_config):
-    legacy = tiny_config.model_copy(update={"output_norm": True, "decoder_stream": "identity", "encoder_time": False})
+    legacy = tiny_config.model_copy(update={"output_norm": True, "decoder_stream": "identity", "encoder_time": False,
+                                            "identity_whiten": False, "shape_identity": False})
     with torch.random.fork_rng():
         torch.manual_seed(5)
         model = build_model(legacy, motion_rig).eval()
     save_checkpoint(tmp_path / "old", model, motion_rig, 1, {})
     meta_path = tmp_path / "old" / "config.json"
     meta = json.loads(meta_path.read_text())
-    for key in ("output_norm", "decoder_stream", "encoder_time"):  # what an old config.json lacks
+    for key in ("output_norm", "decoder_stream", "encoder_time", "identity_whiten", "shape_identity"):  # what an old config.json lacks
         del meta["model"][key]
     meta_path.write_text(json.dumps(meta))
     ckpt = load_checkpoint(tmp_path / "old", motion_rig)

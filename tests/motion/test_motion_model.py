@@ -13,8 +13,8 @@ from augment.motion.space import OutputSpace, identity_whitening, rig_span_basis
 from augment.motion.simple import build_model
 
 
-@pytest.mark.parametrize("options", [{"kind": "styled"}, {"kind": "styled", "shape_identity": True}, {"kind": "simple"}],
-                         ids=["styled", "styled-shape_identity", "simple"])
+@pytest.mark.parametrize("options", [{"kind": "styled"}, {"kind": "styled", "shape_identity": False}, {"kind": "simple"}],
+                         ids=["styled", "styled-without_shape_identity", "simple"])
 def test_sequence_decodes_the_same_alone_and_padded_in_a_batch(options, motion_rig, motion_takes, tiny_config):
     torch.manual_seed(1)
     model = build_model(tiny_config.model_copy(update=options), motion_rig).eval()
@@ -164,7 +164,7 @@ def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_c
     for kind in ("styled", "simple"):
         model = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": True}), motion_rig)
         np.testing.assert_allclose(model.identity_encoder.whiten.numpy(), want, atol=1e-6)
-        plain = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig)
+        plain = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": False}), motion_rig)
         assert plain.identity_encoder.whiten is None  # and nothing in the weights of checkpoints without it
         assert not [k for k in plain.state_dict() if "whiten" in k]
 
