@@ -19,8 +19,10 @@ from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prep
                                   still_face)
 from augment.rig.torch_rig import RigLayer
 
-OVERFIT_FACE_MM = 0.15  # two 60-frame windows, 300 Adam steps: measured 0.061 mm face (0.061 within the
-# windows), 0.046 mm whole mesh
+OVERFIT_FACE_MM = 0.15  # two 60-frame windows, 300 Adam steps with the learning rate decayed linearly to 0
+# (as training decays it; at a constant rate a late loss spike can land on the last step, seen with one
+# BLAS thread count and not the other): measured 0.070 / 0.074 mm face, 0.054 / 0.055 mm whole mesh with
+# 1 / 2 BLAS threads
 
 
 def test_tiny_model_overfits_two_real_windows(motion_rig, motion_takes, tiny_config):
@@ -33,11 +35,13 @@ def test_tiny_model_overfits_two_real_windows(motion_rig, motion_takes, tiny_con
     rig_layer, face = RigLayer(motion_rig), motion_rig.face_region()
     before = evaluate_mm(model, rig_layer, [batch], face, torch.device("cpu"))
     opt = torch.optim.Adam(model.parameters(), lr=2e-3)
+    decay = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: 1 - step / 300)
     for _ in range(300):
         loss = reconstruction_loss(model, tensors)
         opt.zero_grad()
         loss.backward()
         opt.step()
+        decay.step()
     after = evaluate_mm(model, rig_layer, [batch], face, torch.device("cpu"))
     motion = evaluate_mm(model, rig_layer, [batch], face, torch.device("cpu"), within_window=True)
     assert before["face_mm"] > 1.0  # the canonical face is far from these meshes
