@@ -157,17 +157,18 @@ def run(args) -> dict:
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
-    outside, worst = range_excess(ck, z_id, v4, lo, hi)
+    rest = edit.rest_face(ck.model, z_id)
+    outside, worst = range_excess(rest, v4, lo, hi)
     quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
-    off = v4 - edit.rest_face(ck.model, z_id)
+    off = v4 - rest
     return {"outside_fraction": outside, "max_excess_mm": worst,
             "speed_quarters_mm": quarters, "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
 
 
-def range_excess(ck, z_id, verts, lo, hi):
+def range_excess(rest, verts, lo, hi):
     """(fraction of coordinates outside the training meshes' offset range, max excess mm) of (..., V, 3)
-    vertices, offsets taken from the model's own neutral (identity error is not range excess)."""
-    off = verts - edit.rest_face(ck.model, z_id)
+    vertices, offsets taken from ``rest``, the model's own neutral (identity error is not range excess)."""
+    off = verts - rest
     excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
     return float((excess > 0).mean()), float(excess.max() * 1e3)
 
@@ -178,6 +179,7 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     for comparison, from one code decoded past the window (extrapolation)."""
     ident = rng.standard_normal(rig.n_identity).astype(np.float32)
     z_id = edit.encode_identities(ck.model, ident[None])[0]
+    rest = edit.rest_face(ck.model, z_id)
     times = edit.frame_times(int(seconds * FPS) + 1, FPS)
     starts = segment_starts(float(times[-1]), ck.window_s, overlap, FPS)
     z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
@@ -194,7 +196,7 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     for name, verts in made.items():
         recovered, how = zip(*[recover_weights(rig, v, ident) for v in verts])
         all_w = np.concatenate(recovered)
-        outside, worst = range_excess(ck, z_id, verts, lo, hi)
+        outside, worst = range_excess(rest, verts, lo, hi)
         out[name] = {"diversity_mm": pair(verts[:, :FRAMES]), "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
                      "blinks_per_min": blink_rate(all_w, names, FPS), "jaw_open_range": jaw_range(all_w, names),
                      "outside_fraction": outside, "max_excess_mm": worst, "weights_recovered_with": how[0]}

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..sampling.segments import segment_starts
+from ..sampling.segments import check_overlap, segment_starts
 from . import edit
 from .chain import decode_segments
 from .edit_output import OutputSequence, finish, load_take, open_context, take_identity
@@ -43,9 +43,7 @@ def sample(count: int, seconds: float, temperature: float, identity: str, overla
         raise InputError(f"--count must be >= 1 and --seconds > 0, got {count}, {seconds}")
     ctx = _context(opts)
     model, window = ctx.checkpoint.model, ctx.checkpoint.window_s
-    if not 0 <= overlap <= window / 3:
-        raise InputError(f"--overlap must be in [0, {window / 3:g}] s (a third of the {window:g} s training window), "
-                         f"got {overlap}")
+    check_overlap(overlap, window, "--overlap")
     times = edit.frame_times(int(round(seconds * ctx.fps)) + 1, ctx.fps)
     starts = segment_starts(float(times[-1]), window, overlap, ctx.fps)
     z_perf = edit.sample_performance_codes(ctx.checkpoint.latents, ctx.rng, count * len(starts), temperature)

@@ -21,6 +21,7 @@ from ..errors import InputError
 from ..perf.performance import Performance
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
+from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
 from .plan import SequencePlan, load_takes, plan_sequence
 from .scene_build import build_scene, resolve_hdris
@@ -59,10 +60,7 @@ class RunContext:
         if recipe.decoder == "model":
             folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
             ckpt = load_checkpoint(folder, rig)
-            overlap = recipe.performance.chain_overlap_s
-            if overlap > ckpt.window_s / 3:
-                raise InputError(f"performance.chain_overlap_s: {overlap:g} s is more than a third of the motion "
-                                 f"model's {ckpt.window_s:g} s training window ({str(folder)!r})")
+            check_overlap(recipe.performance.chain_overlap_s, ckpt.window_s, "performance.chain_overlap_s")
         takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
         return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
 

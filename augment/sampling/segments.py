@@ -19,6 +19,14 @@ import numpy as np
 from ..errors import InputError
 
 
+def check_overlap(overlap_s: float, window_s: float, name: str = "chain") -> None:
+    """InputError naming ``name`` unless 0 <= overlap <= window / 3: longer cross-fades could overlap
+    each other (see ``blend_weights``)."""
+    if not (window_s > 0 and 0 <= overlap_s <= window_s / 3):
+        raise InputError(f"{name}: need window_s > 0 and 0 <= overlap_s <= window_s / 3 (a third of the training "
+                         f"window), got overlap {overlap_s:g} s, window {window_s:g} s")
+
+
 def segment_starts(duration_s: float, window_s: float, overlap_s: float, fps: float | None = None) -> np.ndarray:
     """(S,) float64 start times of full windows covering [0, duration_s], evenly spaced, consecutive
     ones overlapping by at least ``overlap_s``; S = 1 (start 0) when the sequence fits one window.
@@ -27,8 +35,7 @@ def segment_starts(duration_s: float, window_s: float, overlap_s: float, fps: fl
     time, so each segment begins on a frame at local time 0, as training windows do; the spacing is
     planned two frames tighter so that rounding keeps every overlap.
     """
-    if not (window_s > 0 and 0 <= overlap_s <= window_s / 3):
-        raise InputError(f"chain: need window_s > 0 and 0 <= overlap_s <= window_s / 3, got {window_s}, {overlap_s}")
+    check_overlap(overlap_s, window_s)
     if duration_s <= window_s:
         return np.zeros(1)
     margin = 0.0 if fps is None else 2.0 / fps
