@@ -19,6 +19,7 @@ from ..errors import InputError, RigMismatchError
 from ..perf.livelink import load_shared_takes, map_to_rig
 from ..perf.performance import Performance, load_performances, random_window, split_by_take
 from ..rig.model import FaceRig
+from .window_aug import WindowAugmentation, augmented_window, mirror_permutation
 
 
 @dataclass(frozen=True)
@@ -98,12 +99,18 @@ def pad_windows(windows: Sequence[Performance], identity: np.ndarray) -> Batch:
 
 
 def sample_batch(takes: Sequence[Performance], rng: np.random.Generator, batch_size: int, min_frames: int,
-                 max_frames: int, n_identity: int, time_shift_max_s: float = 0.0, identity_scale: float = 1.0) -> Batch:
-    """Random windows (takes drawn in proportion to their length) with prior identities
-    N(0, identity_scale² I) and, when ``time_shift_max_s`` > 0, time shifts uniform in [0, time_shift_max_s]."""
+                 max_frames: int, n_identity: int, time_shift_max_s: float = 0.0, identity_scale: float = 1.0,
+                 aug: WindowAugmentation | None = None) -> Batch:
+    """Random windows (takes drawn in proportion to their length), varied by ``aug`` when it is active,
+    with prior identities N(0, identity_scale² I) and, when ``time_shift_max_s`` > 0, time shifts
+    uniform in [0, time_shift_max_s]."""
     frames = np.array([p.n_frames for p in takes], float)
     picks = rng.choice(len(takes), size=batch_size, p=frames / frames.sum())
-    windows = [random_window(takes[i], rng, min_frames, max_frames) for i in picks]
+    if aug is not None and aug.active:
+        mirror = mirror_permutation(takes[0].names)
+        windows = [augmented_window(takes[i], rng, min_frames, max_frames, aug, mirror) for i in picks]
+    else:
+        windows = [random_window(takes[i], rng, min_frames, max_frames) for i in picks]
     batch = pad_windows(windows, identity_scale * rng.standard_normal((batch_size, n_identity)))
     if time_shift_max_s > 0:
         shift = rng.uniform(0.0, time_shift_max_s, batch_size).astype(np.float32)

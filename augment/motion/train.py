@@ -16,12 +16,13 @@ from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ..errors import InputError
 from ..rig.model import FaceRig
 from ..rig.torch_rig import RigLayer
 from .data import Batch, load_takes, sample_batch, split_takes, validation_set
+from .window_aug import WindowAugmentation
 from .model import MotionBase, MotionConfig
 
 _REPO_SHARED = Path(__file__).resolve().parents[3] / "shared" / "performances"
@@ -56,6 +57,15 @@ class TrainConfig(BaseModel):
     turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
     timing of motion after 900 steps (within-window face error 1.37 mm against 1.08 mm without it;
     a still face scores 1.36 mm; built-in head, expressions only, benchmarks/motion_layout.json)."""
+    mirror_prob: float = Field(0.0, ge=0, le=1)
+    """Probability that a training window is mirrored left/right (``…_L`` ↔ ``…_R``, ``…Left`` ↔
+    ``…Right`` channels trade values; ``motion.window_aug``). 0: off."""
+    speed_range: tuple[float, float] = (1.0, 1.0)
+    """Each training window is read from its take at a playback speed drawn log-uniformly from this
+    range (source frames per output frame, linear interpolation). (1, 1): as captured."""
+    gain_std: float = Field(0.0, ge=0)
+    """σ of a log-normal gain per training window and channel (weights clipped to [0, 1]): other
+    performers' ranges of each blend shape. 0: off."""
     identity_scale: float = Field(1.0, ge=0)
     """Standard deviation of the prior identity weights drawn for training and validation windows
     (1: the rig prior). 0 puts every window on the rig's mean face, so that only expressions are
@@ -100,6 +110,17 @@ class TrainConfig(BaseModel):
     """bf16 autocast on CUDA (ignored on CPU, where it is slower)."""
     model: MotionConfig = MotionConfig()
     """The network (``kind: simple`` for the ablation baseline)."""
+
+    @field_validator("speed_range")
+    @classmethod
+    def _speed_range(cls, value: tuple[float, float]) -> tuple[float, float]:
+        lo, hi = value
+        if not (0 < lo <= hi and math.isfinite(hi)):
+            raise ValueError(f"speed_range must be [low, high] with 0 < low <= high, got {list(value)}")
+        return value
+
+    def window_augmentation(self) -> WindowAugmentation:
+        return WindowAugmentation(self.mirror_prob, tuple(self.speed_range), self.gain_std)
 
 
 def resolve_training_rig(spec: str) -> FaceRig:
@@ -211,7 +232,7 @@ def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | Non
 
 def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Batch:
     return sample_batch(data.train, rng, cfg.batch_size, cfg.min_frames, cfg.max_frames, data.rig.n_identity,
-                        cfg.time_shift_max_s, cfg.identity_scale)
+                        cfg.time_shift_max_s, cfg.identity_scale, cfg.window_augmentation())
 
 
 def config_to_json(cfg: TrainConfig) -> dict[str, Any]:
