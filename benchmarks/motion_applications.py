@@ -2,6 +2,9 @@
 extrapolation, sampling. Prints a table and writes JSON.
 
     python benchmarks/motion_applications.py [--checkpoint builtin] [--rig builtin] [--windows 2] [--steps 150]
+    # key-frames and gaps alone, on windows of the training takes (where the model reconstructs well)
+    python benchmarks/motion_applications.py --checkpoint ict --rig ict --training-takes --windows 1 --steps 100 \
+        --out benchmarks/motion_inbetween_training_ict.json
 
 Protocol. Windows of 121 frames (4 s at 30 fps) evenly spread over the held-out takes ``facial`` and
 ``MySlate_3_Jason_Millers_iPhone`` (never trained on), each on its own prior identity; ground truth
@@ -137,13 +140,8 @@ def run(args) -> dict:
     lo, hi = offset_range(rig, train)
     sampling = sampling_rows(ck, rig, rng, held, wins, args.samples, lo, hi)
     for w, ident in zip(wins, idents):
-        truth = rig.evaluate(ident, w.weights)
-        z_id = edit.encode_identities(ck.model, ident[None])[0]
-        z_perf = edit.encode_performance(ck.model, w.weights, times)
-        rows["recon"].append(face_mm(rig, edit.decode(ck.model, z_id, z_perf, times), truth))
+        truth, z_id, z_perf = inbetween_rows(ck, rig, w, ident, times, cfg, rows)
         rows["speed_real"].append(speed_mm(rig, truth))
-        rows["key"].append(masked_case(ck, rig, truth, times, keyframe_mask(FRAMES, 10), cfg))
-        rows["gap"].append(masked_case(ck, rig, truth, times, gap_mask(FRAMES, 50, 20), cfg))
         noisy = truth + 1e-3 * rng.standard_normal(truth.shape).astype(np.float32)
         res = project(ck.model, rig, noisy, times, latents=ck.latents, config=cfg)
         rows["noise_v"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))
@@ -153,6 +151,37 @@ def run(args) -> dict:
         rows["extrap"].append(extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi))
         print(f"  window {len(rows['recon'])}/{len(wins)} done", flush=True)
     return summarise(rows, sampling, ck, rig, args, len(wins))
+
+
+def inbetween_rows(ck, rig, window, ident, times, cfg, rows):
+    """Append this window's reconstruction, key-frame and gap rows; return (truth, z_id, z_perf)."""
+    truth = rig.evaluate(ident, window.weights)
+    z_id = edit.encode_identities(ck.model, ident[None])[0]
+    z_perf = edit.encode_performance(ck.model, window.weights, times)
+    rows["recon"].append(face_mm(rig, edit.decode(ck.model, z_id, z_perf, times), truth))
+    rows["key"].append(masked_case(ck, rig, truth, times, keyframe_mask(FRAMES, 10), cfg))
+    rows["gap"].append(masked_case(ck, rig, truth, times, gap_mask(FRAMES, 50, 20), cfg))
+    return truth, z_id, z_perf
+
+
+def run_inbetween_on_training_takes(args) -> dict:
+    """The key-frame and gap cases alone, on windows of the *training* takes: what in-betweening gives
+    where the model reconstructs well, against the same linear baseline."""
+    torch.set_num_threads(args.threads)
+    rig = resolve_rig(args.rig)
+    ck = load_checkpoint(resolve_checkpoint(args.checkpoint), rig)
+    train, _ = split_by_take(load_shared_takes(Path(args.performances), rig, FPS), HELD_OUT)
+    wins = windows_of(train, args.windows)
+    idents = np.random.default_rng(args.seed).standard_normal((len(wins), rig.n_identity)).astype(np.float32)
+    rows: dict[str, list] = {"recon": [], "key": [], "gap": []}
+    for w, ident in zip(wins, idents):
+        inbetween_rows(ck, rig, w, ident, edit.frame_times(FRAMES, FPS), ProjectionConfig(steps=args.steps), rows)
+        print(f"  {w.source}: reconstruction {rows['recon'][-1]:.3f} mm, key-frames linear / ours / ours+keys "
+              f"{' / '.join(f'{x:.3f}' for x in rows['key'][-1])}, gap {' / '.join(f'{x:.3f}' for x in rows['gap'][-1])}",
+              flush=True)
+    return {"checkpoint": str(ck.folder), "step": ck.step, "rig": rig.name, "takes": "training",
+            "windows": len(wins), "frames": FRAMES, "steps": args.steps, "seed": args.seed,
+            "reconstruction_mm": float(np.mean(rows["recon"])), **masked_summary(rows)}
 
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
@@ -203,8 +232,18 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     return out
 
 
+def masked_summary(rows) -> dict:
+    """Key-frame and gap figures (mean linear / ours / ours+keys errors and their ratios)."""
+    out = {}
+    for name, key in (("keyframes_every_10", "key"), ("gap_20_frames", "gap")):
+        r = np.array(rows[key])
+        out[name] = {"linear_mm": float(r[:, 0].mean()), "ours_mm": float(r[:, 1].mean()),
+                     "ours_exact_keys_mm": float(r[:, 2].mean()), "ratio": float(r[:, 1].mean() / r[:, 0].mean()),
+                     "ratio_exact_keys": float(r[:, 2].mean() / r[:, 0].mean()), "goal_ratio": 0.7}
+    return out
+
+
 def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
-    key, gap = np.array(rows["key"]), np.array(rows["gap"])
     nv, nw = np.array(rows["noise_v"]), np.array(rows["noise_w"])
     ex = rows["extrap"]
     real_speed = float(np.mean(rows["speed_real"]))
@@ -212,15 +251,7 @@ def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
     return {
         "checkpoint": str(ck.folder), "step": ck.step, "rig": rig.name, "rig_fingerprint": rig.fingerprint(),
         "windows": n_windows, "frames": FRAMES, "steps": args.steps, "seed": args.seed,
-        "reconstruction_mm": float(np.mean(rows["recon"])),
-        "keyframes_every_10": {"linear_mm": float(key[:, 0].mean()), "ours_mm": float(key[:, 1].mean()),
-                               "ours_exact_keys_mm": float(key[:, 2].mean()),
-                               "ratio": float(key[:, 1].mean() / key[:, 0].mean()),
-                               "ratio_exact_keys": float(key[:, 2].mean() / key[:, 0].mean()), "goal_ratio": 0.7},
-        "gap_20_frames": {"linear_mm": float(gap[:, 0].mean()), "ours_mm": float(gap[:, 1].mean()),
-                          "ours_exact_keys_mm": float(gap[:, 2].mean()),
-                          "ratio": float(gap[:, 1].mean() / gap[:, 0].mean()),
-                          "ratio_exact_keys": float(gap[:, 2].mean() / gap[:, 0].mean())},
+        "reconstruction_mm": float(np.mean(rows["recon"])), **masked_summary(rows),
         "denoise_vertices_1mm": {"before_mm": float(nv[:, 0].mean()), "after_mm": float(nv[:, 1].mean()),
                                  "ratio": float(nv[:, 1].mean() / nv[:, 0].mean())},
         "denoise_weights_0.1": {"before_mm": float(nw[:, 0].mean()), "after_mm": float(nw[:, 1].mean()),
@@ -234,14 +265,18 @@ def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
     }
 
 
-def print_table(res: dict) -> None:
-    print(f"checkpoint {res['checkpoint']} (step {res['step']}, rig {res['rig']} {res['rig_fingerprint']}), "
-          f"{res['windows']} held-out windows x {res['frames']} frames, {res['steps']} projection steps")
+def print_masked(res: dict) -> None:
     print(f"  reconstruction (encode true weights, decode)      {res['reconstruction_mm']:.3f} mm")
     for name in ("keyframes_every_10", "gap_20_frames"):
         r = res[name]
         print(f"  {name:<22} linear {r['linear_mm']:.3f}  ours {r['ours_mm']:.3f} (x{r['ratio']:.2f})  "
               f"ours+keys {r['ours_exact_keys_mm']:.3f} (x{r['ratio_exact_keys']:.2f}) mm")
+
+
+def print_table(res: dict) -> None:
+    print(f"checkpoint {res['checkpoint']} (step {res['step']}, rig {res['rig']} {res['rig_fingerprint']}), "
+          f"{res['windows']} held-out windows x {res['frames']} frames, {res['steps']} projection steps")
+    print_masked(res)
     for name in ("denoise_vertices_1mm", "denoise_weights_0.1"):
         r = res[name]
         print(f"  {name:<22} before {r['before_mm']:.3f}  after {r['after_mm']:.3f} mm (x{r['ratio']:.2f})")
@@ -270,11 +305,13 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default=str(REPO / "benchmarks" / "motion_applications.json"))
+    p.add_argument("--training-takes", action="store_true",
+                   help="only reconstruction, key-frames and gaps, on windows of the training takes (--windows per take)")
     args = p.parse_args()
     started = time.perf_counter()
-    res = run(args)
+    res = run_inbetween_on_training_takes(args) if args.training_takes else run(args)
     res["seconds"] = time.perf_counter() - started
-    print_table(res)
+    (print_masked if args.training_takes else print_table)(res)
     with atomic_path(Path(args.out)) as tmp:
         tmp.write_text(json.dumps(res, indent=2) + "\n")
     print(f"wrote {args.out} ({res['seconds']:.0f} s)")
