@@ -4,7 +4,8 @@
 
 Decode throughput: frames per second of ``model.decode`` (codes → full meshes, batch 1, no grad)
 for 60-, 120- and 600-frame sequences, styled and Simple, paper-sized networks, rig-span basis
-output (and direct output on the built-in head). Training time: ``--train-steps`` real steps of
+output (and direct output on the built-in head); the styled network also in the previous layout
+(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run. Training time: ``--train-steps`` real steps of
 ``augment train``'s loop (batch 16, windows 30–120 frames of the real takes, one validation at
 the end excluded), extrapolated to 1k steps. Checkpoint size: bytes of ``weights.safetensors``.
 Untrained weights give the same timings as trained ones. Writes JSON (default benchmarks/motion_speed.json).
@@ -34,6 +35,10 @@ from augment.paths import atomic_path  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402
 
 
+# "previous": the layout before the fifth session (the shipped built-in checkpoint's), timed beside the default
+LAYOUTS = {"default": {}, "previous": {"identity_whiten": False, "shape_identity": False}}
+
+
 @torch.no_grad()
 def decode_fps(model, n_frames: int, repeats: int) -> float:
     z = torch.randn(1, model.config.dim, generator=torch.Generator().manual_seed(0))
@@ -45,8 +50,8 @@ def decode_fps(model, n_frames: int, repeats: int) -> float:
     return repeats * n_frames / (time.perf_counter() - start)
 
 
-def train_seconds_per_1k(rig, kind: str, output: str, steps: int) -> float:
-    cfg = TrainConfig(rig=rig.name, steps=steps, model={"kind": kind, "output": output})
+def train_seconds_per_1k(rig, model_cfg: dict, steps: int) -> float:
+    cfg = TrainConfig(rig=rig.name, steps=steps, model=model_cfg)
     data = prepare_data(cfg, rig=rig)
     with torch.random.fork_rng():
         torch.manual_seed(0)
@@ -74,19 +79,21 @@ def checkpoint_bytes(model, rig) -> int:
 
 def bench_rig(spec: str, train_steps: int) -> list[dict]:
     rig = resolve_rig(spec)
-    variants = [("styled", "basis"), ("simple", "basis")] + ([("styled", "direct")] if spec == "builtin" else [])
+    variants = [("styled", "basis", "default"), ("styled", "basis", "previous"), ("simple", "basis", "default")]
+    variants += [("styled", "direct", "default")] if spec == "builtin" else []
     rows = []
-    for kind, output in variants:
+    for kind, output, layout in variants:
+        model_cfg = {"kind": kind, "output": output, **LAYOUTS[layout]}
         with torch.random.fork_rng():
             torch.manual_seed(0)
-            model = build_model(MotionConfig(kind=kind, output=output), rig).eval()
-        row = {"rig": spec, "vertices": rig.n_vertices, "kind": kind, "output": output,
+            model = build_model(MotionConfig(**model_cfg), rig).eval()
+        row = {"rig": spec, "vertices": rig.n_vertices, "kind": kind, "output": output, "layout": layout,
                "parameters": count_parameters(model), "checkpoint_mb": checkpoint_bytes(model, rig) / 1e6}
         for n in (60, 120, 600):
             row[f"decode_fps_{n}"] = decode_fps(model, n, repeats=max(2, 1200 // n))
         if train_steps:
             steps = train_steps if output == "basis" else max(5, train_steps // 5)
-            row["train_s_per_1k"] = train_seconds_per_1k(rig, kind, output, steps)
+            row["train_s_per_1k"] = train_seconds_per_1k(rig, model_cfg, steps)
             row["train_steps_timed"] = steps
         rows.append(row)
         print(json.dumps(row), flush=True)
@@ -102,10 +109,10 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     rows = [r for spec in args.rigs.split(",") for r in bench_rig(spec.strip(), args.train_steps)]
-    print(f"\n{'rig':8} {'kind':7} {'output':7} {'params':>10} {'ckpt MB':>8} {'fps@60':>8} {'fps@120':>8} "
+    print(f"\n{'rig':8} {'kind':7} {'output':7} {'layout':9} {'params':>10} {'ckpt MB':>8} {'fps@60':>8} {'fps@120':>8} "
           f"{'fps@600':>8} {'s/1k steps':>10}")
     for r in rows:
-        print(f"{r['rig']:8} {r['kind']:7} {r['output']:7} {r['parameters']:>10,} {r['checkpoint_mb']:>8.2f} "
+        print(f"{r['rig']:8} {r['kind']:7} {r['output']:7} {r['layout']:9} {r['parameters']:>10,} {r['checkpoint_mb']:>8.2f} "
               f"{r['decode_fps_60']:>8.0f} {r['decode_fps_120']:>8.0f} {r['decode_fps_600']:>8.0f} "
               f"{r.get('train_s_per_1k', float('nan')):>10.0f}")
     report = {"machine": platform.platform(), "processor": platform.processor(), "torch_threads": args.threads,

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from pydantic import ValidationError
 from safetensors import SafetensorError
@@ -27,6 +28,9 @@ from ..rig.model import FaceRig
 from .latents import Gaussian
 from .model import MotionBase, MotionConfig, count_parameters
 from .simple import build_model
+from .space import dense_whitening
+
+_DENSE_WHITEN = "identity_encoder.whiten"  # the fifth session's layout of the whitening map
 
 FORMAT = "augment-motion"
 FORMAT_VERSION = 1
@@ -106,6 +110,25 @@ def read_config(folder: Path | str) -> dict[str, Any]:
     return meta
 
 
+def upgrade_state(model, state: dict[str, torch.Tensor], folder: Path) -> dict[str, torch.Tensor]:
+    """``state`` in the current layout. Checkpoints of the fifth session hold the identity whitening as
+    one dense (C, C) matrix; the model now keeps its factors (rebuilt from the rig). The stored matrix
+    must equal the rebuilt one, else the weights were trained on another map."""
+    dense = state.get(_DENSE_WHITEN)
+    if dense is None or model.identity_encoder.whiten_dirs is None:
+        return state
+    enc = model.identity_encoder
+    rebuilt = dense_whitening(enc.whiten_dirs.double().numpy(), enc.whiten_gain.double().numpy(),
+                              float(enc.whiten_floor))
+    if dense.shape != rebuilt.shape or not np.allclose(dense.double().numpy(), rebuilt, rtol=1e-4,
+                                                       atol=1e-5 * float(np.abs(rebuilt).max())):
+        raise RigMismatchError(f"motion checkpoint {str(folder)!r}: its identity whitening differs from the one "
+                               f"rebuilt from the rig")
+    upgraded = {k: v for k, v in state.items() if k != _DENSE_WHITEN}
+    upgraded.update({f"identity_encoder.whiten_{k}": getattr(enc, f"whiten_{k}") for k in ("dirs", "gain", "floor")})
+    return upgraded
+
+
 def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str = "cpu") -> Checkpoint:
     """Rebuild the model for ``rig`` (which must be the training rig) and load its weights and latents."""
     folder = Path(folder)
@@ -131,7 +154,7 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     if len(stored) != len(rebuilt) or any(abs(a - b) > 1e-4 * (1 + abs(a)) for a, b in zip(stored, rebuilt)):
         raise RigMismatchError(f"motion checkpoint {str(folder)!r}: the output space rebuilt from rig {rig.name!r} "
                                f"differs from the one it was trained with ({stored[:3]} vs {rebuilt[:3]})")
-    missing, unexpected = model.load_state_dict(state, strict=False)
+    missing, unexpected = model.load_state_dict(upgrade_state(model, state, folder), strict=False)
     missing = [k for k in missing if k != "space.mix"]  # checkpoints saved before the mix was stored
     if missing or unexpected:
         raise InputError(f"motion checkpoint {str(folder)!r}: weights do not fit the config "

@@ -124,17 +124,22 @@ class IdentityEncoder(nn.Module):
     """Residual MLP (GeLU) on the neutral-minus-canonical offsets (as coefficients) → z_id (B, D),
     optionally through a fixed whitening map first (``MotionConfig.identity_whiten``)."""
 
-    def __init__(self, n_coeffs: int, cfg: MotionConfig) -> None:
+    def __init__(self, n_coeffs: int, n_identity: int, cfg: MotionConfig) -> None:
         super().__init__()
         self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers, cfg.output_norm)
-        # (C, C), filled from the rig (``identity_whitening``) and saved with the weights; None when off,
-        # so checkpoints without the option hold no such entry
-        self.register_buffer("whiten", torch.eye(n_coeffs) if cfg.identity_whiten else None)
+        # factors of the map (``space.identity_whitening``: dirs (C, K), gain (K,), floor ()), filled from
+        # the rig and saved with the weights; None when off, so checkpoints without it hold no such entry
+        on = cfg.identity_whiten
+        self.register_buffer("whiten_dirs", torch.zeros(n_coeffs, n_identity) if on else None)
+        self.register_buffer("whiten_gain", torch.zeros(n_identity) if on else None)
+        self.register_buffer("whiten_floor", torch.ones(()) if on else None)
 
     def forward(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
-        if self.whiten is not None:
-            neutral_coeffs = neutral_coeffs @ self.whiten
-        return self.mlp(neutral_coeffs)
+        """(B, C) → (B, D)."""
+        x = neutral_coeffs
+        if self.whiten_dirs is not None:
+            x = x * self.whiten_floor + ((x @ self.whiten_dirs) * self.whiten_gain) @ self.whiten_dirs.T
+        return self.mlp(x)
 
 
 class PerformanceEncoder(nn.Module):
@@ -227,8 +232,11 @@ class MotionBase(nn.Module, abc.ABC):
     def set_identity_whitening(self) -> None:
         """Fill the identity encoder's whitening map from the rig (``MotionConfig.identity_whiten``)."""
         if self.config.identity_whiten:
-            w = identity_whitening(self.space.identity_coeffs.numpy())
-            self.identity_encoder.whiten.copy_(torch.from_numpy(w.astype(np.float32)))
+            dirs, gain, floor = identity_whitening(self.space.identity_coeffs.numpy())
+            enc = self.identity_encoder
+            enc.whiten_dirs.copy_(torch.from_numpy(dirs.astype(np.float32)))
+            enc.whiten_gain.copy_(torch.from_numpy(gain.astype(np.float32)))
+            enc.whiten_floor.fill_(floor)
 
     def encode_identity(self, neutral_coeffs: torch.Tensor) -> torch.Tensor:
         """(B, C) neutral offsets as coefficients (``space.encode``) → z_id (B, D)."""
@@ -265,9 +273,9 @@ class MotionBase(nn.Module, abc.ABC):
         return self.decode_coeffs(z_id, z_perf, out_times, padding), z_perf.new_zeros(())
 
 
-def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> dict[str, nn.Module]:
+def styled_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int, n_identity: int) -> dict[str, nn.Module]:
     """The trainable parts of ``MotionModel`` (built on the meta device to count parameters cheaply)."""
-    return {"identity_encoder": IdentityEncoder(n_coeffs, cfg),
+    return {"identity_encoder": IdentityEncoder(n_coeffs, n_identity, cfg),
             "performance_encoder": PerformanceEncoder(n_expressions, cfg),
             "time_encoder": TimeEncoder(cfg),
             "decoder": StyledDecoder(cfg),
@@ -281,7 +289,7 @@ class MotionModel(MotionBase):
         super().__init__()
         self.config = cfg
         self.space = OutputSpace(rig, cfg.output, cfg.offset_scale, mix)
-        for name, part in styled_parts(cfg, self.space.n_coeffs, rig.n_expressions).items():
+        for name, part in styled_parts(cfg, self.space.n_coeffs, rig.n_expressions, rig.n_identity).items():
             self.add_module(name, part)
         self.set_identity_whitening()
 

@@ -68,21 +68,23 @@ class QueryDecoder(nn.Module):
         return self.norm(h)
 
 
-def simple_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int, ffn_hidden: int) -> dict[str, nn.Module]:
-    return {"identity_encoder": IdentityEncoder(n_coeffs, cfg),
+def simple_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int, n_identity: int, ffn_hidden: int
+                 ) -> dict[str, nn.Module]:
+    return {"identity_encoder": IdentityEncoder(n_coeffs, n_identity, cfg),
             "performance_encoder": VariationalEncoder(n_expressions, cfg, ffn_hidden),
             "decoder": QueryDecoder(cfg, ffn_hidden),
             "shape_decoder": ShapeDecoder(n_coeffs, cfg)}
 
 
-def matched_ffn_hidden(cfg: MotionConfig, n_coeffs: int, n_expressions: int) -> int:
+def matched_ffn_hidden(cfg: MotionConfig, n_coeffs: int, n_expressions: int, n_identity: int) -> int:
     """Feed-forward width making the Simple model's parameter count closest to the styled model's.
 
     Parameter count is affine in the width, so two meta-device builds give the exact solution.
     """
     with torch.device("meta"):
-        target = count_parameters(*styled_parts(cfg, n_coeffs, n_expressions).values())
-        lo, hi = (count_parameters(*simple_parts(cfg, n_coeffs, n_expressions, w).values()) for w in (8, 1032))
+        target = count_parameters(*styled_parts(cfg, n_coeffs, n_expressions, n_identity).values())
+        lo, hi = (count_parameters(*simple_parts(cfg, n_coeffs, n_expressions, n_identity, w).values())
+                  for w in (8, 1032))
     per_unit = (hi - lo) / 1024
     return max(8, int(round(8 + (target - lo) / per_unit)))
 
@@ -94,9 +96,9 @@ class SimpleModel(MotionBase):
         super().__init__()
         self.config = cfg
         self.space = OutputSpace(rig, cfg.output, cfg.offset_scale, mix)
-        ffn = cfg.simple_ffn_hidden or matched_ffn_hidden(cfg, self.space.n_coeffs, rig.n_expressions)
+        ffn = cfg.simple_ffn_hidden or matched_ffn_hidden(cfg, self.space.n_coeffs, rig.n_expressions, rig.n_identity)
         self.ffn_hidden = ffn
-        for name, part in simple_parts(cfg, self.space.n_coeffs, rig.n_expressions, ffn).items():
+        for name, part in simple_parts(cfg, self.space.n_coeffs, rig.n_expressions, rig.n_identity, ffn).items():
             self.add_module(name, part)
         self.set_identity_whitening()
 

@@ -140,14 +140,24 @@ def _orthonormal_mix(rows: np.ndarray, rel_tol: float) -> np.ndarray:
     return (vecs[:, keep] / np.sqrt(vals[keep])).T
 
 
-def identity_whitening(identity_coeffs: np.ndarray, rel_tol: float = 1e-6) -> np.ndarray:
-    """(C, C) symmetric map W for (K, C) identity coefficients A (rows: the coefficients of one
-    unit identity weight each): ``(a @ A) @ W`` has unit variance along every identity direction
-    for a ~ N(0, I), and directions outside span(A) are scaled by 1 / (largest singular value)."""
+def identity_whitening(identity_coeffs: np.ndarray, rel_tol: float = 1e-6
+                       ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The whitening map W of (K, C) identity coefficients A (rows: the coefficients of one unit
+    identity weight each), in factors ``(dirs (C, K), gain (K,), floor)``:
+    ``x @ W = floor * x + ((x @ dirs) * gain) @ dirs.T``. ``(a @ A) @ W`` has unit variance along
+    every identity direction for a ~ N(0, I); directions outside span(A) are scaled by
+    ``floor`` = 1 / (largest singular value), never amplified. Factors, not the (C, C) matrix, since
+    C is 3V with direct output. Columns of modes below ``rel_tol`` of the largest have gain 0."""
     a = np.asarray(identity_coeffs, np.float64)
-    _, s, vt = np.linalg.svd(a, full_matrices=False)
+    _, s, vt = np.linalg.svd(a, full_matrices=False)   # s: (min(K, C),)
     keep = s > rel_tol * s[0]
-    v, s = vt[keep].T, s[keep]  # (C, k), (k,)
-    inside = (v / s) @ v.T
-    outside = (np.eye(a.shape[1]) - v @ v.T) / s[0]
-    return inside + outside
+    dirs = np.zeros((a.shape[1], a.shape[0]))
+    gain = np.zeros(a.shape[0])
+    dirs[:, :keep.sum()] = vt[keep].T
+    gain[:keep.sum()] = 1.0 / s[keep] - 1.0 / s[0]
+    return dirs, gain, float(1.0 / s[0])
+
+
+def dense_whitening(dirs: np.ndarray, gain: np.ndarray, floor: float) -> np.ndarray:
+    """(C, C) matrix of ``identity_whitening``'s factors (small C only: checks and old checkpoints)."""
+    return floor * np.eye(dirs.shape[0]) + (dirs * gain) @ dirs.T

@@ -9,7 +9,7 @@ import torch
 from augment.motion import space as space_module
 from augment.motion.data import pad_windows
 from augment.motion.model import MotionConfig, count_parameters
-from augment.motion.space import OutputSpace, identity_whitening, rig_span_basis
+from augment.motion.space import OutputSpace, dense_whitening, identity_whitening, rig_span_basis
 from augment.motion.simple import build_model
 
 
@@ -147,7 +147,7 @@ def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time
 
 def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(motion_rig):
     a = OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy().astype(np.float64)  # (K, C)
-    w = identity_whitening(a)
+    w = dense_whitening(*identity_whitening(a))
     # a ~ N(0, I) gives coefficients of covariance AᵀA; whitened: the projector onto span(A)
     cov = w.T @ (a.T @ a) @ w
     _, s, vt = np.linalg.svd(a, full_matrices=False)
@@ -160,13 +160,28 @@ def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(mo
 
 
 def test_identity_whitening_reaches_the_encoder_of_both_kinds(motion_rig, tiny_config):
-    want = identity_whitening(OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy())
+    dirs, gain, floor = identity_whitening(OutputSpace(motion_rig, "basis", 100.0).identity_coeffs.numpy())
+    x = torch.from_numpy(np.random.default_rng(0).standard_normal((3, dirs.shape[0])).astype(np.float32))
     for kind in ("styled", "simple"):
         model = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": True}), motion_rig)
-        np.testing.assert_allclose(model.identity_encoder.whiten.numpy(), want, atol=1e-6)
+        enc = model.identity_encoder
+        np.testing.assert_allclose(enc.whiten_dirs.numpy(), dirs, atol=1e-6)
+        np.testing.assert_allclose(enc.whiten_gain.numpy(), gain, rtol=1e-6)
+        # the factored map applied in the encoder equals the dense matrix
+        with torch.no_grad():
+            want = enc.mlp(torch.from_numpy((x.double().numpy() @ dense_whitening(dirs, gain, floor)).astype(np.float32)))
+            np.testing.assert_allclose(enc(x).numpy(), want.numpy(), rtol=1e-4, atol=1e-5)
         plain = build_model(tiny_config.model_copy(update={"kind": kind, "identity_whiten": False}), motion_rig)
-        assert plain.identity_encoder.whiten is None  # and nothing in the weights of checkpoints without it
+        assert plain.identity_encoder.whiten_dirs is None  # and nothing in the weights of checkpoints without it
         assert not [k for k in plain.state_dict() if "whiten" in k]
+
+
+def test_identity_whitening_with_direct_output_stays_small(motion_rig, tiny_config):
+    """Direct output has C = 3V coefficients (80,157 on ICT): a dense (C, C) map would be 25 GB."""
+    model = build_model(tiny_config.model_copy(update={"output": "direct", "identity_whiten": True}), motion_rig)
+    sizes = {k: v.numel() for k, v in model.state_dict().items() if "whiten" in k}
+    assert sizes == {"identity_encoder.whiten_dirs": 3 * motion_rig.n_vertices * motion_rig.n_identity,
+                     "identity_encoder.whiten_gain": motion_rig.n_identity, "identity_encoder.whiten_floor": 1}
 
 
 
