@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json as jsonlib
 import time
 from pathlib import Path
@@ -61,8 +62,10 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     from .local import worker_pool
 
     local_workers = workers if backend == "local" and len(todo) > 1 else 1
-    # The local workers start loading now, alongside this process's own check of the inputs.
-    with worker_pool(r, base, layout, local_workers, threads) as pool:
+    recipe_json, base_dir = r.model_dump_json(), str(base.resolve())
+    # The workers (local or Ray) start loading now, alongside this process's own check of the inputs.
+    with worker_pool(r, base, layout, local_workers, threads) as pool, \
+            _ray_or_nothing(backend, recipe_json, base_dir, workers, ray_address, threads or 1) as session:
         ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads)
         frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
         # Longest first: the workers then finish close together instead of one waiting out a long
@@ -72,8 +75,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         if backend == "ray":
             from .ray_backend import run_ray
 
-            rows = run_ray(ctx, layout, todo, workers, ray_address, frames_of, show_progress=not no_progress,
-                           threads=threads or 1)
+            rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not no_progress)
         else:
             from .local import run_local
 
@@ -85,6 +87,15 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
           f"({rate:.0f} frames/hour, {workers} worker(s), {backend} backend)")
     return 0
+
+
+def _ray_or_nothing(backend: str, recipe_json: str, base: str, workers: int, address: str | None, threads: int):
+    """``ray_backend.ray_session`` for the Ray backend, else a context that yields None."""
+    if backend != "ray":
+        return contextlib.nullcontext()
+    from .ray_backend import ray_session
+
+    return ray_session(recipe_json, base, workers, address, threads)
 
 
 def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, resolved: str, resume: bool,

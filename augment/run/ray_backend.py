@@ -10,8 +10,10 @@ folder must be on storage every node sees, and ``augment`` must be installed on 
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from ..dataset.layout import DatasetLayout
 from ..errors import AugmentError
@@ -22,6 +24,34 @@ MAX_RETRIES = 3
 _CONTEXTS: dict[tuple[str, str], Any] = {}
 
 
+def _context(recipe_json: str, base: str, threads: int) -> Any:
+    """This worker's run context, loaded once per (recipe, base)."""
+    key = (recipe_json, base)
+    if key not in _CONTEXTS:
+        from ..recipe.schema import Recipe
+        from ..render.mitsuba import set_render_threads
+        from .pipeline import RunContext
+
+        set_render_threads(threads)  # a task reserves num_cpus=threads: render on that many threads
+        _CONTEXTS.clear()
+        _CONTEXTS[key] = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
+    return _CONTEXTS[key]
+
+
+def _warm_task(recipe_json: str, base: str, threads: int = 1, env: dict[str, str] | None = None) -> bool:
+    """Runs inside a Ray worker process while the driver checks the inputs: import torch and Mitsuba
+    and load the context, so the first sequence starts at once. Any failure here is left to the
+    driver's own check to report (with its message); the sequence task then loads again."""
+    import os
+
+    os.environ.update(env or {})
+    try:
+        _context(recipe_json, base, threads)
+    except Exception:  # noqa: BLE001 - reported by the driver, which loads the same inputs
+        return False
+    return True
+
+
 def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: int = 1,
                    env: dict[str, str] | None = None) -> dict[str, Any]:
     """Runs inside a Ray worker process: build (or reuse) the run context, render sequence ``index``.
@@ -29,57 +59,75 @@ def _sequence_task(recipe_json: str, base: str, root: str, index: int, threads: 
     import os
 
     os.environ.update(env or {})
-    from ..recipe.schema import Recipe
-    from .pipeline import RunContext, run_sequence
+    from .pipeline import run_sequence
 
     layout = DatasetLayout(Path(root))
     if index in layout.committed():  # an earlier attempt committed it before its worker died
         return json.loads((layout.sequence_dir(index) / "meta.json").read_text())
-    key = (recipe_json, base)
-    if key not in _CONTEXTS:
-        from ..render.mitsuba import set_render_threads
-
-        set_render_threads(threads)  # a task reserves num_cpus=threads: render on that many threads
-        _CONTEXTS.clear()
-        _CONTEXTS[key] = RunContext.load(Recipe.model_validate_json(recipe_json), Path(base))
-    return run_sequence(_CONTEXTS[key], index, layout)
+    return run_sequence(_context(recipe_json, base, threads), index, layout)
 
 
-def run_ray(ctx: Any, layout: DatasetLayout, indices: Sequence[int], workers: int, address: str | None,
-            frames_of: Callable[[int], int], show_progress: bool = True, threads: int = 1) -> list[dict[str, Any]]:
-    """Render ``indices`` as Ray tasks on the cluster at ``address`` (None: a local Ray instance
-    with ``workers`` CPUs), each reserving and rendering on ``threads`` CPUs. Returns the meta rows
-    in completion order; fails on the first task that fails after its retries."""
+@dataclass(frozen=True)
+class RaySession:
+    """A connected Ray (``ray_session``) and how its tasks are made."""
+
+    task: Any
+    """The remote sequence task (``_sequence_task``, reserving ``threads`` CPUs, retried)."""
+    env: dict[str, str] | None
+    """The driver's Mitsuba variant choice for a local instance; None on a cluster."""
+    threads: int
+    """CPUs each task reserves and renders on."""
+
+
+@contextmanager
+def ray_session(recipe_json: str, base: str, workers: int, address: str | None, threads: int = 1
+                ) -> Iterator[RaySession]:
+    """Start a local Ray instance with ``workers`` CPUs (or join the cluster at ``address``) now, and on
+    a local instance have each task slot load the run context, so that both overlap the driver's own
+    check of the inputs (as ``local.worker_pool`` does). Shuts down what it started."""
     try:
         import ray
     except ImportError as exc:
         raise AugmentError("--backend ray needs the optional package ray (pip install 'augment[ray]')") from exc
     from ..render.variant import child_env
-    from .local import progress_bar
 
     started = not ray.is_initialized()
     if started:
         kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
-        task = ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task)
-        args = (ctx.recipe.model_dump_json(), str(ctx.base.resolve()), str(layout.root.resolve()))
         # a local instance shares this machine, so its workers can skip the variant probes
         env = None if address else child_env()
-        pending = {task.remote(*args, i, threads, env): i for i in indices}
-        rows: list[dict[str, Any]] = []
-        with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
-            while pending:
-                done, _ = ray.wait(list(pending), num_returns=1)
-                i = pending.pop(done[0])
-                try:
-                    rows.append(ray.get(done[0]))
-                except Exception:
-                    for ref in pending:
-                        ray.cancel(ref)
-                    raise
-                advance(frames_of(i))
-        return rows
+        if not address:  # a cluster's slots are unknown here: its workers load on their first task
+            warm = ray.remote(num_cpus=threads, max_retries=0)(_warm_task)
+            for _ in range(max(1, workers // threads)):
+                warm.remote(recipe_json, base, threads, env)
+        yield RaySession(ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task), env, threads)
     finally:
         if started:
             ray.shutdown()
+
+
+def run_ray(session: RaySession, recipe_json: str, base: str, layout: DatasetLayout, indices: Sequence[int],
+            frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
+    """Render ``indices`` as tasks of ``session`` (from ``ray_session``). Returns the meta rows in
+    completion order; fails on the first task that fails after its retries."""
+    import ray
+
+    from .local import progress_bar
+
+    args = (recipe_json, base, str(layout.root.resolve()))
+    pending = {session.task.remote(*args, i, session.threads, session.env): i for i in indices}
+    rows: list[dict[str, Any]] = []
+    with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            i = pending.pop(done[0])
+            try:
+                rows.append(ray.get(done[0]))
+            except Exception:
+                for ref in pending:
+                    ray.cancel(ref)
+                raise
+            advance(frames_of(i))
+    return rows

@@ -28,6 +28,15 @@ def _task_workers() -> list[psutil.Process]:
     return out
 
 
+def _ray_daemons() -> list[str]:
+    names = []
+    for p in psutil.process_iter(["name", "cmdline"]):
+        text = " ".join(p.info["cmdline"] or []) + " " + (p.info["name"] or "")
+        if "raylet" in text or "gcs_server" in text:
+            names.append(text[:80])
+    return names
+
+
 @pytest.mark.slow
 def test_ray_equals_local_and_survives_a_killed_worker(tmp_path, perf_dir):
     recipe = _recipe(tmp_path, perf_dir, timing={"duration_s": 0.6, "fps": 20}, sequences=4)
@@ -54,3 +63,21 @@ def test_ray_equals_local_and_survives_a_killed_worker(tmp_path, perf_dir):
     assert layout.committed() == local.committed() == [0, 1, 2, 3]
     for i in range(4):
         _same_sequence(local.sequence_dir(i), layout.sequence_dir(i))
+
+
+@pytest.mark.slow
+def test_ray_bad_checkpoint_fails_with_the_drivers_message_and_writes_nothing(tmp_path, perf_dir):
+    """Ray starts and its workers load while the driver checks the inputs (``ray_session``); when that
+    check fails, the error is the driver's own, nothing is written and the Ray instance is shut down."""
+    recipe = _recipe(tmp_path, perf_dir, timing={"duration_s": 0.6, "fps": 20}, sequences=2)
+    bad = tmp_path / "no_such_checkpoint"
+    proc = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(tmp_path / "o"),
+                           "--backend", "ray", "--workers", "2", "--no-progress", "--set", "decoder=model",
+                           "--set", f"checkpoint={bad}"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert str(bad) in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "o").exists()
+    deadline = time.time() + 30  # Ray's own daemons exit shortly after its shutdown
+    while time.time() < deadline and _ray_daemons():
+        time.sleep(0.2)
+    assert _ray_daemons() == []
