@@ -12,7 +12,9 @@
 Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and the rig's own mesh
 (real take weights on a prior identity), over every frame of ``windows`` 120-frame windows from the
 held-out takes (``facial`` and ``MySlate_3_Jason_Millers_iPhone`` by default) × ``identities``
-held-out prior identities; face region (``rig.face_region()``) and whole mesh. Writes JSON beside
+held-out prior identities; face region (``rig.face_region()``) and whole mesh. The windows are
+spread evenly over the takes, so each held-out take weighs the same however long it is; ``eval``
+also scores every frame of each held-out take once (per take, and over all held-out frames). Writes JSON beside
 the output (``eval``: benchmarks/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
 OUT/ablation.png). ``eval`` also decodes 16 prior identities at zero expression weights: the
 identity path alone ("neutral id", whole mesh), beside the size of those identities' offsets.
@@ -32,6 +34,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
+from augment.motion.data import load_takes, pad_windows, split_takes  # noqa: E402
 from augment.motion.loop import plot_curves, train_run  # noqa: E402
 from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
                                   resolve_training_rig, still_face)
@@ -92,6 +95,30 @@ def neutral_identity_mm(model, rig, n_identities: int, seed: int, frames: int = 
     return {"neutral_identity_all_mm": 1000 * float(np.mean(errors)), "identity_size_all_mm": 1000 * float(np.mean(sizes))}
 
 
+def tiling_windows(take, frames: int) -> list:
+    """Every frame of ``take`` once: ceil(T / frames) consecutive windows of near-equal length."""
+    edges = np.linspace(0, take.n_frames, -(-take.n_frames // frames) + 1).round().astype(int)
+    return [take.window(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def all_frames_mm(model, layer: RigLayer, rig, takes, face: np.ndarray, identities: int, seed: int,
+                  frames: int = 120) -> dict:
+    """Face / whole errors over *every* frame of each held-out take (tiled into windows of at most
+    ``frames``) × ``identities`` prior identities: per take, and over all held-out frames together
+    (each frame counts once, so a long take weighs more than a short one)."""
+    idents = np.random.default_rng(seed).standard_normal((identities, rig.n_identity))
+    per_take, sums, total = {}, {"face_mm": 0.0, "all_mm": 0.0}, 0
+    for take in takes:
+        wins = tiling_windows(take, frames)
+        batches = [pad_windows(wins, np.repeat(idents[j:j + 1], len(wins), axis=0)) for j in range(identities)]
+        res = evaluate_mm(model, layer, batches, face, torch.device("cpu"))
+        per_take[take.source.split("/")[-1]] = {**res, "frames": take.n_frames, "windows": len(wins)}
+        for k in sums:
+            sums[k] += res[k] * take.n_frames
+        total += take.n_frames
+    return {"per_take": per_take, **{f"every_frame_{k}": v / total for k, v in sums.items()}}
+
+
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     meta = read_config(folder)
     train_cfg = TrainConfig.model_validate(meta["train"])
@@ -100,7 +127,8 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     # another seed than training's: a fresh draw of held-out identities (the seed only feeds that draw here)
     eval_cfg = train_cfg.model_copy(update={"val_windows": windows, "val_identities": identities, "val_frames": 120,
                                             "seed": train_cfg.seed + 1000})
-    data = prepare_data(eval_cfg, rig=rig)
+    takes = load_takes(eval_cfg.performances, rig, eval_cfg.fps)
+    data = prepare_data(eval_cfg, rig=rig, takes=takes)
     layer, face = RigLayer(rig), rig.face_region()
     res = evaluate_mm(ckpt.model, layer, data.validation, face, torch.device("cpu"))
     res["motion_face_mm"] = evaluate_mm(ckpt.model, layer, data.validation, face, torch.device("cpu"),
@@ -108,6 +136,8 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     res.update(static_baseline_mm(layer, data.validation, face))
     res.update(linear_code_mm(layer, data.train, data.validation, face, ckpt.config.dim))
     res.update(neutral_identity_mm(ckpt.model, rig, 16, train_cfg.seed + 2000))
+    _, val_takes = split_takes(takes, train_cfg.validation_takes, train_cfg.min_frames)
+    res.update(all_frames_mm(ckpt.model, layer, rig, val_takes, face, identities, train_cfg.seed + 3000))
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
             "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
             "validation_takes": train_cfg.validation_takes, **res}
@@ -126,6 +156,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
               f"{r['motion_size_face_mm']:>7.3f} | {r['linear_face_mm']:>7.3f} / {r['linear_all_mm']:>6.3f} "
               f"{r['linear_motion_face_mm']:>7.3f} | {r['neutral_identity_all_mm']:>10.3f} "
               f"{r['identity_size_all_mm']:>7.3f}")
+    print("every held-out frame once (takes tiled into windows of at most 120 frames), per take and all together:")
+    for r in rows:
+        takes = "  ".join(f"{name} ({t['frames']} frames) {t['face_mm']:.3f} / {t['all_mm']:.3f}"
+                          for name, t in r["per_take"].items())
+        print(f"{Path(r['run']).name:28} all frames {r['every_frame_face_mm']:.3f} / {r['every_frame_all_mm']:.3f}  "
+              f"| {takes}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
