@@ -93,7 +93,8 @@ class TrainConfig(BaseModel):
     val_every: int = Field(100, ge=1)
     """Validate and write the last checkpoint every this many steps."""
     val_windows: int = Field(8, ge=1)
-    """Held-out windows (spread over the validation takes)."""
+    """Held-out windows, spread evenly over the validation takes, so each take weighs the same
+    however long it is (``benchmarks/motion_reconstruction.py eval`` also scores every frame once)."""
     val_identities: int = Field(4, ge=1)
     """Held-out prior identities; the metric covers every window × identity pair."""
     val_frames: int = Field(120, ge=2)
