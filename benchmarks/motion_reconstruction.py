@@ -24,17 +24,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 import torch
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
-from augment.motion.data import load_takes, pad_windows, split_takes  # noqa: E402
+from augment.motion.data import load_takes, pad_windows, split_takes, validation_set  # noqa: E402
 from augment.motion.loop import plot_curves, train_run  # noqa: E402
 from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
                                   resolve_training_rig, still_face)
@@ -136,6 +138,10 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     res.update(static_baseline_mm(layer, data.validation, face))
     res.update(linear_code_mm(layer, data.train, data.validation, face, ckpt.config.dim))
     res.update(neutral_identity_mm(ckpt.model, rig, 16, train_cfg.seed + 2000))
+    # the same protocol on the training takes: how much of the held-out error is a generalisation gap
+    train_batches = validation_set(data.train, np.random.default_rng(train_cfg.seed + 4000), 16, 4, 120,
+                                   rig.n_identity)
+    res["training_takes_face_mm"] = evaluate_mm(ckpt.model, layer, train_batches, face, torch.device("cpu"))["face_mm"]
     _, val_takes = split_takes(takes, train_cfg.validation_takes, train_cfg.min_frames)
     res.update(all_frames_mm(ckpt.model, layer, rig, val_takes, face, identities, train_cfg.seed + 3000))
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
@@ -161,10 +167,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
         takes = "  ".join(f"{name} ({t['frames']} frames) {t['face_mm']:.3f} / {t['all_mm']:.3f}"
                           for name, t in r["per_take"].items())
         print(f"{Path(r['run']).name:28} all frames {r['every_frame_face_mm']:.3f} / {r['every_frame_all_mm']:.3f}  "
-              f"| {takes}")
+              f"| {takes} | training takes (16 windows x 4 identities) {r['training_takes_face_mm']:.3f}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
+
+
+def split_variants(text: str) -> list[str]:
+    """Comma-separated variants; commas inside [...] belong to a list value (``speed_range=[1,1]``)."""
+    return [v for v in re.split(r",(?![^\[]*\])", text) if v]
 
 
 def parse_variant(variant: str, base: TrainConfig) -> tuple[str, TrainConfig]:
@@ -175,7 +186,7 @@ def parse_variant(variant: str, base: TrainConfig) -> tuple[str, TrainConfig]:
     for pair in pairs:
         key, value = pair.split("=")
         target = model if key in type(base.model).model_fields else train
-        target[key] = {"true": True, "false": False}.get(value.lower(), value)
+        target[key] = yaml.safe_load(value)  # numbers, true/false, [lists]
     cfg = TrainConfig.model_validate({**base.model_dump(), **train, "model": {**base.model.model_dump(), **model}})
     return variant.replace(":", "_").replace("=", "-"), cfg
 
@@ -190,7 +201,7 @@ def cmd_ablation(args: argparse.Namespace) -> int:
     data = prepare_data(base)  # the same takes, split and validation set for every variant
     layer, face = RigLayer(data.rig), data.rig.face_region()
     motion_size = static_baseline_mm(layer, data.validation, face)["motion_size_face_mm"]
-    for variant in args.variants.split(","):
+    for variant in split_variants(args.variants):
         name, cfg = parse_variant(variant, base)
         summary = train_run(cfg, out / name, progress=False, data=data)
         curve = json.loads((out / name / "val_curve.json").read_text())

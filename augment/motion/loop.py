@@ -43,12 +43,16 @@ def save_train_state(out: Path, model: MotionBase, opt: torch.optim.Optimizer, s
     write_json(out / "train_state.json", {"step": step, "rng": rng.bit_generator.state})
 
 
+# what runs begun before these options existed trained with (augmentation off)
+LEGACY_TRAIN = {"mirror_prob": 0.0, "speed_range": [1.0, 1.0], "gain_std": 0.0}
+
+
 def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.optim.Optimizer
                      ) -> tuple[int, np.random.Generator, list[dict[str, float]]]:
     """Resume from ``out`` (weights, optimizer, generator, curve); refuses a run of another config."""
     meta = read_config(out)
-    try:  # validated, so options added since the run began take their defaults
-        stored = config_to_json(TrainConfig.model_validate(meta.get("train", {})))
+    try:  # validated, so options added since the run began take their defaults (or their old behaviour)
+        stored = config_to_json(TrainConfig.model_validate({**LEGACY_TRAIN, **meta.get("train", {})}))
     except ValueError as exc:
         raise InputError(f"run folder {str(out)!r}: its training config no longer validates ({exc})") from exc
     mine = config_to_json(cfg)

@@ -57,13 +57,16 @@ class TrainConfig(BaseModel):
     turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
     timing of motion after 900 steps (within-window face error 1.37 mm against 1.08 mm without it;
     a still face scores 1.36 mm; built-in head, expressions only, benchmarks/motion_layout.json)."""
-    mirror_prob: float = Field(0.0, ge=0, le=1)
+    mirror_prob: float = Field(0.5, ge=0, le=1)
     """Probability that a training window is mirrored left/right (``…_L`` ↔ ``…_R``, ``…Left`` ↔
-    ``…Right`` channels trade values; ``motion.window_aug``). 0: off."""
-    speed_range: tuple[float, float] = (1.0, 1.0)
+    ``…Right`` channels trade values; ``motion.window_aug``). 0: off. With the three augmentations
+    (these defaults) the ICT model's face error on the other performer's held-out take fell from
+    1.93 to 1.56 mm and rose from 0.39 to 0.45 mm on the training performer's (BENCHMARKS.md).
+    Runs begun before the options existed resume only with them off."""
+    speed_range: tuple[float, float] = (0.8, 1.25)
     """Each training window is read from its take at a playback speed drawn log-uniformly from this
     range (source frames per output frame, linear interpolation). (1, 1): as captured."""
-    gain_std: float = Field(0.0, ge=0)
+    gain_std: float = Field(0.2, ge=0)
     """σ of a log-normal gain per training window and channel (weights clipped to [0, 1]): other
     performers' ranges of each blend shape. 0: off."""
     identity_scale: float = Field(1.0, ge=0)

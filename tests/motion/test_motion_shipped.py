@@ -18,7 +18,7 @@ from augment.rig.torch_rig import RigLayer
 # for a worse model. "Motion" is the error of the motion inside each window (each window's mean mesh
 # removed); a still face (each window's mean weights on every frame) scores the motion's own size.
 SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.422 face / 0.307 whole, motion 0.323 (still face
-    "builtin": 0.5,  # 0.542 / 0.370, motion 0.542); ict 0.398 / 0.315, motion 0.328 (still face 0.502 /
+    "builtin": 0.5,  # 0.542 / 0.370, motion 0.542); ict 0.435 / 0.336, motion 0.335 (still face 0.502 /
     "ict": 0.5,  # 0.442, motion 0.502)
 }
 MOTION_SHARE = 0.8  # the motion error must stay below this share of a still face's

@@ -121,6 +121,24 @@ def test_resume_refuses_another_config(tmp_path, perf_dir, motion_rig, motion_ta
         train_run(other, tmp_path / "run", progress=False, data=data)
 
 
+def test_run_begun_before_augmentation_resumes_only_without_it(tmp_path, perf_dir, motion_rig, motion_takes):
+    """A run folder whose config.json predates the augmentation options trained without them: resuming
+    it with the new defaults (augmentation on) is refused by name; with augmentation off it resumes."""
+    off = {"mirror_prob": 0.0, "speed_range": (1.0, 1.0), "gain_std": 0.0}
+    cfg = _smoke_config(perf_dir, 2).model_copy(update=off)
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    train_run(cfg, tmp_path / "old", progress=False, data=data)
+    meta_path = tmp_path / "old" / "config.json"
+    meta = json.loads(meta_path.read_text())
+    for key in off:
+        del meta["train"][key]
+    meta_path.write_text(json.dumps(meta))
+    on = cfg.model_copy(update={k: TrainConfig.model_fields[k].default for k in off} | {"steps": 4})
+    with pytest.raises(InputError, match="gain_std.*mirror_prob.*speed_range"):
+        train_run(on, tmp_path / "old", progress=False, data=data)
+    assert train_run(cfg.model_copy(update={"steps": 4}), tmp_path / "old", progress=False, data=data)["step"] == 4
+
+
 def test_yaml_config_maps_onto_the_training_config(tmp_path):
     path = tmp_path / "train.yaml"
     path.write_text(yaml.safe_dump({"steps": 7, "model": {"kind": "simple", "dim": 64}}))

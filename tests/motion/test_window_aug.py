@@ -85,7 +85,9 @@ def test_inactive_augmentation_draws_the_same_batches_as_none(motion_takes):
 
 
 def test_config_checks_the_speed_range():
-    assert TrainConfig(speed_range=[0.8, 1.25]).window_augmentation() == WindowAugmentation(0.0, (0.8, 1.25), 0.0)
+    assert TrainConfig().window_augmentation() == WindowAugmentation(0.5, (0.8, 1.25), 0.2)  # the defaults
+    assert TrainConfig(speed_range=[0.9, 1.1], mirror_prob=0, gain_std=0).window_augmentation() == \
+        WindowAugmentation(0.0, (0.9, 1.1), 0.0)
     for bad in ([1.25, 0.8], [0.0, 1.0], [1.0, float("inf")]):
         with pytest.raises(pydantic.ValidationError, match="speed_range"):
             TrainConfig(speed_range=bad)
