@@ -57,6 +57,26 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
     assert motion < MOTION_SHARE * motion_size, (motion, motion_size)  # it reproduces motion, not a still face
 
 
+# The other performer's held-out take (164 frames, as two windows of 82) x 2 prior identities: bounds
+# over the measured builtin 1.291 / ict 1.567 mm face (the fifth session's ICT model: 1.936 mm, so it fails)
+OTHER_PERFORMER = {"builtin": 1.45, "ict": 1.75}
+
+
+@pytest.mark.parametrize("name", sorted(OTHER_PERFORMER))
+def test_shipped_checkpoint_reconstructs_another_performers_take(name, perf_dir, request):
+    from augment.perf.livelink import import_take
+
+    rig = _rig(name, request)
+    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    take = import_take(perf_dir / "livelinkface-jmtechart" / "MySlate_3_Jason_Millers_iPhone.csv", rig, 30.0)
+    half = take.n_frames // 2
+    windows = [take.window(0, half), take.window(half, take.n_frames - half)]
+    ident = np.random.default_rng(321).standard_normal((2, rig.n_identity))
+    batches = [pad_windows(windows, np.repeat(ident[i:i + 1], 2, 0)) for i in range(2)]
+    res = evaluate_mm(ckpt.model, RigLayer(rig), batches, rig.face_region(), torch.device("cpu"))
+    assert res["face_mm"] < OTHER_PERFORMER[name], res
+
+
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_latents_sample_plausible_motion(name, request):
     rig = _rig(name, request)
