@@ -1,8 +1,9 @@
 """Training-window augmentation: left/right mirroring, playback speed and per-channel gain.
 
-Why: the shipped ICT model reconstructs windows of its five training takes to 0.47 mm on the face
-but the held-out takes (another performer, another phone) to 1.39 mm. Each augmentation
-makes a plausible performance the takes do not contain:
+Why: the fifth session's ICT model reconstructed windows of its five training takes (one performer)
+to 0.47 mm on the face but held-out windows to 1.39 mm (balanced over two takes, one of them by
+another performer: 1.93 mm there). Each augmentation makes a plausible performance the takes do not
+contain:
 
 - mirror: every ``…_L`` channel trades values with its ``…_R`` twin and ``…Left`` with ``…Right``
   (``jawLeft`` ↔ ``jawRight``), i.e. the same performance on a mirrored face;
