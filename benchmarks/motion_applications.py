@@ -123,12 +123,17 @@ def windows_of(takes, per_take):
     return out
 
 
-def run(args) -> dict:
+def load_setup(args):
+    """(rig, checkpoint, training takes, held-out takes) named by ``args``."""
     torch.set_num_threads(args.threads)
     rig = resolve_rig(args.rig)
     ck = load_checkpoint(resolve_checkpoint(args.checkpoint), rig)
-    takes = load_shared_takes(Path(args.performances), rig, FPS)
-    train, held = split_by_take(takes, HELD_OUT)
+    train, held = split_by_take(load_shared_takes(Path(args.performances), rig, FPS), HELD_OUT)
+    return rig, ck, train, held
+
+
+def run(args) -> dict:
+    rig, ck, train, held = load_setup(args)
     wins = windows_of(held, args.windows)
     rng = np.random.default_rng(args.seed)
     idents = rng.standard_normal((len(wins), rig.n_identity)).astype(np.float32)
@@ -167,10 +172,7 @@ def inbetween_rows(ck, rig, window, ident, times, cfg, rows):
 def run_inbetween_on_training_takes(args) -> dict:
     """The key-frame and gap cases alone, on windows of the *training* takes: what in-betweening gives
     where the model reconstructs well, against the same linear baseline."""
-    torch.set_num_threads(args.threads)
-    rig = resolve_rig(args.rig)
-    ck = load_checkpoint(resolve_checkpoint(args.checkpoint), rig)
-    train, _ = split_by_take(load_shared_takes(Path(args.performances), rig, FPS), HELD_OUT)
+    rig, ck, train, _ = load_setup(args)
     wins = windows_of(train, args.windows)
     idents = np.random.default_rng(args.seed).standard_normal((len(wins), rig.n_identity)).astype(np.float32)
     rows: dict[str, list] = {"recon": [], "key": [], "gap": []}

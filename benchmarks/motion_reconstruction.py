@@ -36,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
-from augment.motion.data import load_takes, pad_windows, split_takes, validation_set  # noqa: E402
+from augment.motion.data import identity_batches, load_takes, split_takes, validation_set  # noqa: E402
 from augment.motion.loop import plot_curves, train_run  # noqa: E402
 from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
                                   resolve_training_rig, still_face)
@@ -112,8 +112,7 @@ def all_frames_mm(model, layer: RigLayer, rig, takes, face: np.ndarray, identiti
     per_take, sums, total = {}, {"face_mm": 0.0, "all_mm": 0.0}, 0
     for take in takes:
         wins = tiling_windows(take, frames)
-        batches = [pad_windows(wins, np.repeat(idents[j:j + 1], len(wins), axis=0)) for j in range(identities)]
-        res = evaluate_mm(model, layer, batches, face, torch.device("cpu"))
+        res = evaluate_mm(model, layer, identity_batches(wins, idents), face, torch.device("cpu"))
         per_take[take.source.split("/")[-1]] = {**res, "frames": take.n_frames, "windows": len(wins)}
         for k in sums:
             sums[k] += res[k] * take.n_frames

@@ -129,5 +129,9 @@ def validation_set(takes: Sequence[Performance], rng: np.random.Generator, n_win
         slots = max(1, -(-n_windows // len(takes)))
         start = int(round((take.n_frames - length) * ((i // len(takes)) + 0.5) / slots))
         windows.append(take.window(start, length))
-    identities = identity_scale * rng.standard_normal((n_identities, n_identity))
-    return [pad_windows(windows, np.repeat(identities[j:j + 1], len(windows), axis=0)) for j in range(n_identities)]
+    return identity_batches(windows, identity_scale * rng.standard_normal((n_identities, n_identity)))
+
+
+def identity_batches(windows: Sequence[Performance], identities: np.ndarray) -> list[Batch]:
+    """Every window × every identity: one padded batch of ``windows`` per row of ``identities`` (N, K)."""
+    return [pad_windows(windows, np.repeat(identities[j:j + 1], len(windows), axis=0)) for j in range(len(identities))]

@@ -52,19 +52,19 @@ def mirror_permutation(names: Sequence[str]) -> np.ndarray:
     one-sided channels still mirrors what it can.
     """
     index = {n: i for i, n in enumerate(names)}
-    perm = np.arange(len(names))
-    for i, name in enumerate(names):
-        for left, right in _TWINS:
-            for a, b in ((left, right), (right, left)):
-                if a in name and name.replace(a, b) in index:
-                    perm[i] = index[name.replace(a, b)]
-                    break
-            else:
-                continue
-            break
+    perm = np.array([_twin(name, index, i) for i, name in enumerate(names)], dtype=int)
     if not np.array_equal(perm[perm], np.arange(len(names))):
         raise InputError(f"mirror_permutation: channel names {list(names)} do not pair up one to one")
     return perm
+
+
+def _twin(name: str, index: dict[str, int], own: int) -> int:
+    """Index of the first existing name with one twin marker swapped for the other, else ``own``."""
+    for left, right in _TWINS:
+        for a, b in ((left, right), (right, left)):
+            if a in name and name.replace(a, b) in index:
+                return index[name.replace(a, b)]
+    return own
 
 
 def window_at_speed(perf: Performance, rng: np.random.Generator, min_frames: int, max_frames: int,

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
-from augment.motion.data import pad_windows
+from augment.motion.data import identity_batches
 from augment.motion.train import evaluate_mm, mean_errors_mm, still_face
 from augment.rig.io import resolve_rig
 from augment.rig.torch_rig import RigLayer
@@ -48,7 +48,7 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
     facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
     windows = [facial.window(s, 120) for s in range(0, facial.n_frames - 120, 240)][:8]
     ident = np.random.default_rng(123).standard_normal((2, rig.n_identity))
-    batches = [pad_windows(windows, np.repeat(ident[i:i + 1], len(windows), 0)) for i in range(2)]
+    batches = identity_batches(windows, ident)
     layer, face, cpu = RigLayer(rig), rig.face_region(), torch.device("cpu")
     res = evaluate_mm(ckpt.model, layer, batches, face, cpu)
     assert res["face_mm"] < SHIPPED[name], res
@@ -72,8 +72,8 @@ def test_shipped_checkpoint_reconstructs_another_performers_take(name, perf_dir,
     half = take.n_frames // 2
     windows = [take.window(0, half), take.window(half, take.n_frames - half)]
     ident = np.random.default_rng(321).standard_normal((2, rig.n_identity))
-    batches = [pad_windows(windows, np.repeat(ident[i:i + 1], 2, 0)) for i in range(2)]
-    res = evaluate_mm(ckpt.model, RigLayer(rig), batches, rig.face_region(), torch.device("cpu"))
+    res = evaluate_mm(ckpt.model, RigLayer(rig), identity_batches(windows, ident), rig.face_region(),
+                      torch.device("cpu"))
     assert res["face_mm"] < OTHER_PERFORMER[name], res
 
 
