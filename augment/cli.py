@@ -108,6 +108,8 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--performances", nargs="+", default=None, help="Live Link CSV folders and/or performance .npz files")
         p.add_argument("--kind", dest="model_kind", default=None, choices=["styled", "simple"], help="network: the paper's styled decoder or the Simple baseline")
         p.add_argument("--output", default=None, choices=["basis", "direct"], help="rig-span basis coefficients or direct V×3 offsets")
+        p.add_argument("--init", default=None, metavar="CHECKPOINT",
+                       help="fine-tune: start from this checkpoint's weights ('builtin', 'ict' or a run folder)")
         p.add_argument("--steps", type=int, default=None, help="total optimiser steps")
         p.add_argument("--batch-size", type=int, default=None, help="windows per step")
         p.add_argument("--lr", type=float, default=None, help="peak learning rate")

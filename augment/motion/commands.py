@@ -13,7 +13,7 @@ from ..recipe.load import apply_overrides, read_yaml, set_dotted, validate
 _FLAG_FIELDS = {
     "rig": "rig", "performances": "performances", "steps": "steps", "batch_size": "batch_size", "lr": "lr",
     "seed": "seed", "device": "device", "threads": "threads", "val_every": "val_every",
-    "model_kind": "model.kind", "output": "model.output",
+    "model_kind": "model.kind", "output": "model.output", "init": "init_from",
 }
 
 

@@ -14,7 +14,7 @@ from safetensors.torch import load_file, save_file
 from ..errors import InputError
 from ..paths import atomic_path
 from ..rig.torch_rig import RigLayer
-from .checkpoint import read_config, save_checkpoint, upgrade_state, write_json
+from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint, upgrade_state, write_json
 from .latents import fit_latents
 from .model import MotionBase
 from .simple import build_model
@@ -27,6 +27,19 @@ def seeded_model(cfg: TrainConfig, data: RunData) -> MotionBase:
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(cfg.seed)
         return build_model(cfg.model, data.rig)
+
+
+def initial_model(cfg: TrainConfig, data: RunData) -> tuple[TrainConfig, MotionBase]:
+    """(config with the network resolved, initial network): seeded, or ``cfg.init_from``'s weights.
+    A fine-tune takes the checkpoint's network config; fields the user set must agree with it."""
+    if cfg.init_from is None:
+        return cfg, seeded_model(cfg, data)
+    ck = load_checkpoint(resolve_checkpoint(cfg.init_from), data.rig)  # refuses another rig by name
+    clash = sorted(k for k in cfg.model.model_fields_set if getattr(cfg.model, k) != getattr(ck.config, k))
+    if clash:
+        raise InputError(f"init_from {cfg.init_from!r}: its network differs in model.{', model.'.join(clash)} "
+                         f"({', '.join(f'{k}={getattr(ck.config, k)!r}' for k in clash)}); leave them unset")
+    return cfg.model_copy(update={"model": ck.config}), ck.model
 
 
 def save_train_state(out: Path, model: MotionBase, opt: torch.optim.Optimizer, step: int,
@@ -129,7 +142,8 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
         torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     data = data or prepare_data(cfg)
-    model = seeded_model(cfg, data).to(device).train()
+    cfg, model = initial_model(cfg, data)
+    model = model.to(device).train()
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     step, rng, curve = 0, np.random.default_rng([cfg.seed, 0]), []
     if (out / "train_state.json").is_file():

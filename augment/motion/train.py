@@ -114,6 +114,11 @@ class TrainConfig(BaseModel):
     """bf16 autocast on CUDA (ignored on CPU, where it is slower)."""
     model: MotionConfig = MotionConfig()
     """The network (``kind: simple`` for the ablation baseline)."""
+    init_from: str | None = None
+    """Start from the weights of this checkpoint (``builtin``, ``ict`` or a run folder) instead of a
+    seeded initialisation: fine-tuning, on other takes or with other training options. The network
+    is the checkpoint's (``model`` fields given here must agree with it) and it must be for ``rig``;
+    the optimiser, schedule, step count and latent Gaussians start afresh."""
 
     @field_validator("speed_range")
     @classmethod

@@ -164,6 +164,8 @@ def test_cli_train_runs_and_reports_json(tmp_path, perf_dir, ict_dir, motion_rig
     summary = json.loads(capsys.readouterr().out)
     assert summary["step"] == 2 and summary["validation"]["face_mm"] > 0
     assert main(["train", "--out", str(tmp_path / "bad"), "--set", "model.bogus=1", "--show-config"]) == 2
+    assert main(["train", "--out", str(tmp_path / "tune"), "--init", str(tmp_path / "run"), "--show-config"]) == 0
+    assert json.loads(capsys.readouterr().out)["init_from"] == str(tmp_path / "run")
 
 
 def test_performance_files_are_training_data_and_foreign_rigs_are_refused(tmp_path, motion_rig, motion_takes):
@@ -193,3 +195,33 @@ def test_time_budget_bounds_the_run(tmp_path, perf_dir, motion_rig, motion_takes
     longer = cfg.model_copy(update={"time_budget_min": 60.0, "steps": 3})  # extending a run is a resume
     extended = train_run(longer, tmp_path / "bounded", progress=False, data=data)
     assert extended["step"] == 3 and extended["steps_this_run"] == 2
+
+
+def test_fine_tune_starts_from_a_checkpoints_weights(tmp_path, perf_dir, motion_rig, motion_takes):
+    """``init_from``: the network and weights are the checkpoint's; fields set against it, or another
+    rig's checkpoint, are refused by name; the fine-tune itself trains and resumes like any run."""
+    from augment.errors import RigMismatchError
+    from augment.motion.checkpoint import load_checkpoint
+    from augment.motion.loop import initial_model
+
+    base = _smoke_config(perf_dir, 2)
+    data = prepare_data(base, rig=motion_rig, takes=list(motion_takes.values()))
+    train_run(base, tmp_path / "base", progress=False, data=data)
+    tune = TrainConfig.model_validate({**base.model_dump(exclude={"model"}), "init_from": str(tmp_path / "base"),
+                                       "lr": 1e-4, "steps": 4})
+    assert tune.model.dim != base.model.dim  # the network fields are left unset (defaults) ...
+    resolved, model = initial_model(tune, data)
+    assert resolved.model == base.model  # ... and taken from the checkpoint
+    stored = load_checkpoint(tmp_path / "base", motion_rig).model.state_dict()
+    for name, value in model.state_dict().items():
+        torch.testing.assert_close(value, stored[name], rtol=0, atol=0)
+    clash = TrainConfig.model_validate({**tune.model_dump(exclude={"model"}), "model": {"dim": 64}})
+    with pytest.raises(InputError, match=r"model\.dim.*dim=32"):
+        initial_model(clash, data)
+    builtin = TrainConfig.model_validate({**tune.model_dump(exclude={"model"}), "init_from": "builtin"})
+    with pytest.raises(RigMismatchError, match="builtin"):
+        initial_model(builtin, data)
+    train_run(tune.model_copy(update={"steps": 2}), tmp_path / "tuned", progress=False, data=data)
+    summary = train_run(tune, tmp_path / "tuned", progress=False, data=data)  # resumes the fine-tune
+    assert summary["step"] == 4 and summary["steps_this_run"] == 2
+    assert json.loads((tmp_path / "tuned" / "config.json").read_text())["train"]["init_from"] == str(tmp_path / "base")
