@@ -80,17 +80,6 @@ def masked_case(ck, rig, truth, times, mask, cfg):
     return face_mm(rig, lin, truth, ~mask), face_mm(rig, res.vertices, truth, ~mask), face_mm(rig, keys, truth, ~mask)
 
 
-def offset_range(rig, takes, chunk=400):
-    """Per-vertex-coordinate (min, max) of the expression offsets over every training frame: (V, 3) each."""
-    flat = rig.expression_basis.reshape(rig.n_expressions, -1)
-    lo, hi = np.full(flat.shape[1], np.inf, np.float32), np.full(flat.shape[1], -np.inf, np.float32)
-    for take in takes:
-        for s in range(0, take.n_frames, chunk):
-            off = take.weights[s:s + chunk] @ flat
-            lo, hi = np.minimum(lo, off.min(0)), np.maximum(hi, off.max(0))
-    return lo.reshape(-1, 3), hi.reshape(-1, 3)
-
-
 def blink_rate(weights, names, fps):
     """Blinks per minute: rising crossings of 0.5 by the mean of eyeBlink_L and eyeBlink_R."""
     blink = 0.5 * (weights[:, names.index("eyeBlink_L")] + weights[:, names.index("eyeBlink_R")])
@@ -142,7 +131,7 @@ def run(args) -> dict:
     rows: dict[str, list] = {k: [] for k in ("recon", "key", "gap", "noise_v", "noise_w", "extrap", "speed_real")}
     if not ck.latents:
         raise SystemExit(f"checkpoint {ck.folder} has no fitted latents: sampling cannot be measured")
-    lo, hi = offset_range(rig, train)
+    lo, hi = edit.expression_offset_range(rig, train)
     sampling = sampling_rows(ck, rig, rng, held, wins, args.samples, lo, hi)
     for w, ident in zip(wins, idents):
         truth, z_id, z_perf = inbetween_rows(ck, rig, w, ident, times, cfg, rows)

@@ -7,6 +7,13 @@ each on its own prior identity. Speed is the mean frame-to-frame distance of the
 mm/frame (as in ``motion_applications.py``). Rows: the real windows; the real weights smoothed over
 time with a Gaussian of σ = 1, 2, 3 frames; per checkpoint, its reconstructions of the windows
 (encode, decode) and 16 samples of its z_perf Gaussian (temperature 1) on the first identity.
+
+Two diagnostics of where the slowness comes from:
+- linear codes: each window's weights projected onto the first K principal components of every
+  120-frame training window (stride 5), K = 64 … 512; K = 128 is z_perf's size. What a code of that
+  many numbers keeps of the motion when it is spent linearly;
+- shorter windows: each 120-frame window cut into 60- and 30-frame pieces, each encoded and decoded
+  alone; real speed measured on the same pieces. If the code's size were the limit, these would move faster.
 Writes JSON (default benchmarks/motion_smoothness.json).
 """
 
@@ -36,18 +43,50 @@ from augment.rig.io import resolve_rig  # noqa: E402
 FRAMES = 120
 
 
-def checkpoint_row(name, rig, wins, idents, times) -> dict:
-    ck = load_checkpoint(resolve_checkpoint(name), rig)
+PIECES = (60, 30)  # shorter windows of the diagnostic, frames
+CODE_SIZES = (64, 128, 256, 512)  # linear codes of the diagnostic, numbers per 120-frame window
+
+
+def reconstruction_speed(ck, rig, wins, idents) -> float:
+    """Mean face speed (mm/frame) of ``ck``'s reconstructions of ``wins``, one identity each."""
     speeds = []
     for w, ident in zip(wins, idents):
+        times = edit.frame_times(w.n_frames, 30.0)
         z_id = edit.encode_identities(ck.model, ident[None])[0]
         speeds.append(apps.speed_mm(rig, edit.decode(ck.model, z_id, edit.encode_performance(ck.model, w.weights, times),
                                                      times)))
+    return float(np.mean(speeds))
+
+
+def pieces_of(wins, idents, frames: int):
+    """Each window cut into consecutive ``frames``-frame pieces, each with its window's identity."""
+    cut = [(w.window(s, frames), i) for w, i in zip(wins, idents) for s in range(0, w.n_frames - frames + 1, frames)]
+    return [c[0] for c in cut], np.stack([c[1] for c in cut])
+
+
+def checkpoint_row(name, rig, wins, idents, times) -> dict:
+    ck = load_checkpoint(resolve_checkpoint(name), rig)
     z_id = edit.encode_identities(ck.model, idents[:1])[0]
     codes = ck.latents["z_perf"].sample(np.random.default_rng(1), 16, 1.0)
     sampled = [apps.speed_mm(rig, edit.decode(ck.model, z_id, z, times)) for z in codes]
-    return {"checkpoint": str(ck.folder), "step": ck.step, "reconstruction_speed_mm": float(np.mean(speeds)),
-            "sampled_speed_mm": float(np.mean(sampled))}
+    pieces = {str(f): reconstruction_speed(ck, rig, *pieces_of(wins, idents, f)) for f in PIECES}
+    return {"checkpoint": str(ck.folder), "step": ck.step,
+            "reconstruction_speed_mm": reconstruction_speed(ck, rig, wins, idents),
+            "sampled_speed_mm": float(np.mean(sampled)), "piece_reconstruction_speed_mm": pieces}
+
+
+def linear_code_speeds(rig, train, wins, idents) -> dict[str, float]:
+    """Face speed of each window after projection onto K principal components of the training windows."""
+    flat = np.stack([p.weights[s:s + FRAMES].reshape(-1) for p in train
+                     for s in range(0, p.n_frames - FRAMES + 1, 5)]).astype(np.float64)
+    mean = flat.mean(0)
+    modes = np.linalg.svd(flat - mean, full_matrices=False)[2]
+    out = {}
+    for k in CODE_SIZES:
+        rec = [((w.weights.reshape(-1) - mean) @ modes[:k].T @ modes[:k] + mean).reshape(w.weights.shape) for w in wins]
+        out[str(k)] = float(np.mean([apps.speed_mm(rig, rig.evaluate(i, r.astype(np.float32)))
+                                     for r, i in zip(rec, idents)]))
+    return out
 
 
 def main() -> int:
@@ -59,7 +98,7 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_num_threads(1)
     rig = resolve_rig(args.rig)
-    _, held = split_by_take(load_shared_takes(Path(args.performances), rig, 30.0), apps.HELD_OUT)
+    train, held = split_by_take(load_shared_takes(Path(args.performances), rig, 30.0), apps.HELD_OUT)
     wins = [w.window(0, FRAMES) for w in apps.windows_of(held, 8)]
     idents = np.random.default_rng(0).standard_normal((len(wins), rig.n_identity)).astype(np.float32)
     times = edit.frame_times(FRAMES, 30.0)
@@ -67,16 +106,23 @@ def main() -> int:
     for sigma in (0, 1, 2, 3):
         smooth = [w.weights if sigma == 0 else gaussian_filter1d(w.weights, sigma, axis=0, mode="nearest") for w in wins]
         real[str(sigma)] = float(np.mean([apps.speed_mm(rig, rig.evaluate(i, s)) for s, i in zip(smooth, idents)]))
+    real_pieces = {str(f): float(np.mean([apps.speed_mm(rig, rig.evaluate(i, p.weights))
+                                          for p, i in zip(*pieces_of(wins, idents, f))])) for f in PIECES}
+    linear = linear_code_speeds(rig, train, wins, idents)
     rows = [checkpoint_row(c, rig, wins, idents, times) for c in args.checkpoint]
     print(f"real motion {real['0']:.3f} mm/frame; smoothed over sigma = 1 / 2 / 3 frames: "
           f"{real['1']:.3f} / {real['2']:.3f} / {real['3']:.3f}")
+    print("linear codes of K numbers per window: " + ", ".join(f"K={k} {v:.3f} (x{v / real['0']:.2f})"
+                                                                for k, v in linear.items()))
     for r in rows:
+        pieces = ", ".join(f"{f} frames x{v / real_pieces[f]:.2f}" for f, v in r["piece_reconstruction_speed_mm"].items())
         print(f"{r['checkpoint']} (step {r['step']}): reconstructions {r['reconstruction_speed_mm']:.3f} "
               f"(x{r['reconstruction_speed_mm'] / real['0']:.2f}), samples {r['sampled_speed_mm']:.3f} "
-              f"(x{r['sampled_speed_mm'] / real['0']:.2f}) mm/frame")
+              f"(x{r['sampled_speed_mm'] / real['0']:.2f}) mm/frame; shorter windows: {pieces}")
     with atomic_path(Path(args.json)) as tmp:
         tmp.write_text(json.dumps({"rig": rig.name, "windows": len(wins), "frames": FRAMES,
-                                   "real_speed_mm_by_sigma_frames": real, "rows": rows}, indent=2) + "\n")
+                                   "real_speed_mm_by_sigma_frames": real, "real_piece_speed_mm": real_pieces,
+                                   "linear_code_speed_mm": linear, "rows": rows}, indent=2) + "\n")
     return 0
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
+from ..rig.model import FaceRig
 from .latents import Gaussian
 from .model import MotionBase
 
@@ -203,6 +204,19 @@ def interpolate(model: MotionBase, take_a: tuple[np.ndarray, np.ndarray], take_b
     za = encode_performance(model, *take_a)
     zb = encode_performance(model, *take_b)
     return decode_many(model, np.asarray(z_id)[None], interpolate_codes(za, zb, alphas), times)
+
+
+def expression_offset_range(rig: FaceRig, takes: Sequence, chunk: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """Per-vertex-coordinate (min, max) of the rig's expression offsets over every frame of ``takes``:
+    (V, 3) each. The range decoded motion should stay in (offsets taken from the model's own neutral,
+    ``rest_face``): what "no blow-up" means for extrapolation and sampling."""
+    flat = rig.expression_basis.reshape(rig.n_expressions, -1)
+    lo, hi = np.full(flat.shape[1], np.inf, np.float32), np.full(flat.shape[1], -np.inf, np.float32)
+    for take in takes:
+        for s in range(0, take.n_frames, chunk):
+            off = take.weights[s:s + chunk] @ flat  # (chunk, V*3)
+            lo, hi = np.minimum(lo, off.min(0)), np.maximum(hi, off.max(0))
+    return lo.reshape(-1, 3), hi.reshape(-1, 3)
 
 
 def extrapolate(model: MotionBase, z_id: np.ndarray, z_perf: np.ndarray, window_s: float, factor: float,

@@ -13,7 +13,8 @@ The performance encoder sees the same times: γ(t) is added to its frame tokens
 (``MotionConfig.encoder_time``), so z_perf can record *when* things happen in the window, which
 ALiBi distances alone cannot tell it. Training may place each window at a random start time
 (``TrainConfig.time_shift_max_s``, encoder and decoder shifted alike) so that γ(t) beyond one
-window is seen; it is off by default because it slows learning the timing of motion (see there).
+window is seen; it is off by default because, from scratch, it slows learning the timing of motion,
+and the shipped checkpoints were fine-tuned with it (see there).
 
 Normalising each window to [0, 1] was rejected: a 2 s and an 8 s request would then map to the
 same inputs, so extrapolation could not be expressed and playback speed would depend on length.

@@ -54,9 +54,12 @@ class TrainConfig(BaseModel):
     time_shift_max_s: float = Field(0.0, ge=0)
     """Each training window is placed at a random start time U(0, this) seconds (encoder and decoder
     times shifted alike), so that γ(t) up to this + the window length is seen (extrapolation); 0
-    turns the augmentation off. Off by default: with it at 12 s the model had not yet learned the
-    timing of motion after 900 steps (within-window face error 1.37 mm against 1.08 mm without it;
-    a still face scores 1.36 mm; built-in head, expressions only, benchmarks/motion_layout.json)."""
+    turns the augmentation off. Off by default for training from scratch: with it at 12 s the model
+    had not yet learned the timing of motion after 900 steps (within-window face error 1.37 mm against
+    1.08 mm without it; a still face scores 1.36 mm; built-in head, expressions only,
+    benchmarks/motion_layout.json). Switched on to fine-tune a trained model (``init_from``), it keeps
+    the accuracy and brings one code's 4× extrapolation into the training range: both shipped
+    checkpoints were made that way (their READMEs; BENCHMARKS.md)."""
     mirror_prob: float = Field(0.5, ge=0, le=1)
     """Probability that a training window is mirrored left/right (``…_L`` ↔ ``…_R``, ``…Left`` ↔
     ``…Right`` channels trade values; ``motion.window_aug``). 0: off. With the three augmentations

@@ -1,9 +1,12 @@
 """Time layout of sequences longer than the motion model's training window (pure numpy).
 
 The motion model is trained on windows of at most ``window_s`` seconds (the checkpoint's longest
-training window, 4 s by default). Asked for times past that it extrapolates: γ(t) is then unseen,
-and on ICT 27 % of the coordinates of a 4× extrapolation leave the range of the training meshes
-(``benchmarks/motion_applications.py``). A longer sequence is therefore made of ``S`` segments of
+training window, 4 s by default). Asked for times past that, one code extrapolates: what it holds
+past its own window is the model's guess. The shipped checkpoints were fine-tuned with windows at
+random start times (γ(t) seen up to 16 s), so a 4× extrapolation stays mostly in range (1.3 % of
+ICT's coordinates leave the range of the training meshes, against 18 % before), but it moves more
+slowly than the window it came from (``benchmarks/motion_applications.py``). A longer sequence is
+therefore made of ``S`` segments of
 ``window_s`` seconds, evenly spaced and overlapping by at least ``overlap_s``; each is decoded from
 its own performance code at times local to the segment (``augment.motion.chain``), and consecutive
 segments are cross-faded with a smoothstep over ``overlap_s`` in the middle of their overlap. A

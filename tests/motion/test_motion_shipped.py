@@ -3,6 +3,8 @@ held-out take better than a still face, and sample plausible motion."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -17,9 +19,9 @@ from augment.rig.torch_rig import RigLayer
 # frames x 2 prior identities. The bounds leave room for float differences between machines, not
 # for a worse model. "Motion" is the error of the motion inside each window (each window's mean mesh
 # removed); a still face (each window's mean weights on every frame) scores the motion's own size.
-SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.422 face / 0.307 whole, motion 0.323 (still face
-    "builtin": 0.5,  # 0.542 / 0.370, motion 0.542); ict 0.435 / 0.336, motion 0.335 (still face 0.502 /
-    "ict": 0.5,  # 0.442, motion 0.502)
+SHIPPED = {  # rig: face-mm bound. Measured (seventh session's fine-tuned checkpoints): builtin 0.358 face /
+    "builtin": 0.42,  # 0.284 whole, motion 0.285 (still face 0.542 / 0.370, motion 0.542); ict 0.417 / 0.322,
+    "ict": 0.46,  # motion 0.334 (still face 0.502 / 0.442, motion 0.502). Before them: 0.422 and 0.435
 }
 MOTION_SHARE = 0.8  # the motion error must stay below this share of a still face's
 
@@ -58,8 +60,8 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
 
 
 # The other performer's held-out take (164 frames, as two windows of 82) x 2 prior identities: bounds
-# over the measured builtin 1.291 / ict 1.567 mm face (the fifth session's ICT model: 1.936 mm, so it fails)
-OTHER_PERFORMER = {"builtin": 1.45, "ict": 1.75}
+# over the measured builtin 1.197 / ict 1.462 mm face (the checkpoints they replaced: 1.291 / 1.567)
+OTHER_PERFORMER = {"builtin": 1.27, "ict": 1.55}
 
 
 @pytest.mark.parametrize("name", sorted(OTHER_PERFORMER))
@@ -117,3 +119,35 @@ def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bou
     assert np.isfinite(verts).all() and offsets.max() < 0.05
     speed = np.linalg.norm(np.diff(verts, axis=0), axis=-1).mean(1)  # (T-1,) mean metres per frame at 10 fps
     assert speed.max() < 2e-3 and np.median(speed) > 3e-5, (speed.max(), np.median(speed))  # measured 0.51, 0.11 mm
+
+
+# One code of a held-out window decoded for 4x the training window (16 s): the share of vertex
+# coordinates whose offset from the model's own neutral leaves the range of every training mesh by
+# more than 1 mm (2 windows of "facial" x 1 prior identity). Measured: builtin 1.0 / 1.2 %, ict 1.3 / 1.3 %;
+# the checkpoints they replaced, trained without random window starts: 8.6 / 8.7 % and 17.8 / 18.1 %
+EXTRAPOLATION_OUTSIDE = {"builtin": 0.03, "ict": 0.03}
+
+
+@pytest.mark.parametrize("name", sorted(EXTRAPOLATION_OUTSIDE))
+def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(name, perf_dir, request):
+    from augment.motion import edit
+    from augment.perf.livelink import import_take, load_shared_takes
+
+    rig = _rig(name, request)
+    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    held = set(ckpt.train_config["validation_takes"])
+    train = [t for t in load_shared_takes(perf_dir, rig, 30.0) if Path(t.source).name not in held]
+    assert len(train) == 5
+    lo, hi = (x.reshape(-1) for x in edit.expression_offset_range(rig, train))
+    facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
+    times = edit.frame_times(121, 30.0)
+    z_id = edit.encode_identities(ckpt.model, np.random.default_rng(7).standard_normal((1, rig.n_identity)))[0]
+    rest = edit.rest_face(ckpt.model, z_id).reshape(-1)
+    outside = []
+    for start in (300, 1200):
+        z_perf = edit.encode_performance(ckpt.model, facial.window(start, 121).weights, times)
+        _, verts = edit.extrapolate(ckpt.model, z_id, z_perf, 4.0, 4.0, 30.0)
+        off = verts.reshape(len(verts), -1) - rest
+        outside.append(np.mean((off > hi + 1e-3) | (off < lo - 1e-3)))
+        assert np.isfinite(verts).all() and len(verts) == 481
+    assert float(np.mean(outside)) < EXTRAPOLATION_OUTSIDE[name], outside
