@@ -178,19 +178,11 @@ def run_inbetween_on_training_takes(args) -> dict:
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
     rest = edit.rest_face(ck.model, z_id)
-    outside, worst = range_excess(rest, v4, lo, hi)
+    outside, worst = edit.range_excess(rest, v4, lo, hi)
     quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
     off = v4 - rest
     return {"outside_fraction": outside, "max_excess_mm": worst,
             "speed_quarters_mm": quarters, "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
-
-
-def range_excess(rest, verts, lo, hi):
-    """(fraction of coordinates outside the training meshes' offset range, max excess mm) of (..., V, 3)
-    vertices, offsets taken from ``rest``, the model's own neutral (identity error is not range excess)."""
-    off = verts - rest
-    excess = np.maximum(off - (hi + 1e-3), 0) + np.maximum((lo - 1e-3) - off, 0)
-    return float((excess > 0).mean()), float(excess.max() * 1e3)
 
 
 def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0):
@@ -216,7 +208,7 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     for name, verts in made.items():
         recovered, how = zip(*[recover_weights(rig, v, ident) for v in verts])
         all_w = np.concatenate(recovered)
-        outside, worst = range_excess(rest, verts, lo, hi)
+        outside, worst = edit.range_excess(rest, verts, lo, hi)
         out[name] = {"diversity_mm": pair(verts[:, :FRAMES]), "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
                      "blinks_per_min": blink_rate(all_w, names, FPS), "jaw_open_range": jaw_range(all_w, names),
                      "outside_fraction": outside, "max_excess_mm": worst, "weights_recovered_with": how[0]}

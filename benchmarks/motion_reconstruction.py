@@ -58,16 +58,22 @@ def static_baseline_mm(rig_layer: RigLayer, batches, face: np.ndarray) -> dict[s
     return {"static_face_mm": res["face_mm"], "static_all_mm": res["all_mm"], "motion_size_face_mm": motion}
 
 
+def window_pca(takes, frames: int, stride: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """(mean (frames*E,), principal directions (N, frames*E)) of the weights of every ``frames``-frame
+    window of ``takes`` (start every ``stride`` frames), flattened: the linear code of a window."""
+    flat = np.stack([p.weights[s:s + frames].reshape(-1) for p in takes
+                     for s in range(0, p.n_frames - frames + 1, stride)]).astype(np.float64)
+    mean = flat.mean(0)
+    return mean, np.linalg.svd(flat - mean, full_matrices=False)[2]
+
+
 def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, dims: int, frames: int = 120
                    ) -> dict[str, float]:
     """Error of the best *linear* code of ``dims`` numbers per window: PCA of the weights of every
     ``frames``-frame training window (stride 5), applied to the held-out windows (identity exact).
     A reference for what a 128-D z_perf can carry, not a model the package offers."""
-    flat = np.stack([p.weights[s:s + frames].reshape(-1) for p in train_takes
-                     for s in range(0, p.n_frames - frames + 1, 5)]).astype(np.float64)
-    mean = flat.mean(0)
-    modes = torch.from_numpy(np.linalg.svd(flat - mean, full_matrices=False)[2][:dims])
-    mean_t = torch.from_numpy(mean)
+    mean, modes = window_pca(train_takes, frames)
+    modes, mean_t = torch.from_numpy(modes[:dims]), torch.from_numpy(mean)
 
     def linear(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
         if w.shape[1] != frames:

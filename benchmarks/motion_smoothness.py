@@ -33,6 +33,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 import motion_applications as apps  # noqa: E402
+from motion_reconstruction import window_pca  # noqa: E402
 from augment.motion import edit  # noqa: E402
 from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
 from augment.paths import atomic_path  # noqa: E402
@@ -41,8 +42,6 @@ from augment.perf.performance import split_by_take  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402
 
 FRAMES = 120
-
-
 PIECES = (60, 30)  # shorter windows of the diagnostic, frames
 CODE_SIZES = (64, 128, 256, 512)  # linear codes of the diagnostic, numbers per 120-frame window
 
@@ -77,10 +76,7 @@ def checkpoint_row(name, rig, wins, idents, times) -> dict:
 
 def linear_code_speeds(rig, train, wins, idents) -> dict[str, float]:
     """Face speed of each window after projection onto K principal components of the training windows."""
-    flat = np.stack([p.weights[s:s + FRAMES].reshape(-1) for p in train
-                     for s in range(0, p.n_frames - FRAMES + 1, 5)]).astype(np.float64)
-    mean = flat.mean(0)
-    modes = np.linalg.svd(flat - mean, full_matrices=False)[2]
+    mean, modes = window_pca(train, FRAMES)
     out = {}
     for k in CODE_SIZES:
         rec = [((w.weights.reshape(-1) - mean) @ modes[:k].T @ modes[:k] + mean).reshape(w.weights.shape) for w in wins]

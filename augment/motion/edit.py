@@ -219,6 +219,16 @@ def expression_offset_range(rig: FaceRig, takes: Sequence, chunk: int = 400) -> 
     return lo.reshape(-1, 3), hi.reshape(-1, 3)
 
 
+def range_excess(rest: np.ndarray, verts: np.ndarray, lo: np.ndarray, hi: np.ndarray, tolerance_m: float = 1e-3
+                 ) -> tuple[float, float]:
+    """(share of coordinates whose offset from ``rest`` (V, 3) leaves [lo - tol, hi + tol], largest excess
+    in mm) of (..., V, 3) ``verts``; ``lo``/``hi`` from ``expression_offset_range``. Offsets are taken from
+    the model's own neutral, so identity error does not count as leaving the range."""
+    off = verts - rest
+    excess = np.maximum(off - (hi + tolerance_m), 0) + np.maximum((lo - tolerance_m) - off, 0)
+    return float((excess > 0).mean()), float(excess.max() * 1e3)
+
+
 def extrapolate(model: MotionBase, z_id: np.ndarray, z_perf: np.ndarray, window_s: float, factor: float,
                 fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Decode ``factor`` × the window length: (times (T,), vertices (T, V, 3))."""

@@ -138,16 +138,15 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
     held = set(ckpt.train_config["validation_takes"])
     train = [t for t in load_shared_takes(perf_dir, rig, 30.0) if Path(t.source).name not in held]
     assert len(train) == 5
-    lo, hi = (x.reshape(-1) for x in edit.expression_offset_range(rig, train))
+    lo, hi = edit.expression_offset_range(rig, train)
     facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
     times = edit.frame_times(121, 30.0)
     z_id = edit.encode_identities(ckpt.model, np.random.default_rng(7).standard_normal((1, rig.n_identity)))[0]
-    rest = edit.rest_face(ckpt.model, z_id).reshape(-1)
+    rest = edit.rest_face(ckpt.model, z_id)
     outside = []
     for start in (300, 1200):
         z_perf = edit.encode_performance(ckpt.model, facial.window(start, 121).weights, times)
         _, verts = edit.extrapolate(ckpt.model, z_id, z_perf, 4.0, 4.0, 30.0)
-        off = verts.reshape(len(verts), -1) - rest
-        outside.append(np.mean((off > hi + 1e-3) | (off < lo - 1e-3)))
+        outside.append(edit.range_excess(rest, verts, lo, hi)[0])
         assert np.isfinite(verts).all() and len(verts) == 481
     assert float(np.mean(outside)) < EXTRAPOLATION_OUTSIDE[name], outside
