@@ -194,92 +194,106 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "render", "augment.render.commands:render", "render a rig driven by a take (images + labels)", render)
 
 
+def _anim_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output folder: one sub-folder per sequence plus animate.json")
+    p.add_argument("--checkpoint", default="builtin",
+                   help="'builtin' or 'ict' (shipped for that rig) or a run folder from augment train")
+    p.add_argument("--rig", default="builtin", help="the checkpoint's rig: 'builtin', 'ict' or a native .npz")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of takes and outputs")
+    p.add_argument("--seed", type=int, default=0, help="seeds every random draw (codes, identities, noise)")
+    p.add_argument("--mesh-format", choices=["ply", "obj", "none"], default="ply", help="per-frame meshes to write")
+    p.add_argument("--preview", choices=["mp4", "gif"], default=None, help="also write a quick raster preview")
+    p.add_argument("--plot-vertex", default=None, metavar="INDEX|lower_lip",
+                   help="PNG of this vertex's trajectory, input vs output")
+    _json(p)
+
+
+def _anim_take(p: argparse.ArgumentParser, required: bool = True) -> None:
+    p.add_argument("--take", required=required, default=None, help="Live Link CSV or performance .npz")
+    p.add_argument("--frames", default="0:120", help="window start:stop of the take (stop exclusive)")
+    p.add_argument("--mean-face", action="store_true", help="show takes on the mean face, not a --seed identity")
+
+
+def _anim_project(p: argparse.ArgumentParser) -> None:
+    _anim_take(p, required=False)
+    p.add_argument("--input", default=None, help="instead of --take: NPZ with vertices (T, V, 3), NaN = missing")
+    p.add_argument("--steps", type=int, default=150, help="Adam steps of the projection")
+    p.add_argument("--prior-weight", type=float, default=1e-4, help="pull of the codes towards their Gaussians")
+    p.add_argument("--time-shift", action="store_true", help="also fit a time offset")
+
+
+def _anim_sample(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    p.add_argument("--count", type=int, default=4, help="sequences to sample")
+    p.add_argument("--seconds", type=float, default=4.0,
+                   help="length of each sequence (any length: past the training window, in cross-faded segments)")
+    p.add_argument("--overlap", type=float, default=1.0,
+                   help="cross-fade between segments, seconds (at most a third of the training window)")
+    p.add_argument("--temperature", type=float, default=1.0, help="spread of the z_perf Gaussian (0 = its mean)")
+    p.add_argument("--identity", choices=["prior", "gaussian"], default="prior",
+                   help="identities from the rig prior (through the encoder) or the z_id Gaussian")
+
+
+def _anim_retarget(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    _anim_take(p)
+    p.add_argument("--identities", type=int, default=3, help="other prior identities to carry the take onto")
+
+
+def _anim_interpolate(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    p.add_argument("--take-a", required=True, help="first take (CSV or .npz)")
+    p.add_argument("--take-b", required=True, help="second take (CSV or .npz)")
+    p.add_argument("--frames-a", default="0:120", help="window of the first take")
+    p.add_argument("--frames-b", default="0:90", help="window of the second take (lengths may differ)")
+    p.add_argument("--alphas", default="0,0.25,0.5,0.75,1", help="comma-separated blend factors")
+    p.add_argument("--seconds", type=float, default=None, help="output length (default: the longer window)")
+    p.add_argument("--mean-face", action="store_true", help="the mean face instead of a --seed identity")
+
+
+def _anim_extrapolate(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    _anim_take(p)
+    p.add_argument("--factor", type=float, default=4.0, help="output length as a multiple of the window")
+
+
+def _anim_retime(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    _anim_take(p)
+    p.add_argument("--speed", type=float, default=1.0, help="> 1 faster, < 1 slower")
+    p.add_argument("--warp-power", type=float, default=None, help="time warp u**P (P > 1 eases in)")
+
+
+def _anim_inpaint(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    _anim_project(p)
+    p.add_argument("--keyframes-every", type=int, default=None, help="observe only every Nth frame")
+    p.add_argument("--gap", action="append", default=None, metavar="START:LENGTH", help="missing frames (repeatable)")
+    p.add_argument("--hide-part", action="append", default=None, help="missing vertex region, e.g. lips (repeatable)")
+    p.add_argument("--blend-with", default=None, help="second take stacked after --take, transition in between")
+    p.add_argument("--blend-frames", default="0:60", help="window of --blend-with")
+    p.add_argument("--transition", type=int, default=20, help="free frames between the two blended takes")
+    p.add_argument("--exact-keys", action="store_true", help="add the residual at observed frames, interpolated")
+
+
+def _anim_denoise(p: argparse.ArgumentParser) -> None:
+    _anim_common(p)
+    _anim_project(p)
+    p.add_argument("--noise-mm", type=float, default=0.0, help="with --take: Gaussian vertex noise (mm per axis)")
+    p.add_argument("--noise-weights", type=float, default=0.0, help="with --take: Gaussian noise on blend weights")
+
+
 def _add_animate(sub: argparse._SubParsersAction) -> None:
     anim = sub.add_parser("animate", help="motion applications: sample, retarget, interpolate, retime, inpaint, ..."
                           ).add_subparsers(dest="animate_cmd", required=True)
-
-    def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--out", required=True, help="output folder: one sub-folder per sequence plus animate.json")
-        p.add_argument("--checkpoint", default="builtin",
-                       help="'builtin' or 'ict' (shipped for that rig) or a run folder from augment train")
-        p.add_argument("--rig", default="builtin", help="the checkpoint's rig: 'builtin', 'ict' or a native .npz")
-        p.add_argument("--fps", type=float, default=30.0, help="frame rate of takes and outputs")
-        p.add_argument("--seed", type=int, default=0, help="seeds every random draw (codes, identities, noise)")
-        p.add_argument("--mesh-format", choices=["ply", "obj", "none"], default="ply", help="per-frame meshes to write")
-        p.add_argument("--preview", choices=["mp4", "gif"], default=None, help="also write a quick raster preview")
-        p.add_argument("--plot-vertex", default=None, metavar="INDEX|lower_lip",
-                       help="PNG of this vertex's trajectory, input vs output")
-        _json(p)
-
-    def take(p: argparse.ArgumentParser, required: bool = True) -> None:
-        p.add_argument("--take", required=required, default=None, help="Live Link CSV or performance .npz")
-        p.add_argument("--frames", default="0:120", help="window start:stop of the take (stop exclusive)")
-        p.add_argument("--mean-face", action="store_true", help="show takes on the mean face, not a --seed identity")
-
-    def project(p: argparse.ArgumentParser) -> None:
-        take(p, required=False)
-        p.add_argument("--input", default=None, help="instead of --take: NPZ with vertices (T, V, 3), NaN = missing")
-        p.add_argument("--steps", type=int, default=150, help="Adam steps of the projection")
-        p.add_argument("--prior-weight", type=float, default=1e-4, help="pull of the codes towards their Gaussians")
-        p.add_argument("--time-shift", action="store_true", help="also fit a time offset")
-
-    def sample(p: argparse.ArgumentParser) -> None:
-        common(p)
-        p.add_argument("--count", type=int, default=4, help="sequences to sample")
-        p.add_argument("--seconds", type=float, default=4.0,
-                       help="length of each sequence (any length: past the training window, in cross-faded segments)")
-        p.add_argument("--overlap", type=float, default=1.0,
-                       help="cross-fade between segments, seconds (at most a third of the training window)")
-        p.add_argument("--temperature", type=float, default=1.0, help="spread of the z_perf Gaussian (0 = its mean)")
-        p.add_argument("--identity", choices=["prior", "gaussian"], default="prior",
-                       help="identities from the rig prior (through the encoder) or the z_id Gaussian")
-
-    def retarget(p: argparse.ArgumentParser) -> None:
-        common(p), take(p)
-        p.add_argument("--identities", type=int, default=3, help="other prior identities to carry the take onto")
-
-    def interpolate(p: argparse.ArgumentParser) -> None:
-        common(p)
-        p.add_argument("--take-a", required=True, help="first take (CSV or .npz)")
-        p.add_argument("--take-b", required=True, help="second take (CSV or .npz)")
-        p.add_argument("--frames-a", default="0:120", help="window of the first take")
-        p.add_argument("--frames-b", default="0:90", help="window of the second take (lengths may differ)")
-        p.add_argument("--alphas", default="0,0.25,0.5,0.75,1", help="comma-separated blend factors")
-        p.add_argument("--seconds", type=float, default=None, help="output length (default: the longer window)")
-        p.add_argument("--mean-face", action="store_true", help="the mean face instead of a --seed identity")
-
-    def extrapolate(p: argparse.ArgumentParser) -> None:
-        common(p), take(p)
-        p.add_argument("--factor", type=float, default=4.0, help="output length as a multiple of the window")
-
-    def retime(p: argparse.ArgumentParser) -> None:
-        common(p), take(p)
-        p.add_argument("--speed", type=float, default=1.0, help="> 1 faster, < 1 slower")
-        p.add_argument("--warp-power", type=float, default=None, help="time warp u**P (P > 1 eases in)")
-
-    def inpaint(p: argparse.ArgumentParser) -> None:
-        common(p), project(p)
-        p.add_argument("--keyframes-every", type=int, default=None, help="observe only every Nth frame")
-        p.add_argument("--gap", action="append", default=None, metavar="START:LENGTH", help="missing frames (repeatable)")
-        p.add_argument("--hide-part", action="append", default=None, help="missing vertex region, e.g. lips (repeatable)")
-        p.add_argument("--blend-with", default=None, help="second take stacked after --take, transition in between")
-        p.add_argument("--blend-frames", default="0:60", help="window of --blend-with")
-        p.add_argument("--transition", type=int, default=20, help="free frames between the two blended takes")
-        p.add_argument("--exact-keys", action="store_true", help="add the residual at observed frames, interpolated")
-
-    def denoise(p: argparse.ArgumentParser) -> None:
-        common(p), project(p)
-        p.add_argument("--noise-mm", type=float, default=0.0, help="with --take: Gaussian vertex noise (mm per axis)")
-        p.add_argument("--noise-weights", type=float, default=0.0, help="with --take: Gaussian noise on blend weights")
-
     for name, add, help_ in (
-            ("sample", sample, "random performances from the fitted code Gaussian, any length"),
-            ("retarget", retarget, "a take carried onto other identities (same z_perf)"),
-            ("interpolate", interpolate, "code interpolation between two takes of different lengths"),
-            ("extrapolate", extrapolate, "decode longer than the input window"),
-            ("retime", retime, "speed up, slow down or warp a take through the continuous time input"),
-            ("inpaint", inpaint, "key-frames, gaps, missing regions or two blended takes → full motion"),
-            ("denoise", denoise, "project a noisy sequence onto the model")):
+            ("sample", _anim_sample, "random performances from the fitted code Gaussian, any length"),
+            ("retarget", _anim_retarget, "a take carried onto other identities (same z_perf)"),
+            ("interpolate", _anim_interpolate, "code interpolation between two takes of different lengths"),
+            ("extrapolate", _anim_extrapolate, "decode longer than the input window"),
+            ("retime", _anim_retime, "speed up, slow down or warp a take through the continuous time input"),
+            ("inpaint", _anim_inpaint, "key-frames, gaps, missing regions or two blended takes → full motion"),
+            ("denoise", _anim_denoise, "project a noisy sequence onto the model")):
         _cmd(anim, name, f"augment.motion.animate:{name}", help_, add)
 
 

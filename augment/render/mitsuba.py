@@ -19,9 +19,11 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
-from .backgrounds import background_image, composite, env_mean_radiance, read_image, resolve_image
-from .denoise import denoise, set_denoise_threads
-from .materials import LUMA as _LUMA, lash_mask, lash_opacity, vertex_appearance, vertex_normals, white_balance_gains
+from .arrays import (OCCLUSION_EPS_M, blend_pose, cast_through_lashes, finish_rgb, landmark_labels, pixel_centre_rays,
+                     pixel_labels, rotation_y)
+from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
+from .denoise import set_denoise_threads
+from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
 
@@ -30,7 +32,6 @@ log = logging.getLogger(__name__)
 
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
-OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
 
 
 def _floats(a: np.ndarray) -> "mi.Float":
@@ -61,11 +62,6 @@ def _opaque(value):
     """``value`` made opaque, so a per-frame change is a new input, not a new kernel."""
     dr.make_opaque(value)
     return value
-
-
-def _rotation_y(deg: float) -> np.ndarray:
-    a = math.radians(deg)
-    return np.array([[math.cos(a), 0, math.sin(a), 0], [0, 1, 0, 0], [-math.sin(a), 0, math.cos(a), 0], [0, 0, 0, 1]])
 
 
 def _bsdf(part: str, scene: Scene, rough_eye: float) -> dict:
@@ -99,7 +95,7 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
         mean_rgb = env.reshape(-1, 3).mean(axis=0)
         return "env", {"_tint": gain * mean_rgb / max(float(mean_rgb @ _LUMA), 1e-9),
                        "type": "envmap", "bitmap": mi.Bitmap(env), "scale": scale,
-                       "to_world": mi.ScalarTransform4f(_rotation_y(light.rotation_deg).tolist())}
+                       "to_world": mi.ScalarTransform4f(rotation_y(light.rotation_deg).tolist())}
     if light.kind == "sunsky":
         el, az = math.radians(light.sun_elevation_deg), math.radians(light.sun_azimuth_deg + light.rotation_deg)
         d = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
@@ -232,7 +228,7 @@ class FaceRenderer:
             if light.kind == "envmap":
                 if light.filename != old.filename:
                     raise AugmentError("an envmap's file cannot change per frame; build a new renderer")
-                p["env.to_world"] = _opaque(mi.Transform4f(mi.Matrix4f(_rotation_y(light.rotation_deg))))
+                p["env.to_world"] = _opaque(mi.Transform4f(mi.Matrix4f(rotation_y(light.rotation_deg))))
                 continue
             d = _light_dict(light, i)[1]
             if light.kind == "sunsky":
@@ -284,30 +280,6 @@ class FaceRenderer:
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
-    def _cast_through_lashes(self, origins: np.ndarray, dirs: np.ndarray, see_all: np.ndarray | None = None,
-                             rounds: int = 3) -> dict[str, np.ndarray]:
-        """Like ``_cast`` but continues rays through transparent eyelash texels (as the RGB pass sees
-        them), and through every eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays)."""
-        hit = self._cast(origins, dirs)
-        lashes = PART_ID["eyelashes"]
-        for _ in range(rounds):
-            tri = np.maximum(hit["triangle"], 0)
-            on_lash = hit["valid"] & (self.rig.triangle_parts[tri] == lashes)
-            clear = np.zeros_like(on_lash)
-            lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
-            clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
-            if see_all is not None:
-                clear |= on_lash & see_all
-            if not clear.any():
-                break
-            idx = np.flatnonzero(clear)
-            again = self._cast(hit["p"][idx] + dirs[idx] * 1e-5, dirs[idx])
-            for key, value in again.items():
-                if key == "t":
-                    value = value + hit["t"][idx] + 1e-5
-                hit[key][idx] = value
-        return hit
-
     def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
         """Exact labels: one ray per pixel centre plus one per landmark, traced together (one launch
         per eyelash layer) because on the CPU every launch costs as much as thousands of rays."""
@@ -321,53 +293,24 @@ class FaceRenderer:
         n_pix = len(origins)
         see_all = np.zeros(n_pix + len(lm), bool)
         see_all[n_pix:] = True
-        both = self._cast_through_lashes(np.concatenate([origins, np.broadcast_to(centre, lm.shape).astype(np.float32)]),
+        both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, np.broadcast_to(centre, lm.shape).astype(np.float32)]),
                                          np.concatenate([d_world, lm_dirs]), see_all)
-        hit = {k: v[:n_pix] for k, v in both.items()}
+        out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
+                           self.triangle_class, self.triangle_cornea)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        ok = hit["valid"]
-        H, W = cam.height, cam.width
-        cls = np.zeros(len(ok), np.uint8)
-        tri = hit["triangle"][ok]
-        cls[ok] = np.where(self.triangle_cornea[tri], PART_ID["iris"] + 1, self.triangle_class[tri])
-        p = hit["p"]
-        p[~ok] = 0.0
-        depth = (p - centre.astype(np.float32)) @ R[2].astype(np.float32)  # camera z = forward component
-        depth[~ok] = 0.0
-        normal = hit["n"] @ R.T.astype(np.float32)
-        normal[~ok] = 0.0
-        uv = hit["uv"]
-        uv[~ok] = 0.0
-        out = {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
-               "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
         blocked = lm_hit["any"] & (lm_hit["t"] < lm_dist - OCCLUSION_EPS_M)  # the head or environment geometry
-        out.update(self._landmarks(lm, blocked, K, R, t, cam))
+        out.update(landmark_labels(lm, blocked, K, R, t, cam))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
                                     ) -> tuple[np.ndarray, np.ndarray]:
-        """((N, 3) origins, (N, 3) unit world directions) through every pixel centre, cached per pose."""
+        """``arrays.pixel_centre_rays``, cached per camera pose (most sequences keep their cameras still)."""
         key = (cam.position, cam.target, cam.up, cam.width, cam.height, cam.fov_deg, cam.principal_offset)
         if key not in self._pixel_rays:
-            ys, xs = np.mgrid[0:cam.height, 0:cam.width]
-            pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
-            d = pix @ np.linalg.inv(K).T @ R
-            d /= np.linalg.norm(d, axis=1, keepdims=True)
             if len(self._pixel_rays) > 16:
                 self._pixel_rays.clear()
-            self._pixel_rays[key] = (np.broadcast_to(centre, d.shape).astype(np.float32), d.astype(np.float32))
+            self._pixel_rays[key] = pixel_centre_rays(cam, K, R, centre)
         return self._pixel_rays[key]
-
-    def _landmarks(self, lm: np.ndarray, blocked: np.ndarray, K, R, t, cam: Camera) -> dict[str, np.ndarray]:
-        """2D/3D landmarks; visible = in frame and not ``blocked`` (first non-eyelash hit before the landmark)."""
-        uv, z = L.project(lm, K, R, t)
-        frame = L.in_frame(uv, z, cam.width, cam.height)
-        ext = np.eye(4)
-        ext[:3, :3], ext[:3, 3] = R, t
-        return {"landmarks_2d": uv.astype(np.float32), "landmarks_visible": frame & ~blocked,
-                "landmarks_in_frame": frame, "landmarks_3d_world": lm.astype(np.float32),
-                "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32), "K": K, "R": R, "t": t,
-                "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
 
     def render_frame(self, vertices: np.ndarray, head_pose: np.ndarray | None = None, *, frame_index: int = 0,
                      prev_vertices: np.ndarray | None = None, prev_pose: np.ndarray | None = None,
@@ -391,31 +334,8 @@ class FaceRenderer:
         if lights is not None:
             self._set_lights(lights)
         world = self.world_vertices(vertices, head_pose)
-        blur = scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1
-        steps = scene.blur_steps if blur else 1
-        spp = pattern_spp(scene.sampler, max(1, scene.spp // steps))  # what the sampler takes, no warning
-        accum = [np.zeros((c.height, c.width, 4), np.float32) for c in cameras] if rgb else []
-        t_up, t_rgb = 0.0, 0.0
-        for k in range(steps):
-            if blur:
-                s = 1.0 - scene.shutter + scene.shutter * (k + 0.5) / steps
-                pose = None if head_pose is None else _blend_pose(prev_pose if prev_pose is not None else head_pose,
-                                                                    head_pose, s)
-                sub = self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose)
-            else:
-                sub = world
-            if rgb or k == steps - 1:
-                ta = time.perf_counter()
-                self._upload(sub)
-                t_up += time.perf_counter() - ta
-            if rgb:
-                ta = time.perf_counter()
-                for i in range(len(cameras)):
-                    seed = (scene.seed * 1_000_003 + frame_index * 7919 + i * 131 + k) % 2**31
-                    accum[i] += self._render_rgb(i, spp, seed) / steps
-                t_rgb += time.perf_counter() - ta
-        if blur:
-            self._upload(world)
+        accum, t_up, t_rgb = self._rgb_passes(cameras, world, vertices, head_pose, prev_vertices, prev_pose,
+                                              frame_index, rgb)
         t_lab, t_post = 0.0, 0.0
         out = {}
         for i, cam in enumerate(cameras):
@@ -425,41 +345,58 @@ class FaceRenderer:
             ta = time.perf_counter()
             arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
             if rgb:
-                arrays.update(self._finish_rgb(accum[i], scene.cameras[i].name))
+                arrays.update(finish_rgb(accum[i], scene, self.white_balance, self.backgrounds[scene.cameras[i].name]))
             out[cam.name] = arrays
             t_post += time.perf_counter() - ta
         self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "post": t_post, "total": time.perf_counter() - t0}
         return out
 
-    def _finish_rgb(self, rgba: np.ndarray, camera: str) -> dict[str, np.ndarray]:
-        """(H, W, 4) accumulated render → exposure and white balance, optional OIDN, background, sRGB."""
+    def _shutter_substeps(self, world: np.ndarray, vertices: np.ndarray, head_pose: np.ndarray | None,
+                          prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None) -> list[np.ndarray]:
+        """(V, 3) world vertices at each motion-blur sub-step: over the last ``shutter`` fraction of the
+        frame interval when blur is on and a previous frame is given, else just ``world``."""
         scene = self.scene
-        lin = rgba.copy()
-        lin[..., :3] *= (2.0 ** scene.exposure_ev) * self.white_balance
-        out: dict[str, np.ndarray] = {}
-        if scene.denoise:
-            clean = denoise(lin[..., :3])
-            out["denoised"] = np.bool_(clean is not None)
-            if clean is not None:
-                lin[..., :3] = clean
-        if scene.background.kind != "env":
-            lin[..., :3] = composite(lin, self.backgrounds[camera])
-        out["rgb"] = np.ascontiguousarray(lin[..., :3])
-        out["alpha"] = np.ascontiguousarray(lin[..., 3])
-        out["rgb8"] = L.linear_to_srgb8(lin[..., :3])
-        return out
+        if not (scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1):
+            return [world]
+        subs = []
+        for k in range(scene.blur_steps):
+            s = 1.0 - scene.shutter + scene.shutter * (k + 0.5) / scene.blur_steps
+            pose = None if head_pose is None else blend_pose(prev_pose if prev_pose is not None else head_pose,
+                                                               head_pose, s)
+            subs.append(self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose))
+        return subs
+
+    def _rgb_passes(self, cameras: tuple[Camera, ...], world: np.ndarray, vertices: np.ndarray,
+                    head_pose: np.ndarray | None, prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None,
+                    frame_index: int, rgb: bool) -> tuple[list[np.ndarray], float, float]:
+        """Upload and path-trace every sub-step for every camera; leaves the scene at ``world`` (the
+        frame's end, which the label pass sees). Returns ((H, W, 4) accumulated images per camera, upload s,
+        render s)."""
+        scene = self.scene
+        subs = self._shutter_substeps(world, vertices, head_pose, prev_vertices, prev_pose)
+        spp = pattern_spp(scene.sampler, max(1, scene.spp // len(subs)))  # what the sampler takes, no warning
+        accum = [np.zeros((c.height, c.width, 4), np.float32) for c in cameras] if rgb else []
+        t_up, t_rgb = 0.0, 0.0
+        if not rgb:  # labels only: the frame's end is all they see
+            ta = time.perf_counter()
+            self._upload(world)
+            return accum, time.perf_counter() - ta, 0.0
+        for k, sub in enumerate(subs):
+            ta = time.perf_counter()
+            self._upload(sub)
+            t_up += time.perf_counter() - ta
+            ta = time.perf_counter()
+            for i in range(len(cameras)):
+                seed = (scene.seed * 1_000_003 + frame_index * 7919 + i * 131 + k) % 2**31
+                accum[i] += self._render_rgb(i, spp, seed) / len(subs)
+            t_rgb += time.perf_counter() - ta
+        if len(subs) > 1:
+            self._upload(world)
+        return accum, t_up, t_rgb
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
         """Plain ``mi.render`` of the current scene state (benchmark baseline)."""
         return self._render_rgb(index, pattern_spp(self.scene.sampler, self.scene.spp), seed)
-
-
-def _blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
-    """Pose between a (s=0) and b (s=1): lerped translation, rotation projected back onto SO(3)."""
-    m = np.asarray(a) * (1 - s) + np.asarray(b) * s
-    u, _, vt = np.linalg.svd(m[:3, :3])
-    m[:3, :3] = u @ vt
-    return m
 
 
 def _add_environment_xml(sdict: dict, path: str) -> None:

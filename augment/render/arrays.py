@@ -1,0 +1,129 @@
+"""The Mitsuba-free half of a rendered frame: rays through pixel centres, label arrays from ray hits,
+landmark labels, and the RGB post-process (exposure, white balance, denoising, background, sRGB).
+
+``render.mitsuba`` casts the rays and path-traces; everything here is plain numpy on its results, so
+it can be read and tested without a renderer.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from ..rig.model import PART_ID
+from ..scene.model import Camera, Scene
+from . import labels as L
+from .materials import lash_opacity
+from .backgrounds import composite
+from .denoise import denoise
+
+OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
+
+
+def rotation_y(deg: float) -> np.ndarray:
+    """(4, 4) rotation about the world's +y axis."""
+    a = math.radians(deg)
+    return np.array([[math.cos(a), 0, math.sin(a), 0], [0, 1, 0, 0], [-math.sin(a), 0, math.cos(a), 0], [0, 0, 0, 1]])
+
+
+def blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
+    """Pose between a (s=0) and b (s=1): lerped translation, rotation projected back onto SO(3)."""
+    m = np.asarray(a) * (1 - s) + np.asarray(b) * s
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    m[:3, :3] = u @ vt
+    return m
+
+
+def pixel_centre_rays(cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((H·W, 3) float32 origins, (H·W, 3) float32 unit world directions) through every pixel centre."""
+    ys, xs = np.mgrid[0:cam.height, 0:cam.width]
+    pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
+    d = pix @ np.linalg.inv(K).T @ R
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return np.broadcast_to(centre, d.shape).astype(np.float32), d.astype(np.float32)
+
+
+def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]], triangle_parts: np.ndarray,
+                        origins: np.ndarray, dirs: np.ndarray, see_all: np.ndarray | None = None, rounds: int = 3
+                        ) -> dict[str, np.ndarray]:
+    """``cast`` (N, 3) rays (returning hit records with ``valid``, ``triangle``, ``t``, ``p``, ``uv``, ...),
+    continuing them through transparent eyelash texels, as the RGB pass sees them, and through every
+    eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays). ``triangle_parts``: (F,) part id per
+    rig triangle. Up to ``rounds`` layers of lashes are crossed."""
+    hit = cast(origins, dirs)
+    lashes = PART_ID["eyelashes"]
+    for _ in range(rounds):
+        tri = np.maximum(hit["triangle"], 0)
+        on_lash = hit["valid"] & (triangle_parts[tri] == lashes)
+        clear = np.zeros_like(on_lash)
+        lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
+        clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
+        if see_all is not None:
+            clear |= on_lash & see_all
+        if not clear.any():
+            break
+        idx = np.flatnonzero(clear)
+        again = cast(hit["p"][idx] + dirs[idx] * 1e-5, dirs[idx])
+        for key, value in again.items():
+            if key == "t":
+                value = value + hit["t"][idx] + 1e-5
+            hit[key][idx] = value
+    return hit
+
+
+def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre: np.ndarray,
+                 triangle_class: np.ndarray, triangle_cornea: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-pixel label images from one hit record per pixel centre (``valid``, ``triangle``, ``p``, ``n``,
+    ``uv``; row-major): depth (camera z), camera-space normal, segmentation class, uv, world position.
+    Pixels that hit no rig triangle are 0 everywhere. The hit arrays are overwritten."""
+    ok = hit["valid"]
+    H, W = cam.height, cam.width
+    cls = np.zeros(len(ok), np.uint8)
+    tri = hit["triangle"][ok]
+    cls[ok] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    p = hit["p"]
+    p[~ok] = 0.0
+    depth = (p - centre.astype(np.float32)) @ R[2].astype(np.float32)  # camera z = forward component
+    depth[~ok] = 0.0
+    normal = hit["n"] @ R.T.astype(np.float32)
+    normal[~ok] = 0.0
+    uv = hit["uv"]
+    uv[~ok] = 0.0
+    return {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
+            "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
+
+
+def landmark_labels(lm: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
+                    cam: Camera) -> dict[str, np.ndarray]:
+    """2D/3D landmarks of (L, 3) world ``lm``, the camera, and the face box; visible = in frame and not
+    ``blocked`` (L,) (the first non-eyelash hit lies before the landmark)."""
+    uv, z = L.project(lm, K, R, t)
+    frame = L.in_frame(uv, z, cam.width, cam.height)
+    ext = np.eye(4)
+    ext[:3, :3], ext[:3, 3] = R, t
+    return {"landmarks_2d": uv.astype(np.float32), "landmarks_visible": frame & ~blocked,
+            "landmarks_in_frame": frame, "landmarks_3d_world": lm.astype(np.float32),
+            "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32), "K": K, "R": R, "t": t,
+            "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
+
+
+def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None
+               ) -> dict[str, np.ndarray]:
+    """(H, W, 4) accumulated linear render → exposure and white balance, optional OIDN, the background
+    (H, W, 3) unless the environment is visible, sRGB: ``rgb``, ``alpha``, ``rgb8`` (and ``denoised``)."""
+    lin = rgba.copy()
+    lin[..., :3] *= (2.0 ** scene.exposure_ev) * white_balance
+    out: dict[str, np.ndarray] = {}
+    if scene.denoise:
+        clean = denoise(lin[..., :3])
+        out["denoised"] = np.bool_(clean is not None)
+        if clean is not None:
+            lin[..., :3] = clean
+    if scene.background.kind != "env":
+        lin[..., :3] = composite(lin, background)
+    out["rgb"] = np.ascontiguousarray(lin[..., :3])
+    out["alpha"] = np.ascontiguousarray(lin[..., 3])
+    out["rgb8"] = L.linear_to_srgb8(lin[..., :3])
+    return out
