@@ -225,3 +225,31 @@ def test_fine_tune_starts_from_a_checkpoints_weights(tmp_path, perf_dir, motion_
     summary = train_run(tune, tmp_path / "tuned", progress=False, data=data)  # resumes the fine-tune
     assert summary["step"] == 4 and summary["steps_this_run"] == 2
     assert json.loads((tmp_path / "tuned" / "config.json").read_text())["train"]["init_from"] == str(tmp_path / "base")
+
+
+@pytest.mark.parametrize("kind", ["styled", "simple"])
+def test_bf16_autocast_step_matches_float32(motion_rig, motion_takes, tiny_config, kind):
+    """The CUDA training step runs under bf16 autocast (``loop.train_step``). No GPU here, so the same
+    autocast runs on the CPU: every op of both models must accept bf16 (ALiBi bias, padding masks, the
+    output basis), and the loss and its gradients must stay close to float32's."""
+    windows = [motion_takes["apfel"].window(300, 60), motion_takes["alex_rom_3"].window(900, 45)]
+    tensors = pad_windows(windows, np.random.default_rng(0).standard_normal((2, motion_rig.n_identity))).to_torch("cpu")
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        model = build_model(tiny_config.model_copy(update={"kind": kind}), motion_rig)
+
+    def loss_and_grads(bf16: bool):
+        model.zero_grad(set_to_none=True)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = reconstruction_loss(model, tensors, torch.Generator().manual_seed(1))
+        loss.backward()
+        grads = torch.cat([p.grad.reshape(-1) for p in model.parameters() if p.grad is not None])
+        return float(loss.detach()), grads
+
+    loss32, g32 = loss_and_grads(False)
+    loss16, g16 = loss_and_grads(True)
+    # measured: loss rel. difference 5e-4 (both kinds), gradient cosine 0.99986 / 0.99996 (styled / simple)
+    assert loss16 != loss32  # bf16 really ran
+    assert np.isfinite(loss16) and torch.isfinite(g16).all()
+    assert loss16 == pytest.approx(loss32, rel=5e-3)
+    assert float(torch.nn.functional.cosine_similarity(g16, g32, dim=0)) > 0.999
