@@ -1,7 +1,8 @@
 """Dataset throughput: frames per hour of `augment run` with 1 and N workers, locally and through Ray.
 
     python benchmarks/run_scaling.py [--recipe recipes/quickstart.yaml] [--workers N] [--set KEY=VALUE ...]
-                                     [--no-ray] [--json benchmarks/run_scaling.json]
+                                     [--no-ray] [--configs local1,localN,localall,ray] [--repeat R]
+                                     [--json benchmarks/run_scaling.json]
 
 Each configuration renders the same recipe into a fresh folder (same seed, so the same frames) in
 one run of this script. Wall time counts everything a user waits for: worker start, rig and model
@@ -22,6 +23,11 @@ Two more columns split the N-worker loss: "fixed s" is the wall time not spent r
 worker (start-up, loading, the tail after the last sequence, exit), and "work scaling" is
 seconds per sequence alone / with N workers, how the rendering itself shares the machine.
 
+With ``--repeat R`` the configurations run R times, interleaved (round 1: every configuration, then
+round 2, ...), and each round's N-worker efficiency is taken against the same round's single worker:
+this VM's speed drifts by 10 % between minutes, and a baseline measured once flatters or penalises
+every ratio taken from it. The median over rounds is reported beside each round's figure.
+
 It also sums the per-stage seconds every sequence records in meta.json (one-thread single run) into
 shares of the sequences' time: decode (motion model or rig), labels, rgb, upload, post, write.
 """
@@ -37,8 +43,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from statistics import median
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from augment.paths import atomic_path  # noqa: E402
 
 
 def sequence_seconds(stages: dict[str, float]) -> float:
@@ -111,46 +121,91 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="N (default: the core count)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="recipe override (repeatable)")
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray backend")
+    ap.add_argument("--configs", default="local1,localN,localall,ray",
+                    help="which runs, in this order: local1 (the baseline, always run), localN, localall, ray")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of every configuration, interleaved")
     ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run_scaling.json")
     args = ap.parse_args()
     n = args.workers
-    configs = [("local", 1, 1), ("local", n, 1), ("local", 1, None)] + ([] if args.no_ray else [("ray", n, 1)])
+    configs = chosen_configs(args.configs, n, args.no_ray)
     ceiling = machine_ceiling(n)
     print(f"machine ceiling with {n} concurrent single-thread jobs: "
           + ", ".join(f"{k} {v:.2f}" for k, v in ceiling.items()), flush=True)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for k, (backend, workers, threads) in enumerate(configs):
-            results.append(run_once(args.recipe, Path(tmp) / f"run{k}", workers, threads, backend, args.overrides))
-            r = results[-1]
-            print(f"{backend:6s} {workers:2d} worker(s) x {threads or 'all'} thread(s): {r['frames']:5d} frames in "
-                  f"{r['wall_s']:7.1f} s = {r['frames_per_hour']:8.0f} frames/hour", flush=True)
-    single, all_cores = results[0]["frames_per_hour"], results[2]["frames_per_hour"]
-    for r in results:
-        r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single) if r["threads_per_worker"] == 1 else None
-        r["speedup_over_one_all_core_worker"] = r["frames_per_hour"] / all_cores
-        r["efficiency_over_ceiling"] = None if r["efficiency"] is None else r["efficiency"] / max(ceiling.values())
-        # how the sequences' own work scales (each worker's seconds per sequence), start-up excluded
-        r["work_scaling"] = results[0]["sequence_s"] / r["sequence_s"] if r["threads_per_worker"] == 1 else None
-    print("\nbackend  workers  threads  wall s  fixed s  frames/h  efficiency  work scaling  speed-up vs 1 worker on "
-          "all cores  efficiency / best ceiling")
-    for r in results:
-        eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
-        work = "" if r["work_scaling"] is None else f"{r['work_scaling']:.2f}"
-        print(f"{r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} {r['wall_s']:7.1f} "
-              f"{r['fixed_s']:8.1f} {r['frames_per_hour']:9.0f} {eff:>10s} {work:>13s} "
-              f"{r['speedup_over_one_all_core_worker']:8.2f}"
-              + ("" if r["efficiency"] is None else f" {r['efficiency_over_ceiling']:25.2f}"))
+        for rnd in range(args.repeat):
+            round_rows = []
+            for k, (backend, workers, threads) in enumerate(configs):
+                r = run_once(args.recipe, Path(tmp) / f"run{rnd}_{k}", workers, threads, backend, args.overrides)
+                round_rows.append({**r, "round": rnd})
+                print(f"round {rnd + 1}: {backend:6s} {workers:2d} worker(s) x {threads or 'all'} thread(s): "
+                      f"{r['frames']:5d} frames in {r['wall_s']:7.1f} s = {r['frames_per_hour']:8.0f} frames/hour",
+                      flush=True)
+            add_ratios(round_rows, ceiling)
+            results += round_rows
+    print_rows(results)
+    medians = median_efficiencies(results)
+    if args.repeat > 1:
+        print("\nmedian over rounds: " + ", ".join(f"{k} efficiency {v:.2f}" for k, v in medians.items()))
     shares = stage_shares(results[0]["stage_s"])
     print("\nshare of the sequences' time (1 worker, 1 thread): "
           + ", ".join(f"{k} {v * 100:.1f} %" for k, v in shares.items()))
-    report = {"recipe": str(args.recipe), "overrides": args.overrides, "machine_ceiling": ceiling,
-              "results": results, "stage_shares": shares,
+    report = {"recipe": str(args.recipe), "overrides": args.overrides, "repeat": args.repeat,
+              "machine_ceiling": ceiling, "results": results, "median_efficiency": medians, "stage_shares": shares,
               "machine": {"cores": os.cpu_count(), "processor": platform.processor(), "python": platform.python_version()},
               "date": time.strftime("%Y-%m-%d")}
-    args.json.write_text(json.dumps(report, indent=2) + "\n")
+    with atomic_path(args.json) as tmp_json:
+        tmp_json.write_text(json.dumps(report, indent=2) + "\n")
     print(f"\nwrote {args.json}")
     return 0
+
+
+def chosen_configs(names: str, n: int, no_ray: bool) -> list[tuple[str, int, int | None]]:
+    """(backend, workers, threads per worker or None = all cores) per named run; local1 always first."""
+    known = {"local1": ("local", 1, 1), "localN": ("local", n, 1), "localall": ("local", 1, None), "ray": ("ray", n, 1)}
+    picked = [x.strip() for x in names.split(",") if x.strip()]
+    unknown = [x for x in picked if x not in known]
+    if unknown:
+        raise SystemExit(f"--configs: unknown {unknown}; expected some of {sorted(known)}")
+    if no_ray and "ray" in picked:
+        picked.remove("ray")
+    return [known["local1"]] + [known[x] for x in picked if x != "local1"]
+
+
+def add_ratios(rows: list[dict], ceiling: dict[str, float]) -> None:
+    """Efficiency, work scaling and speed-up of one round's rows against that round's baselines."""
+    single = rows[0]
+    all_cores = next((r for r in rows if r["threads_per_worker"] is None), None)
+    for r in rows:
+        r["efficiency"] = r["frames_per_hour"] / (r["workers"] * single["frames_per_hour"]) \
+            if r["threads_per_worker"] == 1 else None
+        r["speedup_over_one_all_core_worker"] = None if all_cores is None else \
+            r["frames_per_hour"] / all_cores["frames_per_hour"]
+        r["efficiency_over_ceiling"] = None if r["efficiency"] is None else r["efficiency"] / max(ceiling.values())
+        # how the sequences' own work scales (each worker's seconds per sequence), start-up excluded
+        r["work_scaling"] = single["sequence_s"] / r["sequence_s"] if r["threads_per_worker"] == 1 else None
+
+
+def median_efficiencies(results: list[dict]) -> dict[str, float]:
+    """Median efficiency over rounds per N-worker configuration ("local xN", "ray xN")."""
+    by: dict[str, list[float]] = {}
+    for r in results:
+        if r["efficiency"] is not None and r["workers"] > 1:
+            by.setdefault(f"{r['backend']} x{r['workers']}", []).append(r["efficiency"])
+    return {k: median(v) for k, v in by.items()}
+
+
+def print_rows(results: list[dict]) -> None:
+    print("\nround  backend  workers  threads  wall s  fixed s  frames/h  efficiency  work scaling  speed-up vs 1 "
+          "worker on all cores  efficiency / best ceiling")
+    for r in results:
+        eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
+        work = "" if r["work_scaling"] is None else f"{r['work_scaling']:.2f}"
+        speed = r["speedup_over_one_all_core_worker"]
+        print(f"{r['round'] + 1:5d}  {r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} "
+              f"{r['wall_s']:7.1f} {r['fixed_s']:8.1f} {r['frames_per_hour']:9.0f} {eff:>10s} {work:>13s} "
+              f"{'' if speed is None else f'{speed:8.2f}':>8s}"
+              + ("" if r["efficiency"] is None else f" {r['efficiency_over_ceiling']:25.2f}"))
 
 
 if __name__ == "__main__":
