@@ -23,6 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.dataset.layout import DatasetLayout  # noqa: E402
+from augment.paths import atomic_path  # noqa: E402
 from augment.recipe.load import apply_overrides, read_yaml, validate  # noqa: E402
 from augment.recipe.schema import Recipe  # noqa: E402
 from augment.run.pipeline import RunContext, run_sequence  # noqa: E402
@@ -54,10 +55,11 @@ def main() -> int:
     growth = (end - base) / base * 100
     print(f"\nRSS after first sequence {base:.1f} MB, at {frames} frames {end:.1f} MB, peak {peak:.1f} MB: "
           f"growth {growth:+.1f} % ({time.perf_counter() - t0:.0f} s)")
-    args.json.write_text(json.dumps({"recipe": str(args.recipe), "overrides": args.overrides, "frames": frames,
-                                     "rss_first_mb": base, "rss_end_mb": end, "rss_peak_mb": peak,
-                                     "growth_percent": growth, "samples": samples,
-                                     "date": time.strftime("%Y-%m-%d")}, indent=2) + "\n")
+    with atomic_path(args.json) as tmp:
+        tmp.write_text(json.dumps({"recipe": str(args.recipe), "overrides": args.overrides, "frames": frames,
+                                   "rss_first_mb": base, "rss_end_mb": end, "rss_peak_mb": peak,
+                                   "growth_percent": growth, "samples": samples,
+                                   "date": time.strftime("%Y-%m-%d")}, indent=2) + "\n")
     print(f"wrote {args.json}")
     return 0
 

@@ -91,12 +91,13 @@ def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.
 
 
 def train_step(cfg: TrainConfig, data: RunData, model: MotionBase, opt: torch.optim.Optimizer,
-               rng: np.random.Generator, device: torch.device) -> float:
-    """One optimiser step on a fresh batch (bf16 autocast on CUDA when enabled); returns the loss."""
+               rng: np.random.Generator, device: torch.device, metric: torch.Tensor | None = None) -> float:
+    """One optimiser step on a fresh batch (bf16 autocast on CUDA when enabled); returns the loss.
+    ``metric``: the loss's vertex weights (``OutputSpace.vertex_metric``)."""
     tensors = draw_batch(cfg, data, rng).to_torch(device)
     gen = torch.Generator(device=device).manual_seed(int(rng.integers(2**62)))
     with torch.autocast(device.type, dtype=torch.bfloat16, enabled=device.type == "cuda" and cfg.bf16):
-        loss = reconstruction_loss(model, tensors, gen)
+        loss = reconstruction_loss(model, tensors, gen, metric)
     opt.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -150,6 +151,7 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
         step, rng, curve = load_train_state(out, cfg, model, opt)
     rig_layer = RigLayer(data.rig).to(device)
     face = data.rig.face_region()
+    metric = None if data.vertex_weights is None else model.space.vertex_metric(data.vertex_weights)
     started, first_step, losses = time.perf_counter(), step, []
     seconds_before = curve[-1]["seconds"] if curve else 0.0  # curve times add up over resumed sessions
     with _progress(progress) as bar:
@@ -159,7 +161,7 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
             budget_used = elapsed / (60.0 * cfg.time_budget_min) if cfg.time_budget_min else 0.0
             for group in opt.param_groups:
                 group["lr"] = cfg.lr * lr_factor(step, cfg, budget_used)
-            losses.append(train_step(cfg, data, model, opt, rng, device))
+            losses.append(train_step(cfg, data, model, opt, rng, device, metric))
             step += 1
             bar.update(task, completed=step, loss=f"{np.mean(losses[-20:]):.4f}")
             out_of_time = budget_used >= 1.0

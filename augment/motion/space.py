@@ -65,10 +65,31 @@ class OutputSpace(nn.Module):
             flat = flat @ self.basis
         return flat.unflatten(-1, (self.n_vertices, 3))
 
-    def sq_error(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        """(..., C) pair → (...) mean over vertices of the squared per-vertex distance, network units²."""
-        sq = (pred.float() - target.float()).square().sum(-1)
+    def sq_error(self, pred: torch.Tensor, target: torch.Tensor, metric: torch.Tensor | None = None
+                 ) -> torch.Tensor:
+        """(..., C) pair → (...) mean over vertices of the squared per-vertex distance, network units².
+        ``metric`` (from ``vertex_metric``): the same mean with per-vertex weights."""
+        d = pred.float() - target.float()
+        if metric is None:
+            sq = d.square().sum(-1)
+        elif self.mode == "basis":
+            sq = ((d @ metric) * d).sum(-1)  # Δc · (B W Bᵀ) Δc = Σ_v w_v |Δx_v|² (B orthonormal)
+        else:
+            sq = (d.square() * metric).sum(-1)
         return sq if self.mode == "basis" else sq / self.n_vertices
+
+    def vertex_metric(self, weights: np.ndarray) -> torch.Tensor:
+        """What ``sq_error`` needs to weight vertex v by ``weights`` (V,) / their mean: (C, C) B W Bᵀ in
+        ``basis`` mode, the (V·3,) diagonal in ``direct`` mode. Exact for offsets inside the basis's span,
+        which every training target is."""
+        w = np.asarray(weights, np.float64)
+        if w.shape != (self.n_vertices,) or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
+            raise ValueError(f"vertex weights must be ({self.n_vertices},), finite, >= 0 and not all 0")
+        w3 = torch.from_numpy(np.repeat(w / w.mean(), 3)).to(self.identity_coeffs.device)
+        if self.mode != "basis":
+            return w3.float()
+        basis = self.basis.double()
+        return ((basis * w3) @ basis.T).float()
 
 
 _BASIS_CACHE: "weakref.WeakKeyDictionary[FaceRig, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()

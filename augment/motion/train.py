@@ -72,6 +72,13 @@ class TrainConfig(BaseModel):
     gain_std: float = Field(0.2, ge=0)
     """σ of a log-normal gain per training window and channel (weights clipped to [0, 1]): other
     performers' ranges of each blend shape. 0: off."""
+    loss_emphasis: dict[str, float] = {}
+    """Expression shapes whose region weighs more in the training loss, as {shape name: weight ≥ 1},
+    e.g. ``{eyeBlink_L: 10, eyeBlink_R: 10}``. Every vertex that a named shape moves by more than 5 % of
+    that shape's largest displacement is weighted by its weight (the largest, where several apply), the
+    others by 1; the loss stays a mean over vertices (weights normalised to mean 1). Validation and the
+    benchmarks stay unweighted. Small regions that move briefly, like the eyelids in a blink, otherwise
+    count for little in a mean over the whole mesh (BENCHMARKS.md). Empty: off."""
     identity_scale: float = Field(1.0, ge=0)
     """Standard deviation of the prior identity weights drawn for training and validation windows
     (1: the rig prior). 0 puts every window on the rig's mean face, so that only expressions are
@@ -123,6 +130,14 @@ class TrainConfig(BaseModel):
     is the checkpoint's (``model`` fields given here must agree with it) and it must be for ``rig``;
     the optimiser, schedule, step count and latent Gaussians start afresh."""
 
+    @field_validator("loss_emphasis")
+    @classmethod
+    def _loss_emphasis(cls, value: dict[str, float]) -> dict[str, float]:
+        bad = {k: v for k, v in value.items() if not (math.isfinite(v) and v >= 1)}
+        if bad:
+            raise ValueError(f"loss_emphasis weights must be finite and >= 1, got {bad}")
+        return value
+
     @field_validator("speed_range")
     @classmethod
     def _speed_range(cls, value: tuple[float, float]) -> tuple[float, float]:
@@ -155,9 +170,10 @@ def lr_factor(step: int, cfg: TrainConfig, time_fraction: float = 0.0) -> float:
     return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress))
 
 
-def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], generator: torch.Generator | None = None
-                        ) -> torch.Tensor:
-    """Mean over real frames of the mean squared per-vertex distance (network units², cm² by default)."""
+def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], generator: torch.Generator | None = None,
+                        metric: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean over real frames of the mean squared per-vertex distance (network units², cm² by default);
+    ``metric``: per-vertex weights (``OutputSpace.vertex_metric``, ``TrainConfig.loss_emphasis``)."""
     space = model.space
     neutral = tensors["identity"] @ space.identity_coeffs  # (B, C)
     target = neutral[:, None] + tensors["weights"] @ space.expression_coeffs  # (B, T, C)
@@ -166,7 +182,7 @@ def reconstruction_loss(model: MotionBase, tensors: dict[str, torch.Tensor], gen
     pred, reg = model.reconstruct(neutral, tensors["weights"], tensors["times"], tensors["padding"], generator,
                                   decode_times)
     real = (~tensors["padding"]).float()
-    return (space.sq_error(pred, target) * real).sum() / real.sum() + reg
+    return (space.sq_error(pred, target, metric) * real).sum() / real.sum() + reg
 
 
 @torch.no_grad()
@@ -227,6 +243,8 @@ class RunData:
     rig: FaceRig
     train: list
     validation: list[Batch]
+    vertex_weights: np.ndarray | None = None
+    """(V,) training-loss weight per vertex (``TrainConfig.loss_emphasis``); None: all equal."""
 
 
 def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | None = None) -> RunData:
@@ -239,7 +257,24 @@ def prepare_data(cfg: TrainConfig, rig: FaceRig | None = None, takes: list | Non
     val_rng = np.random.default_rng([cfg.seed, 1])
     batches = validation_set(val, val_rng, cfg.val_windows, cfg.val_identities, cfg.val_frames, rig.n_identity,
                              cfg.identity_scale)
-    return RunData(rig, train, batches)
+    return RunData(rig, train, batches, emphasis_weights(rig, cfg.loss_emphasis))
+
+
+def emphasis_weights(rig: FaceRig, emphasis: dict[str, float], share: float = 0.05) -> np.ndarray | None:
+    """(V,) loss weights of ``TrainConfig.loss_emphasis``: a named shape's weight on every vertex it moves
+    by more than ``share`` of its largest displacement, 1 elsewhere; None when ``emphasis`` is empty."""
+    if not emphasis:
+        return None
+    names = list(rig.expression_names)
+    unknown = sorted(set(emphasis) - set(names))
+    if unknown:
+        raise InputError(f"loss_emphasis: {unknown} are not expression shapes of rig {rig.name!r}")
+    weights = np.ones(rig.n_vertices)
+    for name, weight in emphasis.items():
+        moved = np.linalg.norm(rig.expression_basis[names.index(name)], axis=-1)  # (V,)
+        region = moved > share * moved.max()
+        weights[region] = np.maximum(weights[region], weight)
+    return weights
 
 
 def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Batch:

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from augment.errors import InputError
+
 from augment.motion import space as space_module
 from augment.motion.data import pad_windows
 from augment.motion.model import MotionConfig, count_parameters
@@ -64,6 +66,30 @@ def test_squared_error_means_the_same_in_both_output_modes(motion_rig):
     want = float((x - y).square().sum(-1).mean()) * 100.0 ** 2
     assert float(basis.sq_error(basis.encode(x), basis.encode(y))) == pytest.approx(want, rel=1e-3)
     assert float(direct.sq_error(direct.encode(x), direct.encode(y))) == pytest.approx(want, rel=1e-3)
+
+
+def test_weighted_squared_error_is_the_weighted_vertex_mean_in_both_output_modes(motion_rig):
+    """``TrainConfig.loss_emphasis``: the blink region weighs 10, the loss is still a mean over vertices."""
+    from augment.motion.train import emphasis_weights
+
+    weights = emphasis_weights(motion_rig, {"eyeBlink_L": 10.0, "eyeBlink_R": 10.0})
+    names = list(motion_rig.expression_names)
+    lids = [np.linalg.norm(motion_rig.expression_basis[names.index(n)], axis=-1) for n in ("eyeBlink_L", "eyeBlink_R")]
+    assert all((weights[lid > 0.05 * lid.max()] == 10).all() for lid in lids)
+    assert (weights[(lids[0] == 0) & (lids[1] == 0)] == 1).all()
+    assert 0.01 < (weights == 10).mean() < 0.2  # the eyelids with their lashes, not the face
+    rng = np.random.default_rng(6)
+    x, y = (torch.from_numpy(motion_rig.evaluate(rng.standard_normal(motion_rig.n_identity),
+                                                 rng.uniform(0, 1, motion_rig.n_expressions)) - motion_rig.canonical)
+            for _ in range(2))
+    w = torch.from_numpy(weights / weights.mean())
+    want = float(((x - y).square().sum(-1).double() * w).mean()) * 100.0 ** 2
+    for mode in ("basis", "direct"):
+        space = OutputSpace(motion_rig, mode, 100.0)
+        got = float(space.sq_error(space.encode(x), space.encode(y), space.vertex_metric(weights)))
+        assert got == pytest.approx(want, rel=1e-3), mode
+    with pytest.raises(InputError, match="loss_emphasis.*eyeBlink"):
+        emphasis_weights(motion_rig, {"eyeBlinkLeft": 10.0})
 
 
 def test_simple_baseline_parameter_count_is_matched(motion_rig):
