@@ -184,6 +184,9 @@ def add_ratios(rows: list[dict], ceiling: dict[str, float]) -> None:
         r["efficiency_over_ceiling"] = None if r["efficiency"] is None else r["efficiency"] / max(ceiling.values())
         # how the sequences' own work scales (each worker's seconds per sequence), start-up excluded
         r["work_scaling"] = single["sequence_s"] / r["sequence_s"] if r["threads_per_worker"] == 1 else None
+        # what start-up, loading, the tail and exit cost, with the drift of the rendering's own speed
+        # between runs (the VM's, not the backend's) divided out
+        r["efficiency_per_work_scaling"] = None if r["efficiency"] is None else r["efficiency"] / r["work_scaling"]
 
 
 def median_efficiencies(results: list[dict]) -> dict[str, float]:
@@ -196,14 +199,15 @@ def median_efficiencies(results: list[dict]) -> dict[str, float]:
 
 
 def print_rows(results: list[dict]) -> None:
-    print("\nround  backend  workers  threads  wall s  fixed s  frames/h  efficiency  work scaling  speed-up vs 1 "
-          "worker on all cores  efficiency / best ceiling")
+    print("\nround  backend  workers  threads  wall s  fixed s  frames/h  efficiency  work scaling  efficiency / work "
+          "scaling  speed-up vs 1 worker on all cores  efficiency / best ceiling")
     for r in results:
         eff = "" if r["efficiency"] is None else f"{r['efficiency']:.2f}"
         work = "" if r["work_scaling"] is None else f"{r['work_scaling']:.2f}"
+        per_work = "" if r["efficiency_per_work_scaling"] is None else f"{r['efficiency_per_work_scaling']:.2f}"
         speed = r["speedup_over_one_all_core_worker"]
         print(f"{r['round'] + 1:5d}  {r['backend']:7s} {r['workers']:7d} {str(r['threads_per_worker'] or 'all'):>8s} "
-              f"{r['wall_s']:7.1f} {r['fixed_s']:8.1f} {r['frames_per_hour']:9.0f} {eff:>10s} {work:>13s} "
+              f"{r['wall_s']:7.1f} {r['fixed_s']:8.1f} {r['frames_per_hour']:9.0f} {eff:>10s} {work:>13s} {per_work:>24s} "
               f"{'' if speed is None else f'{speed:8.2f}':>8s}"
               + ("" if r["efficiency"] is None else f" {r['efficiency_over_ceiling']:25.2f}"))
 
