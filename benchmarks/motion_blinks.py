@@ -1,10 +1,12 @@
 """Why sampled performances blink less than real ones (issue 4): the same blink count at each stage
 between a real take and a sampled one. Prints a table and writes JSON.
 
-    python benchmarks/motion_blinks.py [--rig builtin] [--checkpoint builtin] [--json OUT]
+    python benchmarks/motion_blinks.py [--rig builtin] [--checkpoint builtin] [--takes held_out|training]
+                                       [--every K] [--json OUT]
 
-The held-out takes (``facial``, ``MySlate_3_Jason_Millers_iPhone``) are cut into consecutive 120-frame
-windows (the remainder dropped), each on its own prior identity. A blink is a rising crossing of 0.5
+The held-out takes (``facial``, ``MySlate_3_Jason_Millers_iPhone``; or with ``--takes training`` the
+five training takes) are cut into consecutive 120-frame windows (the remainder dropped; ``--every K``
+keeps every K-th), each on its own prior identity. A blink is a rising crossing of 0.5
 by the mean of eyeBlink_L and eyeBlink_R (``motion_applications.blink_rate``), counted per window.
 Rows, each over the same windows:
 - real weights, as captured;
@@ -80,14 +82,17 @@ def main() -> int:
     ap.add_argument("--rig", default="builtin")
     ap.add_argument("--checkpoint", default="builtin")
     ap.add_argument("--performances", default=str(REPO.parent / "shared" / "performances"))
+    ap.add_argument("--takes", choices=["held_out", "training"], default="held_out")
+    ap.add_argument("--every", type=int, default=1, help="keep every K-th window")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion_blinks.json"))
     args = ap.parse_args()
     torch.set_num_threads(1)
     rig = resolve_rig(args.rig)
     ck = load_checkpoint(resolve_checkpoint(args.checkpoint), rig)
-    _, held = split_by_take(load_shared_takes(Path(args.performances), rig, FPS), apps.HELD_OUT)
-    wins = [t.window(s, FRAMES) for t in held for s in range(0, t.n_frames - FRAMES + 1, FRAMES)]
+    train, held = split_by_take(load_shared_takes(Path(args.performances), rig, FPS), apps.HELD_OUT)
+    takes = held if args.takes == "held_out" else train
+    wins = [t.window(s, FRAMES) for t in takes for s in range(0, t.n_frames - FRAMES + 1, FRAMES * args.every)]
     rng = np.random.default_rng(args.seed)
     idents = rng.standard_normal((len(wins), rig.n_identity)).astype(np.float32)
     names = list(rig.expression_names)
@@ -99,13 +104,13 @@ def main() -> int:
         "sampled_recovered": sampled_weights(ck, rig, idents, rng),
     }
     rows = {k: blink_stats(v, names) for k, v in stages.items()}
-    print(f"{ck.folder} (step {ck.step}), rig {rig.name}: {len(wins)} windows of {FRAMES} frames "
+    print(f"{ck.folder} (step {ck.step}), rig {rig.name}, {args.takes} takes: {len(wins)} windows of {FRAMES} frames "
           f"({len(wins) * FRAMES / FPS:.0f} s)")
     for k, r in rows.items():
         print(f"  {k:<26} {r['blinks_per_min']:5.1f} blinks/min ({r['blinks']:3d}), closed {100 * r['closed_share']:5.1f} %"
               f" of frames, mean window peak {r['mean_window_peak']:.2f}")
     with atomic_path(Path(args.json)) as tmp:
-        tmp.write_text(json.dumps({"checkpoint": str(ck.folder), "step": ck.step, "rig": rig.name,
+        tmp.write_text(json.dumps({"checkpoint": str(ck.folder), "step": ck.step, "rig": rig.name, "takes": args.takes,
                                    "windows": len(wins), "frames": FRAMES, "seed": args.seed, "rows": rows},
                                   indent=2) + "\n")
     return 0

@@ -19,9 +19,9 @@ from augment.rig.torch_rig import RigLayer
 # frames x 2 prior identities. The bounds leave room for float differences between machines, not
 # for a worse model. "Motion" is the error of the motion inside each window (each window's mean mesh
 # removed); a still face (each window's mean weights on every frame) scores the motion's own size.
-SHIPPED = {  # rig: face-mm bound. Measured (seventh session's fine-tuned checkpoints): builtin 0.358 face /
-    "builtin": 0.42,  # 0.284 whole, motion 0.285 (still face 0.542 / 0.370, motion 0.542); ict 0.417 / 0.322,
-    "ict": 0.46,  # motion 0.334 (still face 0.502 / 0.442, motion 0.502). Before them: 0.422 and 0.435
+SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.347 face / 0.262 whole (eighth session's checkpoint,
+    "builtin": 0.40,  # blink-weighted loss; the seventh session's 0.358 / 0.284); ict 0.417 / 0.322, motion
+    "ict": 0.46,  # 0.334 (still face 0.502 / 0.442, motion 0.502). Before them: 0.422 and 0.435
 }
 MOTION_SHARE = 0.8  # the motion error must stay below this share of a still face's
 
@@ -60,8 +60,8 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
 
 
 # The other performer's held-out take (164 frames, as two windows of 82) x 2 prior identities: bounds
-# over the measured builtin 1.197 / ict 1.462 mm face (the checkpoints they replaced: 1.291 / 1.567)
-OTHER_PERFORMER = {"builtin": 1.27, "ict": 1.55}
+# over the measured builtin 1.147 / ict 1.462 mm face (the checkpoints they replaced: 1.197 / 1.567)
+OTHER_PERFORMER = {"builtin": 1.22, "ict": 1.55}
 
 
 @pytest.mark.parametrize("name", sorted(OTHER_PERFORMER))
@@ -123,9 +123,10 @@ def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bou
 
 # One code of a held-out window decoded for 4x the training window (16 s): the share of vertex
 # coordinates whose offset from the model's own neutral leaves the range of every training mesh by
-# more than 1 mm (2 windows of "facial" x 1 prior identity). Measured: builtin 1.0 / 1.2 %, ict 1.3 / 1.3 %;
-# the checkpoints they replaced, trained without random window starts: 8.6 / 8.7 % and 17.8 / 18.1 %
-EXTRAPOLATION_OUTSIDE = {"builtin": 0.03, "ict": 0.03}
+# more than 1 mm (2 windows of "facial" x 1 prior identity). Measured: builtin 0.11 % (the seventh
+# session's 1.0 / 1.2 %), ict 1.3 / 1.3 %; the checkpoints before random window starts: 8.6 / 8.7 % and
+# 17.8 / 18.1 %
+EXTRAPOLATION_OUTSIDE = {"builtin": 0.01, "ict": 0.03}
 
 
 @pytest.mark.parametrize("name", sorted(EXTRAPOLATION_OUTSIDE))
@@ -150,3 +151,35 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
         outside.append(edit.range_excess(rest, verts, lo, hi)[0])
         assert np.isfinite(verts).all() and len(verts) == 481
     assert float(np.mean(outside)) < EXTRAPOLATION_OUTSIDE[name], outside
+
+
+# Blinks of the held-out take "facial": the 120-frame windows in which the captured eyes close (the mean
+# of eyeBlink_L/R crosses 0.5), each reconstructed on a prior identity, weights recovered from the
+# decoded meshes. Bound on the mean over those windows of the reconstruction's highest blink value.
+# Measured: builtin 0.371 (real 0.77; the checkpoint shipped before loss_emphasis, 0.090).
+BLINK_PEAK = {"builtin": 0.30}
+
+
+@pytest.mark.parametrize("name", sorted(BLINK_PEAK))
+def test_shipped_checkpoint_reconstructs_the_blinks_of_a_held_out_take(name, perf_dir, request):
+    from augment.motion import edit
+    from augment.motion.edit_project import fit_expression_weights
+    from augment.perf.livelink import import_take
+
+    rig = _rig(name, request)
+    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
+    names = list(rig.expression_names)
+    eyes = [names.index("eyeBlink_L"), names.index("eyeBlink_R")]
+    windows = [facial.window(s, 120) for s in range(0, facial.n_frames - 119, 120)]
+    blinking = [w for w in windows if w.weights[:, eyes].mean(axis=1).max() >= 0.5]
+    assert len(blinking) >= 4  # the take blinks about 9 times a minute
+    idents = np.random.default_rng(123).standard_normal((len(blinking), rig.n_identity)).astype(np.float32)
+    times = edit.frame_times(120, 30.0)
+    peaks = []
+    for w, ident in zip(blinking, idents):
+        z_id = edit.encode_identities(ckpt.model, ident[None])[0]
+        verts = edit.decode(ckpt.model, z_id, edit.encode_performance(ckpt.model, w.weights, times), times)
+        recovered = fit_expression_weights(rig, verts, ident, np.arange(rig.n_vertices))
+        peaks.append(float(recovered[:, eyes].mean(axis=1).max()))
+    assert np.mean(peaks) > BLINK_PEAK[name], peaks
