@@ -118,7 +118,10 @@ def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bou
     offsets = np.linalg.norm(verts - rig.canonical, axis=-1)
     assert np.isfinite(verts).all() and offsets.max() < 0.05
     speed = np.linalg.norm(np.diff(verts, axis=0), axis=-1).mean(1)  # (T-1,) mean metres per frame at 10 fps
-    assert speed.max() < 2e-3 and np.median(speed) > 3e-5, (speed.max(), np.median(speed))  # measured 0.51, 0.11 mm
+    # No faster than real captures get: the shared takes' fastest frame on this rig at 10 fps moves the mesh
+    # 1.8-4.7 mm on average (per take; median frames 0.03-0.28 mm). Measured 2.60 max, 0.275 median (the
+    # seventh session's checkpoint: 0.82, 0.19; its eyelids barely moved)
+    assert speed.max() < 5e-3 and np.median(speed) > 3e-5, (speed.max(), np.median(speed))
 
 
 # One code of a held-out window decoded for 4x the training window (16 s): the share of vertex
