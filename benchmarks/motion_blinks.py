@@ -60,21 +60,17 @@ def blink_stats(weights: list[np.ndarray], names: list[str]) -> dict[str, float]
 def decoded_weights(ck, rig, wins, idents) -> list[np.ndarray]:
     """Weights recovered from the model's reconstruction of each window."""
     times = edit.frame_times(FRAMES, FPS)
-    out = []
-    for w, ident in zip(wins, idents):
-        z_id = edit.encode_identities(ck.model, ident[None])[0]
-        verts = edit.decode(ck.model, z_id, edit.encode_performance(ck.model, w.weights, times), times)
-        out.append(apps.recover_weights(rig, verts, ident)[0])
-    return out
+    z_ids = edit.encode_identities(ck.model, idents)
+    return [apps.recover_weights(rig, edit.retarget(ck.model, w.weights, times, z_id[None])[0], ident)[0]
+            for w, z_id, ident in zip(wins, z_ids, idents)]
 
 
 def sampled_weights(ck, rig, idents, rng) -> list[np.ndarray]:
     """Weights recovered from one sampled window per identity."""
     times = edit.frame_times(FRAMES, FPS)
     codes = edit.sample_performance_codes(ck.latents, rng, len(idents), 1.0)
-    z_ids = edit.encode_identities(ck.model, idents)
-    return [apps.recover_weights(rig, edit.decode(ck.model, z_id, z, times), ident)[0]
-            for z_id, z, ident in zip(z_ids, codes, idents)]
+    verts = edit.decode_many(ck.model, edit.encode_identities(ck.model, idents), codes, times)  # (N, T, V, 3)
+    return [apps.recover_weights(rig, v, ident)[0] for v, ident in zip(verts, idents)]
 
 
 def main() -> int:

@@ -48,24 +48,24 @@ SPLINES = {"natural_cubic": lambda t, y: CubicSpline(t, y, axis=0, bc_type="natu
            "akima": lambda t, y: Akima1DInterpolator(t, y, axis=0)}
 
 
-def stretches(case: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(context frame offsets (4,), predicted offsets (P,)) relative to a stretch start, per stretch type.
-    Key-frames: one type per position between keys is folded into one predictor of all nine frames."""
+def stretch(case: str) -> tuple[np.ndarray, np.ndarray]:
+    """(context frame offsets (4,), predicted offsets (P,)) relative to a stretch start. Key-frames: the
+    nine frames between two keys are predicted together by one predictor."""
     if case == "keyframes_every_10":
-        return [(np.array([-10, 0, 10, 20]), np.arange(1, 10))]
-    return [(np.array([-2, -1, 20, 21]), np.arange(0, 20))]
+        return np.array([-10, 0, 10, 20]), np.arange(1, 10)
+    return np.array([-2, -1, 20, 21]), np.arange(0, 20)
 
 
 def stretch_starts(case: str, n_frames: int) -> list[int]:
     """Starts of the stretches inside one 121-frame window that have all four context frames."""
     if case == "keyframes_every_10":
-        return [a for a in range(10, n_frames - 20, 10)]
+        return list(range(10, n_frames - 20, 10))
     return [50]
 
 
 def fit_predictor(takes, case: str, ridge: float) -> np.ndarray:
     """((4·E + 1), P·E) ridge regression from the context frames' weights to the predicted frames'."""
-    ctx, pred = stretches(case)[0]
+    ctx, pred = stretch(case)
     xs, ys = [], []
     for take in takes:
         w = take.weights
@@ -78,7 +78,7 @@ def fit_predictor(takes, case: str, ridge: float) -> np.ndarray:
 
 def learned_fill(weights: np.ndarray, lin_w: np.ndarray, case: str, coef: np.ndarray) -> np.ndarray:
     """(T, E) linear-interpolated weights with every full stretch replaced by the predictor's output."""
-    ctx, pred = stretches(case)[0]
+    ctx, pred = stretch(case)
     out = lin_w.copy()
     for a in stretch_starts(case, len(weights)):
         y = np.append(weights[a + ctx].ravel(), 1.0) @ coef

@@ -48,13 +48,9 @@ CODE_SIZES = (64, 128, 256, 512)  # linear codes of the diagnostic, numbers per 
 
 def reconstruction_speed(ck, rig, wins, idents) -> float:
     """Mean face speed (mm/frame) of ``ck``'s reconstructions of ``wins``, one identity each."""
-    speeds = []
-    for w, ident in zip(wins, idents):
-        times = edit.frame_times(w.n_frames, 30.0)
-        z_id = edit.encode_identities(ck.model, ident[None])[0]
-        speeds.append(apps.speed_mm(rig, edit.decode(ck.model, z_id, edit.encode_performance(ck.model, w.weights, times),
-                                                     times)))
-    return float(np.mean(speeds))
+    z_ids = edit.encode_identities(ck.model, idents)
+    return float(np.mean([apps.speed_mm(rig, edit.retarget(ck.model, w.weights, edit.frame_times(w.n_frames, 30.0),
+                                                           z_id[None])[0]) for w, z_id in zip(wins, z_ids)]))
 
 
 def pieces_of(wins, idents, frames: int):

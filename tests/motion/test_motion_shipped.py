@@ -180,9 +180,8 @@ def test_shipped_checkpoint_reconstructs_the_blinks_of_a_held_out_take(name, per
     idents = np.random.default_rng(123).standard_normal((len(blinking), rig.n_identity)).astype(np.float32)
     times = edit.frame_times(120, 30.0)
     peaks = []
-    for w, ident in zip(blinking, idents):
-        z_id = edit.encode_identities(ckpt.model, ident[None])[0]
-        verts = edit.decode(ckpt.model, z_id, edit.encode_performance(ckpt.model, w.weights, times), times)
+    for w, ident, z_id in zip(blinking, idents, edit.encode_identities(ckpt.model, idents)):
+        verts = edit.retarget(ckpt.model, w.weights, times, z_id[None])[0]  # encode, decode on this identity
         recovered = fit_expression_weights(rig, verts, ident, np.arange(rig.n_vertices))
         peaks.append(float(recovered[:, eyes].mean(axis=1).max()))
     assert np.mean(peaks) > BLINK_PEAK[name], peaks
