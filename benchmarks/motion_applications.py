@@ -18,8 +18,9 @@ face region (``rig.face_region()``) on the frames that were not observed.
 - denoising: Gaussian noise on vertices (1 mm per axis) or on weights (σ 0.1, clipped to [0, 1]);
   error of the input vs of the projection, every frame.
 - extrapolation: each window's z_perf decoded for 4× its length (16 s); fraction of vertex
-  coordinates whose offset from the model's own neutral face (for that z_id) leaves the range of
-  the training takes' expression offsets by more than 1 mm, the largest excess, and the mean
+  coordinates whose offset from the model's own neutral face (for that z_id, ``edit.rest_face``)
+  leaves the range of the training takes' expression offsets by more than 1 mm, the largest excess,
+  the same per 4 s quarter and for the window decoded at its own length, and the mean
   frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
 - sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity, made
   as datasets make them (segments of the training window with codes of their own, cross-faded:
@@ -176,13 +177,19 @@ def run_inbetween_on_training_takes(args) -> dict:
 
 
 def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
+    """4x decode of one window's code: range excess overall and per 4 s quarter, beside the same
+    window decoded at its own length (the model's error inside its window, for reference)."""
+    times = edit.frame_times(FRAMES, FPS)
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
-    rest = edit.rest_face(ck.model, z_id)
+    rest = edit.rest_face(ck.model, z_id, ck.window_s)
     outside, worst = edit.range_excess(rest, v4, lo, hi)
-    quarters = [speed_mm(rig, v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1]) for q in range(4)]
+    parts = [v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1] for q in range(4)]
     off = v4 - rest
     return {"outside_fraction": outside, "max_excess_mm": worst,
-            "speed_quarters_mm": quarters, "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
+            "in_window_outside_fraction": edit.range_excess(rest, edit.decode(ck.model, z_id, z_perf, times), lo, hi)[0],
+            "outside_quarters": [edit.range_excess(rest, q, lo, hi)[0] for q in parts],
+            "speed_quarters_mm": [speed_mm(rig, q) for q in parts],
+            "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
 
 
 def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0):
@@ -191,7 +198,7 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     for comparison, from one code decoded past the window (extrapolation)."""
     ident = rng.standard_normal(rig.n_identity).astype(np.float32)
     z_id = edit.encode_identities(ck.model, ident[None])[0]
-    rest = edit.rest_face(ck.model, z_id)
+    rest = edit.rest_face(ck.model, z_id, ck.window_s)
     times = edit.frame_times(int(seconds * FPS) + 1, FPS)
     starts = segment_starts(float(times[-1]), ck.window_s, overlap, FPS)
     z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
@@ -242,6 +249,8 @@ def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
         "extrapolate_4x": {"outside_fraction": float(np.mean([r["outside_fraction"] for r in ex])),
                            "max_excess_mm": float(max(r["max_excess_mm"] for r in ex)),
                            "max_offset_mm": float(max(r["max_offset_mm"] for r in ex)),
+                           "in_window_outside_fraction": float(np.mean([r["in_window_outside_fraction"] for r in ex])),
+                           "outside_quarters": np.mean([r["outside_quarters"] for r in ex], 0).tolist(),
                            "speed_mm": ex_speed, "real_speed_mm": real_speed, "speed_ratio": ex_speed / real_speed,
                            "speed_quarters_mm": np.mean([r["speed_quarters_mm"] for r in ex], 0).tolist()},
         "sampling": sampling,
@@ -267,6 +276,9 @@ def print_table(res: dict) -> None:
     print(f"  extrapolate 4x          outside range {100 * e['outside_fraction']:.3f} % (max excess "
           f"{e['max_excess_mm']:.2f} mm), speed {e['speed_mm']:.3f} vs real {e['real_speed_mm']:.3f} mm/frame "
           f"(x{e['speed_ratio']:.2f}), quarters {[round(q, 3) for q in e['speed_quarters_mm']]}")
+    print(f"                          outside range per 4 s quarter "
+          f"{' / '.join(f'{100 * q:.3f}' for q in e['outside_quarters'])} %, the window at its own length "
+          f"{100 * e['in_window_outside_fraction']:.3f} %")
     s = res["sampling"]
     print(f"  sampling ({s['samples']} x {s['seconds']:.0f} s; real: diversity {s['real_diversity_mm']:.3f} mm, "
           f"blinks {s['real_blinks_per_min']:.1f}/min, jawOpen range {s['real_jaw_open_range']:.3f})")

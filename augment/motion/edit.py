@@ -171,11 +171,19 @@ def decode_many(model: MotionBase, z_id: np.ndarray, z_perf: np.ndarray, times: 
     return np.concatenate(out)
 
 
-def rest_face(model: MotionBase, z_id: np.ndarray) -> np.ndarray:
-    """(V, 3) the identity's neutral face: the decode of an all-zero performance (as ``run.decode``)."""
+def rest_face(model: MotionBase, z_id: np.ndarray, window_s: float = 4.0, fps: float = 30.0) -> np.ndarray:
+    """(V, 3) the identity's neutral face: an all-zero performance of one training window
+    (``window_s`` at ``fps``) decoded over that window and averaged over its frames.
+
+    Why a whole window: the performance encoder is trained on windows of 30-120 frames, and a
+    two-frame zero performance is far outside that; its decode misses the true neutral by twice as
+    much (mean 0.47 / 0.84 mm on 8 prior identities, built-in / ICT, against 0.21 / 0.41 mm), and
+    the averaging removes the small wobble of a constant code's decode over t.
+    """
     e = int(model.space.expression_coeffs.shape[0])
-    neutral = encode_performance(model, np.zeros((2, e), np.float32), np.array([0.0, 1 / 30], np.float32))
-    return decode(model, z_id, neutral, np.zeros(1, np.float32))[0]
+    times = frame_times(max(int(round(window_s * fps)) + 1, 2), fps)
+    neutral = encode_performance(model, np.zeros((len(times), e), np.float32), times)
+    return decode(model, z_id, neutral, times).mean(axis=0)
 
 
 # ---- applications ------------------------------------------------------------------------------------

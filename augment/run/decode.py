@@ -53,7 +53,7 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
         rest = rig.evaluate(plan.identity_weights, None)
     else:
         z_id = np.asarray(plan.z_id, np.float32)
-        rest = rest_face(model, z_id)
+        rest = rest_face(model, z_id, checkpoint.window_s)
     weights = source_weights(plan)
     if perf.source == "sample":
         z_perf = np.asarray(perf.z_perf, np.float32)

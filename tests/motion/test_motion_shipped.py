@@ -146,7 +146,7 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
     facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
     times = edit.frame_times(121, 30.0)
     z_id = edit.encode_identities(ckpt.model, np.random.default_rng(7).standard_normal((1, rig.n_identity)))[0]
-    rest = edit.rest_face(ckpt.model, z_id)
+    rest = edit.rest_face(ckpt.model, z_id, ckpt.window_s)
     outside = []
     for start in (300, 1200):
         z_perf = edit.encode_performance(ckpt.model, facial.window(start, 121).weights, times)
@@ -154,6 +154,27 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
         outside.append(edit.range_excess(rest, verts, lo, hi)[0])
         assert np.isfinite(verts).all() and len(verts) == 481
     assert float(np.mean(outside)) < EXTRAPOLATION_OUTSIDE[name], outside
+
+
+# The model's own neutral face of a prior identity (``edit.rest_face``: a zero performance of one
+# training window, averaged over its frames), against the rig's neutral of that identity: mean
+# per-vertex distance over the whole mesh, 8 prior identities. Datasets use it for materials and the
+# face anchor when the identity is drawn as a code. Measured: builtin 0.210, ict 0.405 mm; decoding a
+# two-frame zero performance instead (the seventh session's rest face) gave 0.471 and 0.844.
+REST_FACE_MM = {"builtin": 0.30, "ict": 0.55}
+
+
+@pytest.mark.parametrize("name", sorted(REST_FACE_MM))
+def test_shipped_checkpoint_rest_face_is_the_identitys_neutral(name, request):
+    from augment.motion import edit
+
+    rig = _rig(name, request)
+    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    idents = np.random.default_rng(0).standard_normal((8, rig.n_identity)).astype(np.float32)
+    z_ids = edit.encode_identities(ckpt.model, idents)
+    errors = [np.linalg.norm(edit.rest_face(ckpt.model, z, ckpt.window_s) - rig.evaluate(i, None), axis=-1).mean()
+              for z, i in zip(z_ids, idents)]
+    assert 1e3 * float(np.mean(errors)) < REST_FACE_MM[name], errors
 
 
 # Blinks of the held-out take "facial": the 120-frame windows in which the captured eyes close (the mean
