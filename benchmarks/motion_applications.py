@@ -20,8 +20,9 @@ face region (``rig.face_region()``) on the frames that were not observed.
 - extrapolation: each window's z_perf decoded for 4× its length (16 s); fraction of vertex
   coordinates whose offset from the model's own neutral face (for that z_id, ``edit.rest_face``)
   leaves the range of the training takes' expression offsets by more than 1 mm, the largest excess,
-  the same per 4 s quarter and for the window decoded at its own length, and the mean
-  frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
+  the same per 4 s quarter and for the window decoded at its own length; the share of blend weights
+  recovered from the decoded meshes that leave the training takes' per-shape range by more than
+  0.05; and the mean frame-to-frame speed vs the real windows' (goal within 2×), per 4 s quarter.
 - sampling: z_perf from the fitted Gaussian (temperature 1), 10 s each, one prior identity, made
   as datasets make them (segments of the training window with codes of their own, cross-faded:
   ``motion.chain``) and, for comparison, from one code decoded past the window;
@@ -133,7 +134,8 @@ def run(args) -> dict:
     if not ck.latents:
         raise SystemExit(f"checkpoint {ck.folder} has no fitted latents: sampling cannot be measured")
     lo, hi = edit.expression_offset_range(rig, train)
-    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples, lo, hi)
+    weight_range = weight_ranges(train)
+    sampling = sampling_rows(ck, rig, rng, held, wins, args.samples, lo, hi, weight_range)
     for w, ident in zip(wins, idents):
         truth, z_id, z_perf = inbetween_rows(ck, rig, w, ident, times, cfg, rows)
         rows["speed_real"].append(speed_mm(rig, truth))
@@ -143,7 +145,7 @@ def run(args) -> dict:
         noisy = rig.evaluate(ident, np.clip(w.weights + 0.1 * rng.standard_normal(w.weights.shape), 0, 1))
         res = project(ck.model, rig, noisy, times, latents=ck.latents, config=cfg)
         rows["noise_w"].append((face_mm(rig, noisy, truth), face_mm(rig, res.vertices, truth)))
-        rows["extrap"].append(extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi))
+        rows["extrap"].append(extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi, weight_range))
         print(f"  window {len(rows['recon'])}/{len(wins)} done", flush=True)
     return summarise(rows, sampling, ck, rig, args, len(wins))
 
@@ -176,23 +178,46 @@ def run_inbetween_on_training_takes(args) -> dict:
             "reconstruction_mm": float(np.mean(rows["recon"])), **masked_summary(rows)}
 
 
-def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi):
-    """4x decode of one window's code: range excess overall and per 4 s quarter, beside the same
-    window decoded at its own length (the model's error inside its window, for reference)."""
+WEIGHT_TOLERANCE = 0.05
+"""Recovered weights may leave the training takes' per-shape range by this much before they count as
+outside it (the fit of the rig's meshes is not exact where shapes overlap)."""
+
+
+def weight_ranges(takes) -> tuple[np.ndarray, np.ndarray]:
+    """Per-shape (min, max) of the blend weights over every frame of ``takes``: (E,) each."""
+    w = np.concatenate([t.weights for t in takes])
+    return w.min(0), w.max(0)
+
+
+def weight_excess(weights, weight_range) -> tuple[float, float]:
+    """(share of (T, E) ``weights`` outside the per-shape range by more than WEIGHT_TOLERANCE, largest excess)."""
+    lo, hi = weight_range
+    excess = np.maximum(weights - (hi + WEIGHT_TOLERANCE), 0) + np.maximum((lo - WEIGHT_TOLERANCE) - weights, 0)
+    return float((excess > 0).mean()), float(excess.max())
+
+
+def extrapolation_row(ck, rig, z_id, z_perf, ident, lo, hi, weight_range):
+    """4x decode of one window's code: range excess of the vertices overall and per 4 s quarter, and
+    of the blend weights recovered from them, beside the same window decoded at its own length (the
+    model's error inside its window, for reference)."""
     times = edit.frame_times(FRAMES, FPS)
     _, v4 = edit.extrapolate(ck.model, z_id, z_perf, (FRAMES - 1) / FPS, 4.0, FPS)
+    v1 = edit.decode(ck.model, z_id, z_perf, times)
     rest = edit.rest_face(ck.model, z_id, ck.window_s)
     outside, worst = edit.range_excess(rest, v4, lo, hi)
     parts = [v4[q * (FRAMES - 1):(q + 1) * (FRAMES - 1) + 1] for q in range(4)]
+    w_out, w_worst = weight_excess(recover_weights(rig, v4, ident)[0], weight_range)
     off = v4 - rest
     return {"outside_fraction": outside, "max_excess_mm": worst,
-            "in_window_outside_fraction": edit.range_excess(rest, edit.decode(ck.model, z_id, z_perf, times), lo, hi)[0],
+            "in_window_outside_fraction": edit.range_excess(rest, v1, lo, hi)[0],
             "outside_quarters": [edit.range_excess(rest, q, lo, hi)[0] for q in parts],
+            "weights_outside_fraction": w_out, "weights_max_excess": w_worst,
+            "in_window_weights_outside_fraction": weight_excess(recover_weights(rig, v1, ident)[0], weight_range)[0],
             "speed_quarters_mm": [speed_mm(rig, q) for q in parts],
             "max_offset_mm": float(np.linalg.norm(off, axis=-1).max() * 1e3)}
 
 
-def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0):
+def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, weight_range, seconds=10.0, overlap=1.0):
     """Sampled performances of ``seconds`` on one prior identity, made the way datasets make them
     (segments of the training window, each with its own code, cross-faded: ``motion.chain``), and,
     for comparison, from one code decoded past the window (extrapolation)."""
@@ -208,7 +233,8 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
     names = list(rig.expression_names)
     out = {"samples": n, "seconds": seconds, "n_segments": len(starts), "overlap_s": overlap,
            "real_diversity_mm": pair(real), "real_blinks_per_min": blink_rate(real_w, names, FPS),
-           "real_jaw_open_range": jaw_range(real_w, names)}
+           "real_jaw_open_range": jaw_range(real_w, names),
+           "real_weights_outside_fraction": weight_excess(real_w, weight_range)[0]}
     made = {"segments": np.stack([decode_segments(ck.model, z_id, z, times, starts, ck.window_s, overlap)
                                   for z in z_perf]),
             "one_code": edit.decode_many(ck.model, z_id[None], z_perf[:, 0], times)}  # (n, T, V, 3) each
@@ -218,7 +244,8 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, seconds=10.0, overlap=1.0
         outside, worst = edit.range_excess(rest, verts, lo, hi)
         out[name] = {"diversity_mm": pair(verts[:, :FRAMES]), "speed_mm": float(np.mean([speed_mm(rig, v) for v in verts])),
                      "blinks_per_min": blink_rate(all_w, names, FPS), "jaw_open_range": jaw_range(all_w, names),
-                     "outside_fraction": outside, "max_excess_mm": worst, "weights_recovered_with": how[0]}
+                     "outside_fraction": outside, "max_excess_mm": worst, "weights_recovered_with": how[0],
+                     "weights_outside_fraction": weight_excess(all_w, weight_range)[0]}
     return out
 
 
@@ -251,6 +278,10 @@ def summarise(rows, sampling, ck, rig, args, n_windows) -> dict:
                            "max_offset_mm": float(max(r["max_offset_mm"] for r in ex)),
                            "in_window_outside_fraction": float(np.mean([r["in_window_outside_fraction"] for r in ex])),
                            "outside_quarters": np.mean([r["outside_quarters"] for r in ex], 0).tolist(),
+                           **{k: float(np.mean([r[k] for r in ex])) for k in
+                              ("weights_outside_fraction", "in_window_weights_outside_fraction")},
+                           "weights_max_excess": float(max(r["weights_max_excess"] for r in ex)),
+                           "weight_tolerance": WEIGHT_TOLERANCE,
                            "speed_mm": ex_speed, "real_speed_mm": real_speed, "speed_ratio": ex_speed / real_speed,
                            "speed_quarters_mm": np.mean([r["speed_quarters_mm"] for r in ex], 0).tolist()},
         "sampling": sampling,
@@ -279,14 +310,19 @@ def print_table(res: dict) -> None:
     print(f"                          outside range per 4 s quarter "
           f"{' / '.join(f'{100 * q:.3f}' for q in e['outside_quarters'])} %, the window at its own length "
           f"{100 * e['in_window_outside_fraction']:.3f} %")
+    print(f"                          recovered weights outside the training range by > {e['weight_tolerance']} "
+          f"{100 * e['weights_outside_fraction']:.3f} % (max {e['weights_max_excess']:.3f}), the window at its own "
+          f"length {100 * e['in_window_weights_outside_fraction']:.3f} %")
     s = res["sampling"]
     print(f"  sampling ({s['samples']} x {s['seconds']:.0f} s; real: diversity {s['real_diversity_mm']:.3f} mm, "
-          f"blinks {s['real_blinks_per_min']:.1f}/min, jawOpen range {s['real_jaw_open_range']:.3f})")
+          f"blinks {s['real_blinks_per_min']:.1f}/min, jawOpen range {s['real_jaw_open_range']:.3f}, weights outside "
+          f"the training range {100 * s['real_weights_outside_fraction']:.2f} %)")
     for name, label in (("segments", f"{s['n_segments']} cross-faded segments"), ("one_code", "one code, extrapolated")):
         r = s[name]
         print(f"    {label:<28} diversity {r['diversity_mm']:.3f} mm, blinks {r['blinks_per_min']:.1f}/min, "
               f"jawOpen range {r['jaw_open_range']:.3f}, speed {r['speed_mm']:.3f} mm/frame, outside range "
-              f"{100 * r['outside_fraction']:.2f} % (max {r['max_excess_mm']:.1f} mm)")
+              f"{100 * r['outside_fraction']:.2f} % (max {r['max_excess_mm']:.1f} mm), weights outside "
+              f"{100 * r['weights_outside_fraction']:.2f} %")
 
 
 def main() -> None:
