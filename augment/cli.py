@@ -121,7 +121,18 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--show-config", action="store_true", help="print the resolved config as JSON and exit")
         _json(p)
 
+    def average(p: argparse.ArgumentParser) -> None:
+        p.add_argument("checkpoints", nargs="+", help="checkpoints fine-tuned from one start ('builtin', 'ict' or run folders)")
+        p.add_argument("--out", required=True, help="new checkpoint folder (must not exist or be empty)")
+        p.add_argument("--weights", default=None, help="comma-separated weights, one per checkpoint (default: equal)")
+        p.add_argument("--rig", default=None, help="the checkpoints' rig (default: the first one's training rig)")
+        p.add_argument("--performances", nargs="+", default=None,
+                       help="takes to refit the latents on (default: the first checkpoint's training takes)")
+        _json(p)
+
     _cmd(sub, "train", "augment.motion.commands:train", "train the 4D motion model on real performances", train)
+    _cmd(sub, "average", "augment.motion.commands:average",
+         "average the weights of checkpoints fine-tuned from one start (refits latents, validates)", average)
 
 
 # ---- assembly ----------------------------------------------------------------------------------

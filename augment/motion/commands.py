@@ -51,3 +51,32 @@ def train(out: str, config: str | None = None, set_values: list[str] | None = No
               f"{val.get('face_mm', float('nan')):.3f} mm face, {val.get('all_mm', float('nan')):.3f} mm whole mesh "
               f"({summary['parameters']:,} parameters, {summary['seconds']:.0f} s)")
     return 0
+
+
+def parse_weights(text: str | None, n: int) -> list[float]:
+    """``--weights 2,1,1`` → [2.0, 1.0, 1.0]; None → n equal weights."""
+    if text is None:
+        return [1.0] * n
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError as exc:
+        raise InputError(f"--weights {text!r}: expected comma-separated numbers, e.g. 2,1,1") from exc
+
+
+def average(checkpoints: list[str], out: str, weights: str | None = None, rig: str | None = None,
+            performances: list[str] | None = None, json: bool = False) -> int:
+    """``augment average``: the weighted average of fine-tuned checkpoints as a new checkpoint."""
+    import json as json_lib
+
+    from .average import average_checkpoints, print_summary
+    from .checkpoint import read_config, resolve_checkpoint
+    from .train import resolve_training_rig
+
+    rig_spec = rig or read_config(resolve_checkpoint(checkpoints[0])).get("train", {}).get("rig") or "builtin"
+    summary = average_checkpoints(checkpoints, parse_weights(weights, len(checkpoints)),
+                                  resolve_training_rig(rig_spec), Path(out), performances)
+    if json:
+        print(json_lib.dumps(summary, indent=2))
+    else:
+        print_summary(summary)
+    return 0

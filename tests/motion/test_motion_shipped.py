@@ -20,9 +20,9 @@ from augment.rig.torch_rig import RigLayer
 # for a worse model. "Motion" is the error of the motion inside each window (each window's mean mesh
 # removed); a still face (each window's mean weights on every frame) scores the motion's own size.
 SHIPPED = {  # rig: face-mm bound. Measured: builtin 0.347 face / 0.262 whole (eighth session's checkpoint,
-    "builtin": 0.40,  # blink-weighted loss; the seventh session's 0.358 / 0.284); ict 0.417 / 0.322, motion
-    "ict": 0.46,  # 0.334 (still face 0.502 / 0.442, motion 0.502). Before them: 0.422 and 0.435
-}
+    "builtin": 0.40,  # blink-weighted loss; the seventh session's 0.358 / 0.284); ict 0.390 / 0.303, motion
+    "ict": 0.43,  # 0.321 (ninth session's average of three fine-tunes; the seventh session's 0.417 / 0.322,
+}  # motion 0.334; still face 0.502 / 0.442, motion 0.502). Before them: 0.422 and 0.435
 MOTION_SHARE = 0.8  # the motion error must stay below this share of a still face's
 
 
@@ -60,8 +60,8 @@ def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request
 
 
 # The other performer's held-out take (164 frames, as two windows of 82) x 2 prior identities: bounds
-# over the measured builtin 1.147 / ict 1.462 mm face (the checkpoints they replaced: 1.197 / 1.567)
-OTHER_PERFORMER = {"builtin": 1.22, "ict": 1.55}
+# over the measured builtin 1.147 / ict 1.448 mm face (the checkpoints they replaced: 1.197 / 1.462)
+OTHER_PERFORMER = {"builtin": 1.22, "ict": 1.52}
 
 
 @pytest.mark.parametrize("name", sorted(OTHER_PERFORMER))
@@ -125,11 +125,12 @@ def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bou
 
 
 # One code of a held-out window decoded for 4x the training window (16 s): the share of vertex
-# coordinates whose offset from the model's own neutral leaves the range of every training mesh by
-# more than 1 mm (2 windows of "facial" x 1 prior identity). Measured: builtin 0.11 % (the seventh
-# session's 1.0 / 1.2 %), ict 1.3 / 1.3 %; the checkpoints before random window starts: 8.6 / 8.7 % and
-# 17.8 / 18.1 %
-EXTRAPOLATION_OUTSIDE = {"builtin": 0.01, "ict": 0.03}
+# coordinates whose offset from the model's own neutral (``edit.rest_face``) leaves the range of every
+# training mesh by more than 1 mm (2 windows of "facial" x 1 prior identity). Measured: builtin 0.009 /
+# 0.001 %, ict 0.041 / 0.037 % (the seventh session's ict checkpoint 0.107 / 0.101 %). With the rest face
+# decoded from a two-frame zero performance, as before the ninth session, the same decodes measured
+# builtin 0.10 / 0.13 % and ict 1.3 / 1.3 %; the checkpoints before random window starts 8.6 % and 18 %.
+EXTRAPOLATION_OUTSIDE = {"builtin": 0.001, "ict": 0.002}
 
 
 @pytest.mark.parametrize("name", sorted(EXTRAPOLATION_OUTSIDE))
@@ -159,9 +160,10 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
 # The model's own neutral face of a prior identity (``edit.rest_face``: a zero performance of one
 # training window, averaged over its frames), against the rig's neutral of that identity: mean
 # per-vertex distance over the whole mesh, 8 prior identities. Datasets use it for materials and the
-# face anchor when the identity is drawn as a code. Measured: builtin 0.210, ict 0.405 mm; decoding a
-# two-frame zero performance instead (the seventh session's rest face) gave 0.471 and 0.844.
-REST_FACE_MM = {"builtin": 0.30, "ict": 0.55}
+# face anchor when the identity is drawn as a code. Measured: builtin 0.210, ict 0.389 mm; decoding a
+# two-frame zero performance instead (the rest face until the ninth session) gave 0.471 and 0.844
+# (ict: the seventh session's checkpoint, 0.405 with the window).
+REST_FACE_MM = {"builtin": 0.30, "ict": 0.50}
 
 
 @pytest.mark.parametrize("name", sorted(REST_FACE_MM))
