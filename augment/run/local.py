@@ -1,15 +1,21 @@
-"""Local backend: sequences on a pool of spawned worker processes, one Mitsuba scene per sequence.
+"""Local backend: sequences on this process and a pool of spawned worker processes, one Mitsuba
+scene per sequence.
 
-Workers are spawned, not forked: a forked drjit runs single-threaded, and spawned workers build
-their own ``RunContext`` (rig, model) once in the initializer.
+``--workers N`` means N rendering processes: this one, which has loaded the run context anyway to
+check the inputs, and N - 1 spawned workers. Workers are spawned, not forked: a forked drjit runs
+single-threaded, and spawned workers build their own ``RunContext`` (rig, model) once in the
+initializer. Sequences are handed out longest first to whichever process is free.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+import threading
+from collections import deque
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
@@ -46,35 +52,47 @@ def _work(index: int) -> dict[str, Any]:
     return run_sequence(_CTX, index, _LAYOUT)
 
 
+@dataclass(frozen=True)
+class WorkerPool:
+    """Spawned workers (``worker_pool``) beside this process."""
+
+    executor: ProcessPoolExecutor
+    spawned: int
+    """Worker processes besides this one."""
+    threads: int
+    """Render threads of each process, this one included."""
+
+
 @contextmanager
 def worker_pool(recipe: Recipe, base: Path, layout: DatasetLayout, workers: int, threads: int | None
-                ) -> Iterator[ProcessPoolExecutor | None]:
-    """``workers`` spawned processes, started now; None when ``workers <= 1`` (render in-process).
+                ) -> Iterator[WorkerPool | None]:
+    """``workers - 1`` spawned processes, started now (this process is the last renderer); None when
+    ``workers <= 1`` (render in-process only).
 
     Each worker imports torch and Mitsuba and loads rig and model (2.5-4 s here), so they are started
     before the main process loads its own context to check the inputs, and both overlap. On an
-    error in the block the workers are terminated rather than waited for, since none has been
-    given a sequence yet or every sequence they finished is already committed."""
+    error in the block the workers are terminated rather than waited for, since every sequence they
+    finished is already committed."""
     if workers <= 1:
         yield None
         return
     from ..render.variant import child_env
 
     if threads is None:
-        threads = max(1, (os.cpu_count() or 1) // workers)  # each worker its share of the cores
+        threads = max(1, (os.cpu_count() or 1) // workers)  # each process its share of the cores
     init = (recipe.model_dump_json(), str(base), str(layout.root), threads, child_env())
     before = set(mp.active_children())
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+    pool = ProcessPoolExecutor(max_workers=workers - 1, mp_context=mp.get_context("spawn"), initializer=_init_worker,
                                initargs=init)
     try:
-        for _ in range(workers):
+        for _ in range(workers - 1):
             pool.submit(_ready)
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     spawned = set(mp.active_children()) - before
     try:
-        yield pool
+        yield WorkerPool(pool, workers - 1, threads)
     except BaseException:
         for proc in spawned:
             proc.terminate()
@@ -97,37 +115,73 @@ def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], N
         yield lambda n: bar.advance(task, n)
 
 
-def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], pool: ProcessPoolExecutor | None,
+def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], pool: WorkerPool | None,
               frames_of: Callable[[int], int], show_progress: bool = True, threads: int | None = None
               ) -> list[dict[str, Any]]:
-    """Render ``indices`` with ``ctx`` (a loaded ``RunContext``) in this process when ``pool`` is
-    None (on ``threads`` render threads; default drjit's, every core), else on the workers of
-    ``pool`` (from ``worker_pool``), which load their own. Returns the meta rows in completion
-    order. Fails fast on the first error (committed sequences stay; ``--resume`` continues)."""
+    """Render ``indices`` (in the order given) with ``ctx`` (a loaded ``RunContext``): in this process
+    alone when ``pool`` is None (on ``threads`` render threads; default drjit's, every core), else in
+    this process and the workers of ``pool`` (``worker_pool``), each taking the next sequence when
+    it is free. Returns the meta rows in completion order. On the first error no further sequence
+    is started, and the error is raised once this process's current one ends (committed sequences
+    stay; ``--resume`` continues)."""
     global _CTX, _LAYOUT
-    rows: list[dict[str, Any]] = []
-    total = sum(frames_of(i) for i in indices)
-    with progress_bar(total, show_progress) as advance:
-        if pool is None:
-            if threads is not None:
-                from ..render.mitsuba import set_render_threads
+    from ..render.mitsuba import set_render_threads
 
-                set_render_threads(threads)
-            _CTX, _LAYOUT = ctx, layout
-            for i in indices:
-                rows.append(_work(i))
+    render_threads = pool.threads if pool is not None else threads
+    if render_threads is not None:
+        set_render_threads(render_threads)
+    _CTX, _LAYOUT = ctx, layout
+    hand_out = _HandOut(indices)
+    with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
+        feeders = [threading.Thread(target=_feed_worker, args=(pool.executor, hand_out, advance, frames_of), daemon=True)
+                   for _ in range(pool.spawned if pool is not None else 0)]
+        for t in feeders:
+            t.start()
+        try:
+            while (i := hand_out.next()) is not None:
+                hand_out.done(_work(i))
                 advance(frames_of(i))
-            return rows
-        pending = {pool.submit(_work, i): i for i in indices}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_EXCEPTION)
-            for fut in done:
-                i = pending.pop(fut)
-                exc = fut.exception()
-                if exc is not None:
-                    for other in pending:
-                        other.cancel()
-                    raise exc
-                rows.append(fut.result())
-                advance(frames_of(i))
-    return rows
+        except BaseException as exc:
+            hand_out.fail(exc)
+            raise  # the pool's context terminates the workers
+        for t in feeders:
+            t.join()
+    if hand_out.error is not None:
+        raise hand_out.error
+    return hand_out.rows
+
+
+class _HandOut:
+    """Sequence indices handed to whichever renderer asks first; the first error stops the hand-out."""
+
+    def __init__(self, indices: Sequence[int]) -> None:
+        self._todo = deque(indices)
+        self._lock = threading.Lock()
+        self.rows: list[dict[str, Any]] = []
+        self.error: BaseException | None = None
+
+    def next(self) -> int | None:
+        with self._lock:
+            return self._todo.popleft() if self._todo and self.error is None else None
+
+    def done(self, row: dict[str, Any]) -> None:
+        with self._lock:
+            self.rows.append(row)
+
+    def fail(self, exc: BaseException) -> None:
+        with self._lock:
+            self.error = self.error or exc
+
+
+def _feed_worker(executor: ProcessPoolExecutor, hand_out: _HandOut, advance: Callable[[int], None],
+                 frames_of: Callable[[int], int]) -> None:
+    """A thread of this process that keeps one spawned worker busy: one sequence at a time, so the
+    next one goes to whichever process is free first."""
+    while (i := hand_out.next()) is not None:
+        try:
+            row = executor.submit(_work, i).result()
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which raises it
+            hand_out.fail(exc)
+            return
+        hand_out.done(row)
+        advance(frames_of(i))

@@ -6,6 +6,7 @@ once per worker process. ``run_sequence`` is the whole life of sequence i and co
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from dataclasses import dataclass, field
@@ -99,6 +100,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
         meta["scene"] = scene_params
         meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}
         meta["cameras"] = [c.name for c in scene.cameras]
+        meta["rendered_by"] = {"host": platform.node(), "pid": os.getpid()}  # which worker, for a failing sequence
         # where the time went (seconds): decode is the motion model or the rig; upload the vertices
         # and Mitsuba's acceleration rebuild; rgb the path tracing; labels the exact label pass;
         # post compositing, sRGB and OIDN; write the frame files

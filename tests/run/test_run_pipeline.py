@@ -49,7 +49,8 @@ def _same_sequence(a: Path, b: Path) -> None:
         y, names_y = read_image(b / "cam0" / name)
         assert names_x == names_y and np.array_equal(x, y), f"{a.name}/{name} differs"
     ma, mb = json.loads((a / "meta.json").read_text()), json.loads((b / "meta.json").read_text())
-    ma.pop("timing_s"), mb.pop("timing_s")
+    for m in (ma, mb):
+        m.pop("timing_s"), m.pop("rendered_by")
     assert ma == mb
 
 
@@ -100,10 +101,14 @@ def test_loader_returns_frames_and_windows(reference_run):
 
 def test_same_recipe_twice_is_identical(reference_run, tmp_path):
     recipe, root = reference_run
-    # The second run uses 2 spawned workers (1 render thread each): the result must not depend on it.
+    # The second run renders on this process and one spawned worker (1 render thread each): the
+    # result must not depend on it, and both processes must have rendered.
     assert main(["run", str(recipe), "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
     for i in range(3):
         _same_sequence(root / f"seq_{i:06d}", tmp_path / "rigrun" / f"seq_{i:06d}")
+    pids = {json.loads((tmp_path / "rigrun" / f"seq_{i:06d}" / "meta.json").read_text())["rendered_by"]["pid"]
+            for i in range(3)}
+    assert len(pids) == 2 and os.getpid() in pids, pids
     assert (tmp_path / "rigrun" / "manifest.jsonl").read_text().count("\n") == 3
 
 
