@@ -182,8 +182,9 @@ def test_shipped_checkpoint_rest_face_is_the_identitys_neutral(name, request):
 # Blinks of the held-out take "facial": the 120-frame windows in which the captured eyes close (the mean
 # of eyeBlink_L/R crosses 0.5), each reconstructed on a prior identity, weights recovered from the
 # decoded meshes. Bound on the mean over those windows of the reconstruction's highest blink value.
-# Measured: builtin 0.371 (real 0.77; the checkpoint shipped before loss_emphasis, 0.090).
-BLINK_PEAK = {"builtin": 0.30}
+# Measured: builtin 0.371 (real 0.77; the checkpoint shipped before loss_emphasis, 0.090); ict 0.280 (the
+# ninth session's average, part of it blink-weighted; the seventh session's checkpoint 0.226).
+BLINK_PEAK = {"builtin": 0.30, "ict": 0.25}
 
 
 @pytest.mark.parametrize("name", sorted(BLINK_PEAK))
