@@ -14,12 +14,14 @@ import os
 import threading
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 from ..dataset.layout import DatasetLayout
+from ..errors import AugmentError
 from ..recipe.schema import Recipe
 
 _CTX: Any = None
@@ -180,6 +182,12 @@ def _feed_worker(executor: ProcessPoolExecutor, hand_out: _HandOut, advance: Cal
     while (i := hand_out.next()) is not None:
         try:
             row = executor.submit(_work, i).result()
+        except BrokenProcessPool as exc:
+            died = AugmentError(f"a worker process died (killed, or out of memory?) while rendering sequence {i}; "
+                                "the sequences already committed are kept: run again with --resume to finish")
+            died.__cause__ = exc
+            hand_out.fail(died)
+            return
         except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which raises it
             hand_out.fail(exc)
             return

@@ -173,6 +173,33 @@ def test_sigkill_then_resume_equals_uninterrupted(reference_run, tmp_path, seed)
         _same_sequence(root / f"seq_{i:06d}", layout.sequence_dir(i))
 
 
+def _spawned_workers(pid: int) -> list[int]:
+    """Pids of the multiprocessing workers spawned by process ``pid`` (not its resource tracker)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    return [int(c) for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
+def test_a_killed_worker_is_a_clear_error_and_resume_completes(reference_run, tmp_path):
+    """SIGKILL of the spawned worker (as the OOM killer would): this process ends its own sequence,
+    exits 2 with a one-line message that says how to finish, and --resume gives the same dataset."""
+    recipe, root = reference_run
+    out = tmp_path / "worker_killed"
+    cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None and not _spawned_workers(proc.pid):
+        time.sleep(0.02)
+    workers = _spawned_workers(proc.pid) if proc.poll() is None else []
+    assert workers, "the run ended before its worker could be killed"
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2, err
+    assert "worker process died" in err and "--resume" in err and "Traceback" not in err, err
+    assert main(["run", str(recipe), "--out", str(out), "--resume", "--no-progress"]) == 0
+    for i in range(3):
+        _same_sequence(root / f"seq_{i:06d}", DatasetLayout(out / "rigrun").sequence_dir(i))
+
+
 @pytest.mark.parametrize("change, field", [
     ({"render": {"width": 0}}, "render.width"),
     ({"bogus": True}, "bogus"),
