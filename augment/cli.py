@@ -150,7 +150,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         common(p)
         p.add_argument("--out", default="datasets_out", help="output folder; the dataset goes to OUT/<recipe name>")
         p.add_argument("--workers", type=int, default=1,
-                       help="worker processes (spawned), one scene each; with a local Ray instance its CPU count")
+                       help="rendering processes, one scene each: this one and N-1 spawned workers; with a local Ray "
+                            "instance its CPU count")
         p.add_argument("--backend", choices=["local", "ray"], default="local",
                        help="local process pool, or Ray tasks (needs the 'ray' extra)")
         p.add_argument("--ray-address", default=None, help="address of a running Ray cluster (default: start a local one)")
