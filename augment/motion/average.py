@@ -73,24 +73,24 @@ def average_checkpoints(sources: Sequence[str | Path], weights: Sequence[float],
     """Write the weighted average of ``sources`` (run folders, 'builtin' or 'ict') to ``out``, with
     latents refitted and its validation error; returns the summary also written as ``average.json``.
     The folder appears whole or not at all (written beside ``out``, then renamed)."""
-    from .loop import LEGACY_TRAIN
-    from .train import TrainConfig, evaluate_mm, prepare_data
+    from .loop import stored_train_config
+    from .train import evaluate_mm, prepare_data
 
     out = Path(out)
     check_sources(sources, weights, out)
+    shares = [w / float(sum(weights)) for w in weights]
     cks = load_sources(sources, rig)
     model = cks[0].model
-    model.load_state_dict(average_states([ck.model.state_dict() for ck in cks], weights))
-    stored = {**LEGACY_TRAIN, **cks[0].train_config}
-    cfg = TrainConfig.model_validate({**stored, **({"performances": list(performances)} if performances else {})})
+    model.load_state_dict(average_states([ck.model.state_dict() for ck in cks], shares))
+    cfg = stored_train_config(cks[0].folder, cks[0].train_config)
+    if performances:
+        cfg = cfg.model_copy(update={"performances": list(performances)})
     data = prepare_data(cfg, rig)
     latents = fit_latents(model, data.train, np.random.default_rng([cfg.seed, 2]), cfg.latent_windows,
                           cfg.latent_identities, cfg.min_frames, cfg.max_frames)
     model.eval()
     val = evaluate_mm(model, RigLayer(rig), data.validation, rig.face_region(), torch.device("cpu"))
-    total = float(sum(weights))
-    summary = {"sources": [{"checkpoint": str(ck.folder), "weight": w / total, "step": ck.step}
-                           for ck, w in zip(cks, weights)],
+    summary = {"sources": [{"checkpoint": str(ck.folder), "weight": w, "step": ck.step} for ck, w in zip(cks, shares)],
                "validation": {"face_mm": val["face_mm"], "all_mm": val["all_mm"]}}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -105,11 +105,4 @@ def average_checkpoints(sources: Sequence[str | Path], weights: Sequence[float],
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return {"out": str(out), **summary}
-
-
-def print_summary(summary: dict[str, Any]) -> None:
-    parts = ", ".join(f"{Path(s['checkpoint']).name} × {s['weight']:.3f}" for s in summary["sources"])
-    val = summary["validation"]
-    print(f"averaged {parts} into {summary['out']}: validation {val['face_mm']:.3f} mm face, "
-          f"{val['all_mm']:.3f} mm whole mesh")
 

@@ -68,7 +68,7 @@ def average(checkpoints: list[str], out: str, weights: str | None = None, rig: s
     """``augment average``: the weighted average of fine-tuned checkpoints as a new checkpoint."""
     import json as json_lib
 
-    from .average import average_checkpoints, print_summary
+    from .average import average_checkpoints
     from .checkpoint import read_config, resolve_checkpoint
     from .train import resolve_training_rig
 
@@ -78,5 +78,8 @@ def average(checkpoints: list[str], out: str, weights: str | None = None, rig: s
     if json:
         print(json_lib.dumps(summary, indent=2))
     else:
-        print_summary(summary)
+        parts = ", ".join(f"{Path(s['checkpoint']).name} × {s['weight']:.3f}" for s in summary["sources"])
+        val = summary["validation"]
+        print(f"averaged {parts} into {summary['out']}: validation {val['face_mm']:.3f} mm face, "
+              f"{val['all_mm']:.3f} mm whole mesh")
     return 0

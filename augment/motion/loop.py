@@ -60,14 +60,20 @@ def save_train_state(out: Path, model: MotionBase, opt: torch.optim.Optimizer, s
 LEGACY_TRAIN = {"mirror_prob": 0.0, "speed_range": [1.0, 1.0], "gain_std": 0.0}
 
 
+def stored_train_config(folder: Path | str, train: dict[str, Any]) -> TrainConfig:
+    """A checkpoint's stored training config, validated, so that options added since it was made take
+    their defaults (or, for the augmentation, their old behaviour)."""
+    try:
+        return TrainConfig.model_validate({**LEGACY_TRAIN, **train})
+    except ValueError as exc:
+        raise InputError(f"run folder {str(folder)!r}: its training config no longer validates ({exc})") from exc
+
+
 def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.optim.Optimizer
                      ) -> tuple[int, np.random.Generator, list[dict[str, float]]]:
     """Resume from ``out`` (weights, optimizer, generator, curve); refuses a run of another config."""
     meta = read_config(out)
-    try:  # validated, so options added since the run began take their defaults (or their old behaviour)
-        stored = config_to_json(TrainConfig.model_validate({**LEGACY_TRAIN, **meta.get("train", {})}))
-    except ValueError as exc:
-        raise InputError(f"run folder {str(out)!r}: its training config no longer validates ({exc})") from exc
+    stored = config_to_json(stored_train_config(out, meta.get("train", {})))
     mine = config_to_json(cfg)
     for length in ("steps", "time_budget_min"):  # how long to train may change: a run can be extended
         stored.pop(length, None), mine.pop(length, None)

@@ -32,6 +32,12 @@ def _rig(name: str, request):
     return resolve_rig(name)
 
 
+def _shipped(name: str, request):
+    """(rig, shipped checkpoint) for ``name``."""
+    rig = _rig(name, request)
+    return rig, load_checkpoint(resolve_checkpoint(name), rig)
+
+
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_checkpoint_is_small_and_complete(name):
     folder = resolve_checkpoint(name)
@@ -45,8 +51,7 @@ def test_shipped_checkpoint_is_small_and_complete(name):
 def test_shipped_checkpoint_reconstructs_a_held_out_take(name, perf_dir, request):
     from augment.perf.livelink import import_take
 
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
     windows = [facial.window(s, 120) for s in range(0, facial.n_frames - 120, 240)][:8]
     ident = np.random.default_rng(123).standard_normal((2, rig.n_identity))
@@ -68,8 +73,7 @@ OTHER_PERFORMER = {"builtin": 1.22, "ict": 1.52}
 def test_shipped_checkpoint_reconstructs_another_performers_take(name, perf_dir, request):
     from augment.perf.livelink import import_take
 
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     take = import_take(perf_dir / "livelinkface-jmtechart" / "MySlate_3_Jason_Millers_iPhone.csv", rig, 30.0)
     half = take.n_frames // 2
     windows = [take.window(0, half), take.window(half, take.n_frames - half)]
@@ -81,8 +85,7 @@ def test_shipped_checkpoint_reconstructs_another_performers_take(name, perf_dir,
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_shipped_latents_sample_plausible_motion(name, request):
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     rng = np.random.default_rng(0)
     z_perf = torch.from_numpy(ckpt.latents["z_perf"].sample(rng, 3, temperature=1.0))
     z_id = torch.from_numpy(ckpt.latents["z_id"].sample(rng, 3, temperature=1.0))
@@ -138,8 +141,7 @@ def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(n
     from augment.motion import edit
     from augment.perf.livelink import import_take, load_shared_takes
 
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     held = set(ckpt.train_config["validation_takes"])
     train = [t for t in load_shared_takes(perf_dir, rig, 30.0) if Path(t.source).name not in held]
     assert len(train) == 5
@@ -170,8 +172,7 @@ REST_FACE_MM = {"builtin": 0.30, "ict": 0.50}
 def test_shipped_checkpoint_rest_face_is_the_identitys_neutral(name, request):
     from augment.motion import edit
 
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     idents = np.random.default_rng(0).standard_normal((8, rig.n_identity)).astype(np.float32)
     z_ids = edit.encode_identities(ckpt.model, idents)
     errors = [np.linalg.norm(edit.rest_face(ckpt.model, z, ckpt.window_s) - rig.evaluate(i, None), axis=-1).mean()
@@ -193,8 +194,7 @@ def test_shipped_checkpoint_reconstructs_the_blinks_of_a_held_out_take(name, per
     from augment.motion.edit_project import fit_expression_weights
     from augment.perf.livelink import import_take
 
-    rig = _rig(name, request)
-    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    rig, ckpt = _shipped(name, request)
     facial = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0)
     names = list(rig.expression_names)
     eyes = [names.index("eyeBlink_L"), names.index("eyeBlink_R")]
