@@ -15,8 +15,6 @@ folder must be on storage every node sees, and ``augment`` must be installed on 
 from __future__ import annotations
 
 import json
-import logging
-import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -88,54 +86,6 @@ class RaySession:
     """Tasks that run at once on a local instance (its CPUs / ``threads``); 0 on a cluster (unknown)."""
     driver_renders: bool
     """True on a local instance with ``workers`` >= 2: the driver renders beside ``slots`` tasks."""
-    ready: Callable[[], None]
-    """Waits until Ray is up (a local instance starts on a thread); raises what its start raised."""
-
-
-class _LocalRay:
-    """Starts a local Ray instance on a thread of this process, so that its start (about 3 s for the
-    daemons) overlaps the driver's own loading. The thread lives until ``close()`` and shuts Ray down
-    itself: Ray binds its daemons' lifetime to the thread that started them (Linux PR_SET_PDEATHSIG),
-    so a thread that ended after ``ray.init`` would take them with it."""
-
-    def __init__(self, start: Callable[[], None], owns: bool) -> None:
-        self._start, self._owns = start, owns
-        self._up, self._stop = threading.Event(), threading.Event()
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        import ray
-
-        try:
-            self._start()
-        except BaseException as exc:  # noqa: BLE001 - raised again by wait()
-            self._error = exc
-        finally:
-            self._up.set()
-        self._stop.wait()
-        if self._owns and ray.is_initialized():
-            ray.shutdown()
-
-    def wait(self) -> None:
-        """Until Ray is up; raises what its start raised."""
-        self._up.wait()
-        if self._error is not None:
-            raise self._error
-
-    def close(self) -> None:
-        """Shut down what this started (once it has finished starting)."""
-        self._stop.set()
-        self._thread.join()
-
-
-class _NotOnMainThreadNote(logging.Filter):
-    """Drops Ray's note that ``ray.init`` off the main thread leaves SIGTERM's default action (the
-    driver is then terminated at once, which is what ``augment`` wants anyway)."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return "not the main thread" not in record.getMessage()
 
 
 @contextmanager
@@ -155,33 +105,20 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
     driver_renders = not address and workers >= 2
     slots = 0 if address else workers - 1 if driver_renders else workers
     started = not ray.is_initialized()
-    env = None if address else child_env()  # a local instance shares this machine: no variant probes
-    warm = ray.remote(num_cpus=threads, max_retries=0)(_warm_task)
-
-    def start() -> None:
-        if started:
-            kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": slots * threads}
-            note = _NotOnMainThreadNote()
-            logging.getLogger("ray._private.worker").addFilter(note)
-            try:
-                ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
-            finally:
-                logging.getLogger("ray._private.worker").removeFilter(note)
-        for _ in range(slots):  # a cluster's slots are unknown here: its workers load on their first task
-            warm.remote(recipe_json, base, threads, env)
-
-    if address:  # joined first, so that a wrong address is the first error
-        start()
-        local = None
-    else:
-        local = _LocalRay(start, started)
+    if started:
+        kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": slots * threads}
+        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
+        # a local instance shares this machine, so its workers can skip the variant probes
+        env = None if address else child_env()
+        if not address:  # a cluster's slots are unknown here: its workers load on their first task
+            warm = ray.remote(num_cpus=threads, max_retries=0)(_warm_task)
+            for _ in range(slots):
+                warm.remote(recipe_json, base, threads, env)
         yield RaySession(ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task), env, threads,
-                         slots, driver_renders, local.wait if local else lambda: None)
+                         slots, driver_renders)
     finally:
-        if local is not None:
-            local.close()
-        elif started:
+        if started:
             ray.shutdown()
 
 
@@ -196,13 +133,11 @@ def run_ray(session: RaySession, ctx: Any, recipe_json: str, base: str, layout: 
     from .local import progress_bar, render_beside
 
     args = (recipe_json, base, str(layout.root.resolve()))
-    if session.driver_renders:  # the driver starts at once; Ray's slots join once Ray is up
+    if session.driver_renders:
         def on_ray(i: int) -> dict[str, Any]:
-            session.ready()
             return ray.get(session.task.remote(*args, i, session.threads, session.env))
         return render_beside(ctx, layout, indices, [on_ray] * session.slots, frames_of, show_progress,
                              session.threads)
-    session.ready()
     pending = {session.task.remote(*args, i, session.threads, session.env): i for i in indices}
     rows: list[dict[str, Any]] = []
     with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
