@@ -75,8 +75,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         if backend == "ray":
             from .ray_backend import run_ray
 
-            rows = run_ray(session, ctx, recipe_json, base_dir, layout, todo, frames_of,
-                           show_progress=not no_progress)
+            rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not no_progress)
         else:
             from .local import run_local
 

@@ -122,29 +122,21 @@ def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], pool: Wor
               ) -> list[dict[str, Any]]:
     """Render ``indices`` (in the order given) with ``ctx`` (a loaded ``RunContext``): in this process
     alone when ``pool`` is None (on ``threads`` render threads; default drjit's, every core), else in
-    this process and the workers of ``pool`` (``worker_pool``). See ``render_beside``."""
-    others = [_pool_renderer(pool.executor)] * pool.spawned if pool is not None else []
-    return render_beside(ctx, layout, indices, others, frames_of, show_progress,
-                         pool.threads if pool is not None else threads)
-
-
-def render_beside(ctx: Any, layout: DatasetLayout, indices: Sequence[int], others: Sequence[Callable[[int], dict]],
-                  frames_of: Callable[[int], int], show_progress: bool, threads: int | None) -> list[dict[str, Any]]:
-    """Render ``indices`` in this process (on ``threads`` render threads, None: drjit's default) and in
-    ``others``: callables that each render one sequence elsewhere (a spawned worker, a Ray task) and
-    return its meta row. Each renderer takes the next sequence when it is free. Returns the meta rows
-    in completion order. On the first error no further sequence is started, and the error is raised
-    once this process's current one ends (committed sequences stay; ``--resume`` continues)."""
+    this process and the workers of ``pool`` (``worker_pool``), each taking the next sequence when
+    it is free. Returns the meta rows in completion order. On the first error no further sequence
+    is started, and the error is raised once this process's current one ends (committed sequences
+    stay; ``--resume`` continues)."""
     global _CTX, _LAYOUT
     from ..render.mitsuba import set_render_threads
 
-    if threads is not None:
-        set_render_threads(threads)
+    render_threads = pool.threads if pool is not None else threads
+    if render_threads is not None:
+        set_render_threads(render_threads)
     _CTX, _LAYOUT = ctx, layout
     hand_out = _HandOut(indices)
     with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
-        feeders = [threading.Thread(target=_feed, args=(render, hand_out, advance, frames_of), daemon=True)
-                   for render in others]
+        feeders = [threading.Thread(target=_feed_worker, args=(pool.executor, hand_out, advance, frames_of), daemon=True)
+                   for _ in range(pool.spawned if pool is not None else 0)]
         for t in feeders:
             t.start()
         try:
@@ -153,7 +145,7 @@ def render_beside(ctx: Any, layout: DatasetLayout, indices: Sequence[int], other
                 advance(frames_of(i))
         except BaseException as exc:
             hand_out.fail(exc)
-            raise  # the caller's context ends the other renderers
+            raise  # the pool's context terminates the workers
         for t in feeders:
             t.join()
     if hand_out.error is not None:
@@ -183,24 +175,19 @@ class _HandOut:
             self.error = self.error or exc
 
 
-def _pool_renderer(executor: ProcessPoolExecutor) -> Callable[[int], dict[str, Any]]:
-    """Renders one sequence on a spawned worker of ``executor``; a worker's death is one clear error."""
-    def render(i: int) -> dict[str, Any]:
-        try:
-            return executor.submit(_work, i).result()
-        except BrokenProcessPool as exc:
-            raise AugmentError(f"a worker process died (killed, or out of memory?) while rendering sequence {i}; "
-                               "the sequences already committed are kept: run again with --resume to finish") from exc
-    return render
-
-
-def _feed(render: Callable[[int], dict[str, Any]], hand_out: _HandOut, advance: Callable[[int], None],
-          frames_of: Callable[[int], int]) -> None:
-    """A thread of this process that keeps one other renderer busy: one sequence at a time, so the
-    next one goes to whichever renderer is free first."""
+def _feed_worker(executor: ProcessPoolExecutor, hand_out: _HandOut, advance: Callable[[int], None],
+                 frames_of: Callable[[int], int]) -> None:
+    """A thread of this process that keeps one spawned worker busy: one sequence at a time, so the
+    next one goes to whichever process is free first."""
     while (i := hand_out.next()) is not None:
         try:
-            row = render(i)
+            row = executor.submit(_work, i).result()
+        except BrokenProcessPool as exc:
+            died = AugmentError(f"a worker process died (killed, or out of memory?) while rendering sequence {i}; "
+                                "the sequences already committed are kept: run again with --resume to finish")
+            died.__cause__ = exc
+            hand_out.fail(died)
+            return
         except BaseException as exc:  # noqa: BLE001 - handed to the main thread, which raises it
             hand_out.fail(exc)
             return

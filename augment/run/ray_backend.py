@@ -1,10 +1,5 @@
 """Ray backend: the same plan as the local backend, one Ray task per sequence.
 
-On a local Ray instance with ``--workers N`` (N >= 2), the driver renders too, beside N - 1 Ray task
-slots, as the local backend does: it has loaded the run context anyway to check the inputs, and it
-starts rendering while Ray's workers are still starting. On a cluster (``--ray-address``) every
-sequence is a Ray task and the driver only waits.
-
 Every task is idempotent: sequence i depends only on (seed, i), its folder is committed by one
 rename, and a retried task whose sequence an earlier attempt already committed returns that
 attempt's meta. So Ray's retries (a worker process killed, a node lost) give the same dataset as an
@@ -81,63 +76,47 @@ class RaySession:
     env: dict[str, str] | None
     """The driver's Mitsuba variant choice for a local instance; None on a cluster."""
     threads: int
-    """CPUs each task reserves and renders on (and the driver, when it renders)."""
-    slots: int
-    """Tasks that run at once on a local instance (its CPUs / ``threads``); 0 on a cluster (unknown)."""
-    driver_renders: bool
-    """True on a local instance with ``workers`` >= 2: the driver renders beside ``slots`` tasks."""
+    """CPUs each task reserves and renders on."""
 
 
 @contextmanager
 def ray_session(recipe_json: str, base: str, workers: int, address: str | None, threads: int = 1
                 ) -> Iterator[RaySession]:
-    """Start a local Ray instance (or join the cluster at ``address``) now, and on a local instance
-    have each task slot load the run context, so that both overlap the driver's own check of the
-    inputs (as ``local.worker_pool`` does). A local instance gets ``workers - 1`` task slots of
-    ``threads`` CPUs, the driver being the last renderer (``workers`` slots when ``workers`` is 1).
-    Shuts down what it started."""
+    """Start a local Ray instance with ``workers`` CPUs (or join the cluster at ``address``) now, and on
+    a local instance have each task slot load the run context, so that both overlap the driver's own
+    check of the inputs (as ``local.worker_pool`` does). Shuts down what it started."""
     try:
         import ray
     except ImportError as exc:
         raise AugmentError("--backend ray needs the optional package ray (pip install 'augment[ray]')") from exc
     from ..render.variant import child_env
 
-    driver_renders = not address and workers >= 2
-    slots = 0 if address else workers - 1 if driver_renders else workers
     started = not ray.is_initialized()
     if started:
-        kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": slots * threads}
+        kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
         # a local instance shares this machine, so its workers can skip the variant probes
         env = None if address else child_env()
         if not address:  # a cluster's slots are unknown here: its workers load on their first task
             warm = ray.remote(num_cpus=threads, max_retries=0)(_warm_task)
-            for _ in range(slots):
+            for _ in range(max(1, workers // threads)):
                 warm.remote(recipe_json, base, threads, env)
-        yield RaySession(ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task), env, threads,
-                         slots, driver_renders)
+        yield RaySession(ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task), env, threads)
     finally:
         if started:
             ray.shutdown()
 
 
-def run_ray(session: RaySession, ctx: Any, recipe_json: str, base: str, layout: DatasetLayout,
-            indices: Sequence[int], frames_of: Callable[[int], int], show_progress: bool = True
-            ) -> list[dict[str, Any]]:
-    """Render ``indices`` as tasks of ``session`` (from ``ray_session``), and in this process with
-    ``ctx`` (its loaded ``RunContext``) when ``session.driver_renders``. Returns the meta rows in
+def run_ray(session: RaySession, recipe_json: str, base: str, layout: DatasetLayout, indices: Sequence[int],
+            frames_of: Callable[[int], int], show_progress: bool = True) -> list[dict[str, Any]]:
+    """Render ``indices`` as tasks of ``session`` (from ``ray_session``). Returns the meta rows in
     completion order; fails on the first task that fails after its retries."""
     import ray
 
-    from .local import progress_bar, render_beside
+    from .local import progress_bar
 
     args = (recipe_json, base, str(layout.root.resolve()))
-    if session.driver_renders:
-        def on_ray(i: int) -> dict[str, Any]:
-            return ray.get(session.task.remote(*args, i, session.threads, session.env))
-        return render_beside(ctx, layout, indices, [on_ray] * session.slots, frames_of, show_progress,
-                             session.threads)
     pending = {session.task.remote(*args, i, session.threads, session.env): i for i in indices}
     rows: list[dict[str, Any]] = []
     with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:

@@ -1,9 +1,7 @@
-"""The Ray backend gives the same dataset as the local one, also when a worker is killed mid-task, and on
-a local instance its driver renders too."""
+"""The Ray backend gives the same dataset as the local one, also when a worker is killed mid-task."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -65,9 +63,6 @@ def test_ray_equals_local_and_survives_a_killed_worker(tmp_path, perf_dir):
     assert layout.committed() == local.committed() == [0, 1, 2, 3]
     for i in range(4):
         _same_sequence(local.sequence_dir(i), layout.sequence_dir(i))
-    # a local instance: the driver renders beside the one task slot, and Ray rendered the rest
-    pids = {json.loads((layout.sequence_dir(i) / "meta.json").read_text())["rendered_by"]["pid"] for i in range(4)}
-    assert proc.pid in pids and len(pids) >= 2, (proc.pid, pids)
 
 
 @pytest.mark.slow
