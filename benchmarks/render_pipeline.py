@@ -4,10 +4,7 @@ Full pipeline per frame = rig evaluation of a real Live Link frame + vertex/norm
 rebuild) + path-traced RGB + the exact label pass (pixel-centre ray casts, landmarks with
 visibility) + compositing/sRGB. Bare = ``mi.render`` of the same scene state at the same spp.
 "Bare + update" adds the vertex upload any animated render needs (Mitsuba rebuilds its
-acceleration structure on every mesh change): the second ratio. The bare renders are of the flat
-scene (the head's part meshes at the top level, as plain Mitsuba would have them); the pipeline
-renders the head as one instance where ``arrays.head_as_instance`` says so, and "flat" is the
-pipeline on the flat scene. Also reports kernels
+acceleration structure on every mesh change): the second ratio. Also reports kernels
 launched/compiled per frame after the first, the label-pass time, the upload time and the
 post-processing time (compositing, sRGB, and OIDN when ``denoise``), with and without OIDN.
 
@@ -28,50 +25,45 @@ import numpy as np
 CONFIGS = ((256, 16), (512, 64))
 
 
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
 def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
-    """The pipeline's renderer (the head as one instance or flat, as ``arrays.head_as_instance``
-    picks) against bare renders of the flat scene, which is what plain Mitsuba would be given."""
     from augment.render import mitsuba as R
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
     sc = dataclasses.replace(sc, spp=spp, denoise=denoise, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
-    renderer, flat = R.build_renderer(rig, sc), R.build_renderer(rig, sc, instanced=False)
+    renderer = R.build_renderer(rig, sc)
     start = int(np.argmax(take.weights[:, take.names.index("jawOpen")])) - frames
     idx = list(range(max(0, start), max(0, start) + frames + 1))
-    for r in (renderer, flat):  # compile
-        r.render_frame(rig.evaluate(None, take.weights[idx[0]]), frame_index=idx[0])
-        r.bare_render(0, seed=1)
+    renderer.render_frame(rig.evaluate(None, take.weights[idx[0]]), frame_index=idx[0])  # compile
+    renderer.bare_render(0, seed=1)
     R.enable_kernel_history(True)
     R.take_kernel_history()
-    rows: dict[str, list] = {k: [] for k in ("full", "full_flat", "bare", "bare_upd", "labels", "upload", "post", "kernels")}
+    full, bare, bare_upd, labels, upload, post, kernels = [], [], [], [], [], [], []
     for f in idx[1:]:
+        t0 = time.perf_counter()
         verts = rig.evaluate(None, take.weights[f])
-        rows["full"].append(_timed(lambda: renderer.render_frame(verts, frame_index=f)))
-        rows["kernels"].append(R.kernel_counts(R.take_kernel_history()))
-        for k in ("labels", "upload", "post"):
-            rows[k].append(renderer.timings[k])
-        rows["full_flat"].append(_timed(lambda: flat.render_frame(verts, frame_index=f)) if renderer.instanced
-                                 else rows["full"][-1])
-        rows["bare"].append(_timed(lambda: flat.bare_render(0, seed=f)))
+        renderer.render_frame(verts, frame_index=f)
+        full.append(time.perf_counter() - t0)
+        kernels.append(R.kernel_counts(R.take_kernel_history()))
+        labels.append(renderer.timings["labels"])
+        upload.append(renderer.timings["upload"])
+        post.append(renderer.timings["post"])
+        t0 = time.perf_counter()
+        renderer.bare_render(0, seed=f)
+        bare.append(time.perf_counter() - t0)
         # the least any animation pays: new vertices into Mitsuba (its acceleration rebuild), then render
-        prev = flat.world_vertices(rig.evaluate(None, take.weights[f - 1]), None)
-        rows["bare_upd"].append(_timed(lambda: (flat._upload(prev), flat.bare_render(0, seed=f))))
+        t0 = time.perf_counter()
+        renderer._upload(renderer.world_vertices(rig.evaluate(None, take.weights[f - 1]), None))
+        renderer.bare_render(0, seed=f)
+        bare_upd.append(time.perf_counter() - t0)
         R.take_kernel_history()
     R.enable_kernel_history(False)
-    m = {k: float(np.median(v)) for k, v in rows.items() if k != "kernels"}
-    return {"size": size, "spp": spp, "denoise": denoise, "frames": frames, "instanced": renderer.instanced,
-            "post_s": m["post"], "full_s": m["full"], "full_flat_s": m["full_flat"], "bare_s": m["bare"],
-            "ratio": m["full"] / m["bare"], "ratio_flat": m["full_flat"] / m["bare"], "bare_with_update_s": m["bare_upd"],
-            "ratio_to_bare_with_update": m["full"] / m["bare_upd"], "label_pass_s": m["labels"], "upload_s": m["upload"],
-            "kernels_launched_per_frame": rows["kernels"][-1]["launched"],
-            "kernels_compiled_after_first": int(sum(k["compiled"] for k in rows["kernels"]))}
+    med = lambda x: float(np.median(x))  # noqa: E731
+    return {"size": size, "spp": spp, "denoise": denoise, "frames": len(full), "post_s": med(post), "full_s": med(full), "bare_s": med(bare),
+            "ratio": med(full) / med(bare), "bare_with_update_s": med(bare_upd),
+            "ratio_to_bare_with_update": med(full) / med(bare_upd), "label_pass_s": med(labels), "upload_s": med(upload),
+            "kernels_launched_per_frame": kernels[-1]["launched"],
+            "kernels_compiled_after_first": int(sum(k["compiled"] for k in kernels))}
 
 
 def main() -> None:
@@ -95,12 +87,11 @@ def main() -> None:
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps(result, indent=2))
     print(f"variant {result['variant']}, ICT, studio template, median of {args.frames} frames")
-    print(f"{'size':>5} {'spp':>4} {'oidn':>5} {'inst':>5} {'full s/f':>9} {'flat s/f':>9} {'bare s/f':>9} {'ratio':>6} "
-          f"{'flat':>6} {'bare+upd':>9} {'ratio':>6} {'labels s':>9} {'upload s':>9} {'post s':>7} {'kernels/f':>9} {'recompiled':>10}")
+    print(f"{'size':>5} {'spp':>4} {'oidn':>5} {'full s/f':>9} {'bare s/f':>9} {'ratio':>6} {'bare+upd':>9} "
+          f"{'ratio':>6} {'labels s':>9} {'upload s':>9} {'post s':>7} {'kernels/f':>9} {'recompiled':>10}")
     for r in rows:
-        print(f"{r['size']:>5} {r['spp']:>4} {str(r['denoise']):>5} {str(r['instanced']):>5} {r['full_s']:>9.3f} "
-              f"{r['full_flat_s']:>9.3f} {r['bare_s']:>9.3f} {r['ratio']:>6.3f} {r['ratio_flat']:>6.3f} "
-              f"{r['bare_with_update_s']:>9.3f} {r['ratio_to_bare_with_update']:>6.3f} "
+        print(f"{r['size']:>5} {r['spp']:>4} {str(r['denoise']):>5} {r['full_s']:>9.3f} {r['bare_s']:>9.3f} "
+              f"{r['ratio']:>6.3f} {r['bare_with_update_s']:>9.3f} {r['ratio_to_bare_with_update']:>6.3f} "
               f"{r['label_pass_s']:>9.3f} {r['upload_s']:>9.3f} {r['post_s']:>7.3f} "
               f"{r['kernels_launched_per_frame']:>9} {r['kernels_compiled_after_first']:>10}")
 

@@ -20,23 +20,6 @@ from .backgrounds import composite
 from .denoise import denoise
 
 OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
-INSTANCE_MAX_SAMPLES = 2_000_000
-"""Samples per vertex upload up to which the head is rendered as one Mitsuba instance
-(``head_as_instance``)."""
-
-
-def head_as_instance(scene: Scene) -> bool:
-    """Whether the CPU renderer puts the head's part meshes in one shapegroup seen through one instance.
-
-    On every mesh change Mitsuba 3.9 rebuilds its whole Embree scene at Embree's high build quality,
-    but a shapegroup's own BVH at the default (medium) one: for the ICT head 80-89 ms a frame flat,
-    14-24 ms as an instance. Rays cost more through the medium BVH and the instance (+4 to +11 %,
-    measured at 256²/16 to 512²/64 spp), so it pays for frames of few samples: at 256²/16 a frame
-    takes 16 % less, at 512²/16 the same, at 512²/64 2 % more. Samples per upload: all cameras'
-    pixels × spp, split over the motion-blur sub-steps (each uploads its vertices)."""
-    substeps = scene.blur_steps if scene.shutter > 0 else 1
-    samples = sum(c.width * c.height for c in scene.cameras) * scene.spp / substeps
-    return samples <= INSTANCE_MAX_SAMPLES
 
 
 def rotation_y(deg: float) -> np.ndarray:

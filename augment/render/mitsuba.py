@@ -19,8 +19,8 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
-from .arrays import (OCCLUSION_EPS_M, blend_pose, cast_through_lashes, finish_rgb, head_as_instance, landmark_labels,
-                     pixel_centre_rays, pixel_labels, rotation_y)
+from .arrays import (OCCLUSION_EPS_M, blend_pose, cast_through_lashes, finish_rgb, landmark_labels, pixel_centre_rays,
+                     pixel_labels, rotation_y)
 from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
 from .denoise import set_denoise_threads
 from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
@@ -29,7 +29,6 @@ from .variant import load_mitsuba
 
 mi, dr = load_mitsuba()
 log = logging.getLogger(__name__)
-HEAD_GROUP = "head"  # the shapegroup of the part meshes when the head is one instance
 
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
@@ -176,24 +175,27 @@ def release_caches() -> None:
 class FaceRenderer:
     """One sequence's Mitsuba scene; ``render_frame`` updates it and returns named arrays per camera."""
 
-    def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], part_shapes: list, anchor: np.ndarray,
+    def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], anchor: np.ndarray,
                  backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray,
-                 white_balance: np.ndarray | None = None, instanced: bool = False):
+                 white_balance: np.ndarray | None = None):
         self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
-        self.instanced = instanced  # the part meshes sit in the shapegroup HEAD_GROUP (see build_renderer)
         self.white_balance = np.ones(3, np.float32) if white_balance is None else white_balance  # (3,) RGB gains
         self.anchor = anchor                  # (3,) rig-space face centre = world origin
         self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
         self.triangle_class = triangle_class  # (F,) uint8 segmentation class per rig triangle
         self.triangle_cornea = triangle_cornea  # (F,) bool: sclera triangle inside the cornea disc
         self.params = mi.traverse(mi_scene)
-        # registry id of each part's mi.Mesh (part_shapes[i] renders meshes[i]), what si.shape holds
-        self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in part_shapes])
+        self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in self._shapes()])
+        self.mesh_of_shape = {sid: i for i, sid in enumerate(self.shape_ids)}
         self.timings: dict[str, float] = {}
         # rig triangle of (mesh, primitive): _all_triangles[_mesh_offsets[mesh] + prim]
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
         self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
         self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _shapes(self) -> list:
+        by_id = {s.id(): s for s in self.mi_scene.shapes()}
+        return [by_id[m.key] for m in self.meshes]
 
     # ---- per-frame updates ---------------------------------------------------------------------
     def world_vertices(self, vertices: np.ndarray, head_pose: np.ndarray | None) -> np.ndarray:
@@ -205,10 +207,9 @@ class FaceRenderer:
 
     def _upload(self, world: np.ndarray) -> None:
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
-        prefix = f"{HEAD_GROUP}." if self.instanced else ""
         for m in self.meshes:
-            self.params[f"{prefix}{m.key}.vertex_positions"] = _floats(world[m.source])
-            self.params[f"{prefix}{m.key}.vertex_normals"] = _floats(normals[m.source])
+            self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
+            self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
         self.params.update()
 
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
@@ -416,14 +417,12 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
 
 
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
-                   rng: np.random.Generator | None = None, instanced: bool | None = None) -> FaceRenderer:
+                   rng: np.random.Generator | None = None) -> FaceRenderer:
     """Build the Mitsuba scene for one sequence.
 
     rest_vertices: (V, 3) rig-space rest face (identity applied; default the canonical face) used for
     the face anchor and the per-vertex materials. rng: drives material noise and procedural
-    backgrounds (default: ``numpy.random.default_rng(scene.seed)``). instanced: put the part meshes
-    in one shapegroup seen through one instance (default: ``arrays.head_as_instance`` on the CPU
-    variants, flat on CUDA, whose rebuild is cheap). Images and labels are the same either way.
+    backgrounds (default: ``numpy.random.default_rng(scene.seed)``).
     """
     if mi.variant().startswith("scalar"):
         raise AugmentError("the label pass casts rays in bulk and needs llvm_ad_rgb or cuda_ad_rgb, not scalar_rgb; "
@@ -433,8 +432,6 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     anchor = rest[rig.landmarks].astype(np.float64).mean(axis=0)
     color, cornea, roughness = vertex_appearance(rig, rest, scene.material, rng)
     meshes = split_parts(rig)
-    if instanced is None:
-        instanced = mi.variant().startswith("llvm") and head_as_instance(scene)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
     for i, cam in enumerate(scene.cameras):
@@ -449,7 +446,6 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         sdict[key] = d
     rest_world = (rest - anchor).astype(np.float32)
     normals = vertex_normals(rest_world, rig.triangles)
-    parts: dict = {}
     for m in meshes:
         props = mi.Properties()
         props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness))
@@ -464,16 +460,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mesh.add_attribute("vertex_color", 3, mi.Float(color[m.source].ravel()))
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
         mesh.add_attribute("vertex_roughness", 1, mi.Float(roughness[m.source]))
-        parts[m.key] = mesh
-    if instanced:
-        # The group keeps the bounding box of the rest face (Mitsuba does not update it), which sizes
-        # the infinite lights' bounding sphere and so their shadow rays (the sphere's diameter long).
-        # The moving head keeps the rest face's extent up to its expressions (millimetres), so those
-        # rays still reach across it.
-        sdict[HEAD_GROUP] = {"type": "shapegroup", **parts}
-        sdict[f"{HEAD_GROUP}_instance"] = {"type": "instance", "shapegroup": {"type": "ref", "id": HEAD_GROUP}}
-    else:
-        sdict.update(parts)
+        sdict[m.key] = mesh
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:
@@ -487,8 +474,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
-    return FaceRenderer(rig, scene, mi_scene, meshes, list(parts.values()), anchor, backgrounds, tri_class, tri_cornea,
-                        white_balance_gains(scene, tints), instanced)
+    return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
+                        white_balance_gains(scene, tints))
 
 
 def mitsuba_camera_check(renderer: FaceRenderer, index: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

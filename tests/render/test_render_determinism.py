@@ -49,10 +49,9 @@ def test_scene_keeps_the_order_of_its_lights_and_parts(render_builtin):
     sc = dc.replace(sc, cameras=(dc.replace(sc.cameras[0], width=16, height=16),))
     expected_lights = [f"light_{i}" for i, light in enumerate(sc.lights) if light.kind == "area"]
     assert len(expected_lights) >= 2
-    for k in range(24):
-        r = R.build_renderer(render_builtin, sc, instanced=bool(k % 2))
+    for _ in range(24):
+        r = R.build_renderer(render_builtin, sc)
         shapes = [s.id() for s in r.mi_scene.shapes()]
-        head = [f"{R.HEAD_GROUP}_instance"] if r.instanced else [m.key for m in r.meshes]
-        assert shapes == expected_lights + head
+        assert shapes == expected_lights + [m.key for m in r.meshes]
         area = [e.get_shape().id() for e in r.mi_scene.emitters() if e.get_shape() is not None]
         assert area == expected_lights

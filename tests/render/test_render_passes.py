@@ -163,28 +163,3 @@ def test_per_frame_lights_change_the_image_without_recompiling(render_ict):
     assert abs(left - right) > 0.05  # the key light moved from one side to the other
     warm = images[1].reshape(-1, 3).mean(0)
     assert warm[0] / warm[2] > images[2].reshape(-1, 3).mean(0)[0] / images[2].reshape(-1, 3).mean(0)[2]
-
-
-def test_flat_and_instanced_head_render_the_same_frame(render_ict, talking_frames):
-    """The head as one Mitsuba instance (the CPU default for small frames, ``arrays.head_as_instance``)
-    and as flat meshes give the same labels and image, with a head pose applied."""
-    assert R.build_renderer(render_ict, SCENE).instanced == R.mi.variant().startswith("llvm")
-    pose = rigid_transform(euler_to_matrix(20.0, -8.0, 4.0), np.array([0.01, -0.005, 0.0]))
-    views = []
-    for instanced in (False, True):
-        r = R.build_renderer(render_ict, SCENE, instanced=instanced)
-        assert r.instanced == instanced
-        r.render_frame(render_ict.evaluate(None, talking_frames[0]), pose, frame_index=0)  # a changed mesh before
-        views.append(r.render_frame(render_ict.evaluate(None, talking_frames[1]), pose, frame_index=1)["cam0"])
-    flat, inst = views
-    assert flat.keys() == inst.keys()
-    for key in flat:
-        a, b = np.asarray(flat[key]), np.asarray(inst[key])
-        if a.dtype.kind == "f":
-            finite = np.isfinite(a)
-            assert np.array_equal(finite, np.isfinite(b)), key
-            # measured: depth, positions, uv equal; normals 2e-7; rgb 6e-6 (the same paths, summed apart)
-            assert np.allclose(a[finite], b[finite], atol=1e-5, rtol=0), (key, np.abs(a[finite] - b[finite]).max())
-        else:  # the same triangle behind every pixel and landmark
-            tol = 1 if key == "rgb8" else 0
-            assert np.abs(a.astype(np.int64) - b.astype(np.int64)).max() <= tol, (key, (a != b).sum())
