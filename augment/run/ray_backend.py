@@ -82,9 +82,10 @@ class RaySession:
 @contextmanager
 def ray_session(recipe_json: str, base: str, workers: int, address: str | None, threads: int = 1
                 ) -> Iterator[RaySession]:
-    """Start a local Ray instance with ``workers`` CPUs (or join the cluster at ``address``) now, and on
-    a local instance have each task slot load the run context, so that both overlap the driver's own
-    check of the inputs (as ``local.worker_pool`` does). Shuts down what it started."""
+    """Start a local Ray instance with ``workers`` CPUs (or join the cluster at ``address``) now, and
+    when the instance is on this machine alone (started here, or a ``ray start`` here) have each task
+    slot load the run context, so that both overlap the driver's own check of the inputs (as
+    ``local.worker_pool`` does). Shuts down what it started."""
     try:
         import ray
     except ImportError as exc:
@@ -96,16 +97,24 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
         kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
-        # a local instance shares this machine, so its workers can skip the variant probes
-        env = None if address else child_env()
-        if not address:  # a cluster's slots are unknown here: its workers load on their first task
+        here = not address or _only_this_machine(ray)
+        # workers on this machine can skip the variant probes; a cluster's nodes choose their own
+        env = child_env() if here else None
+        if here:  # a cluster's other nodes load on their first task
+            slots = workers if not address else int(ray.cluster_resources().get("CPU", 0))
             warm = ray.remote(num_cpus=threads, max_retries=0)(_warm_task)
-            for _ in range(max(1, workers // threads)):
+            for _ in range(max(1, slots // threads)):
                 warm.remote(recipe_json, base, threads, env)
         yield RaySession(ray.remote(num_cpus=threads, max_retries=MAX_RETRIES)(_sequence_task), env, threads)
     finally:
         if started:
             ray.shutdown()
+
+
+def _only_this_machine(ray: Any) -> bool:
+    """Whether the joined Ray cluster is one node, this machine (e.g. a ``ray start --head`` here)."""
+    nodes = [n for n in ray.nodes() if n.get("Alive")]
+    return len(nodes) == 1 and nodes[0].get("NodeManagerAddress") == ray.util.get_node_ip_address()
 
 
 def run_ray(session: RaySession, recipe_json: str, base: str, layout: DatasetLayout, indices: Sequence[int],

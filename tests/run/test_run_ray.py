@@ -81,3 +81,48 @@ def test_ray_bad_checkpoint_fails_with_the_drivers_message_and_writes_nothing(tm
     while time.time() < deadline and _ray_daemons():
         time.sleep(0.2)
     assert _ray_daemons() == []
+
+
+def test_only_this_machine_tells_a_single_node_here_from_a_cluster():
+    """Joining a running instance: its task slots load ahead and skip the variant probes only when it
+    is this machine alone."""
+    from types import SimpleNamespace
+
+    from augment.run.ray_backend import _only_this_machine
+
+    def fake(*nodes):
+        return SimpleNamespace(nodes=lambda: [{"Alive": alive, "NodeManagerAddress": ip} for ip, alive in nodes],
+                               util=SimpleNamespace(get_node_ip_address=lambda: "10.0.0.5"))
+
+    assert _only_this_machine(fake(("10.0.0.5", True)))
+    assert _only_this_machine(fake(("10.0.0.5", True), ("10.0.0.9", False)))  # a node that left
+    assert not _only_this_machine(fake(("10.0.0.5", True), ("10.0.0.9", True)))
+    assert not _only_this_machine(fake(("10.0.0.9", True)))
+
+
+@pytest.mark.slow
+def test_ray_joins_a_running_instance_and_equals_local(tmp_path, perf_dir):
+    """``--ray-address`` joins an instance started beforehand (``ray start --head``, as for many
+    short jobs); the dataset equals the local backend's and the instance keeps running."""
+    import socket
+
+    recipe = _recipe(tmp_path, perf_dir, timing={"duration_s": 0.6, "fps": 20}, sequences=2)
+    assert main(["run", str(recipe), "--out", str(tmp_path / "local"), "--no-progress"]) == 0
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
+    subprocess.run(ray_cli + ["start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                              "--disable-usage-stats"], check=True, capture_output=True, timeout=120)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(tmp_path / "ray"),
+                               "--backend", "ray", "--ray-address", "auto", "--no-progress"],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert _ray_daemons(), "the joined instance was shut down"
+    finally:
+        subprocess.run(ray_cli + ["stop", "--force"], capture_output=True, timeout=120)
+    local, joined = DatasetLayout(tmp_path / "local" / "rigrun"), DatasetLayout(tmp_path / "ray" / "rigrun")
+    assert joined.committed() == local.committed() == [0, 1]
+    for i in range(2):
+        _same_sequence(local.sequence_dir(i), joined.sequence_dir(i))
