@@ -1,4 +1,5 @@
-"""Process exit without the interpreter's teardown, for processes whose work is complete.
+"""Process exit without the interpreter's teardown, for processes whose work is complete; and
+handing freed heap memory back to the system in long-running workers.
 
 With torch and Mitsuba loaded, Python's own teardown (the final garbage collection, then every
 module's objects) takes 0.5-0.9 s per process, and a run waits for its own and its workers'.
@@ -9,6 +10,7 @@ so there is nothing left to flush but the standard streams and logging.
 from __future__ import annotations
 
 import atexit
+import ctypes
 import logging
 import os
 import sys
@@ -32,3 +34,19 @@ def exit_without_teardown_at_exit() -> None:
     registered first, so this one runs after theirs. The exit code is 0; a pool notices a worker
     that died early by its closed pipe, not by its exit code."""
     atexit.register(exit_now, 0)
+
+
+def return_freed_memory() -> None:
+    """Hand the heap pages that are free back to the system (glibc ``malloc_trim``; elsewhere nothing).
+
+    glibc keeps freed heap memory for reuse, and a worker's sequences (each a new scene, its buffers
+    and arrays) leave it fragmented: over 1,000 frames RSS rose 12 % above the first sequence's without
+    this and 2.6 % with it, and 1.6 % over the second half of 3,000 frames without it
+    (``benchmarks/run_memory.py``), so the growth was retained free memory, not a leak."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        trim = ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc (e.g. musl)
+        return
+    trim(0)

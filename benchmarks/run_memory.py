@@ -5,7 +5,9 @@
 Renders sequences of the recipe one after another in this process (one Mitsuba scene per sequence,
 as a worker does) until ``--frames`` frames are done, sampling RSS after every sequence. Growth is
 the RSS at the end relative to the RSS after the first sequence (warm-up: kernels compiled, rig
-and model loaded). A leak shows as growth that keeps rising with the frame count.
+and model loaded). A leak shows as growth that keeps rising with the frame count, so the growth
+over the second half of the frames is reported too: warm-up that the first sequence does not
+cover (another scene template's kernels and textures, allocator pools) lands in the first half.
 """
 
 from __future__ import annotations
@@ -53,12 +55,16 @@ def main() -> int:
     base, end = samples[0]["rss_mb"], samples[-1]["rss_mb"]
     peak = max(s["rss_mb"] for s in samples)
     growth = (end - base) / base * 100
+    half = next(s for s in samples if s["frames"] >= frames / 2)
+    growth_half = (end - half["rss_mb"]) / half["rss_mb"] * 100
     print(f"\nRSS after first sequence {base:.1f} MB, at {frames} frames {end:.1f} MB, peak {peak:.1f} MB: "
-          f"growth {growth:+.1f} % ({time.perf_counter() - t0:.0f} s)")
+          f"growth {growth:+.1f} %; over the second half (from {half['frames']} frames, {half['rss_mb']:.1f} MB) "
+          f"{growth_half:+.1f} % ({time.perf_counter() - t0:.0f} s)")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps({"recipe": str(args.recipe), "overrides": args.overrides, "frames": frames,
                                    "rss_first_mb": base, "rss_end_mb": end, "rss_peak_mb": peak,
-                                   "growth_percent": growth, "samples": samples,
+                                   "growth_percent": growth, "rss_half_mb": half["rss_mb"],
+                                   "growth_second_half_percent": growth_half, "samples": samples,
                                    "date": time.strftime("%Y-%m-%d")}, indent=2) + "\n")
     print(f"wrote {args.json}")
     return 0

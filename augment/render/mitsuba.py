@@ -164,12 +164,16 @@ def release_caches() -> None:
     Every sequence builds a new scene whose per-sequence constants (light placement, materials)
     compile into new kernels; cached forever, they grow a worker's memory by about 1 MB per
     sequence. A worker calls this every few sequences; the next frame recompiles what it needs.
+    Then the freed heap goes back to the system (``process.return_freed_memory``).
     """
     import gc
+
+    from ..process import return_freed_memory
 
     gc.collect()  # drop unreferenced scenes first so their kernels and buffers can go
     dr.flush_kernel_cache()
     dr.flush_malloc_cache()
+    return_freed_memory()
 
 
 class FaceRenderer:
