@@ -40,9 +40,8 @@ def return_freed_memory() -> None:
     """Hand the heap pages that are free back to the system (glibc ``malloc_trim``; elsewhere nothing).
 
     glibc keeps freed heap memory for reuse, and a worker's sequences (each a new scene, its buffers
-    and arrays) leave it fragmented: over 1,000 frames RSS rose 12 % above the first sequence's without
-    this and 2.6 % with it, and 1.6 % over the second half of 3,000 frames without it
-    (``benchmarks/run_memory.py``), so the growth was retained free memory, not a leak."""
+    and arrays) leave it fragmented: over 1,000 frames RSS rose 12 % above the first sequence's
+    without this and 3 % with it (``benchmarks/run_memory.py``): retained free memory, not a leak."""
     if not sys.platform.startswith("linux"):
         return
     try:
