@@ -94,7 +94,8 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
 
     started = not ray.is_initialized()
     if started:
-        kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
+        # "local": a new instance even where one is running already (ray.init() would join that one)
+        kwargs: dict[str, Any] = {"address": address} if address else {"address": "local", "num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
         here = not address or _only_this_machine(ray)

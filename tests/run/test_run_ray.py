@@ -100,29 +100,49 @@ def test_only_this_machine_tells_a_single_node_here_from_a_cluster():
     assert not _only_this_machine(fake(("10.0.0.9", True)))
 
 
+def _instance_processes(port: int) -> list[psutil.Process]:
+    """The processes of the Ray instance whose GCS listens on ``port`` (each names it on its command line)."""
+    out = []
+    for p in psutil.process_iter(["cmdline"]):
+        text = " ".join(p.info["cmdline"] or [])
+        if f":{port} " in text + " " or f"_port={port}" in text:
+            out.append(p)
+    return out
+
+
 @pytest.mark.slow
 def test_ray_joins_a_running_instance_and_equals_local(tmp_path, perf_dir):
     """``--ray-address`` joins an instance started beforehand (``ray start --head``, as for many
-    short jobs); the dataset equals the local backend's and the instance keeps running."""
+    short jobs); the dataset equals the local backend's and the instance keeps running. A run
+    without ``--ray-address`` meanwhile starts its own instance. Only the started instance is
+    stopped afterwards (``ray stop`` would stop every instance on the machine)."""
     import socket
 
     recipe = _recipe(tmp_path, perf_dir, timing={"duration_s": 0.6, "fps": 20}, sequences=2)
     assert main(["run", str(recipe), "--out", str(tmp_path / "local"), "--no-progress"]) == 0
     with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
+        s.bind(("", 0))
         port = s.getsockname()[1]
-    ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
-    subprocess.run(ray_cli + ["start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
-                              "--disable-usage-stats"], check=True, capture_output=True, timeout=120)
-    try:
+    subprocess.run([sys.executable, "-m", "ray.scripts.scripts", "start", "--head", f"--port={port}", "--num-cpus=2",
+                    "--include-dashboard=false", "--disable-usage-stats"], check=True, capture_output=True, timeout=120)
+    try:  # "auto": the instance started last, this one (it also finds the instance's auth token)
         proc = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(tmp_path / "ray"),
                                "--backend", "ray", "--ray-address", "auto", "--no-progress"],
                               capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stdout + proc.stderr
-        assert _ray_daemons(), "the joined instance was shut down"
+        assert any("gcs_server" in " ".join(p.cmdline()) for p in _instance_processes(port)), \
+            "the joined instance was shut down"
+        # without --ray-address a run starts its own instance, also while another one is running
+        own = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(tmp_path / "own"),
+                              "--backend", "ray", "--workers", "2", "--no-progress"],
+                             capture_output=True, text=True, timeout=300)
+        assert own.returncode == 0, own.stdout + own.stderr
     finally:
-        subprocess.run(ray_cli + ["stop", "--force"], capture_output=True, timeout=120)
-    local, joined = DatasetLayout(tmp_path / "local" / "rigrun"), DatasetLayout(tmp_path / "ray" / "rigrun")
-    assert joined.committed() == local.committed() == [0, 1]
-    for i in range(2):
-        _same_sequence(local.sequence_dir(i), joined.sequence_dir(i))
+        for p in _instance_processes(port):
+            p.kill()
+    local = DatasetLayout(tmp_path / "local" / "rigrun")
+    for other in ("ray", "own"):
+        layout = DatasetLayout(tmp_path / other / "rigrun")
+        assert layout.committed() == local.committed() == [0, 1]
+        for i in range(2):
+            _same_sequence(local.sequence_dir(i), layout.sequence_dir(i))
