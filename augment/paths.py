@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -51,6 +52,28 @@ def atomic_path(final: Path | str, suffix: str | None = None) -> Iterator[Path]:
         os.replace(tmp_path, final)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
+        raise
+
+
+@contextmanager
+def atomic_dir(final: Path | str, prefix: str | None = None) -> Iterator[Path]:
+    """Yield an empty hidden folder beside ``final`` (named ``prefix``…, default ``.<name>.``); rename it
+    onto ``final``, which must be absent or an empty folder, only if the block succeeds.
+
+    Readers never see a half-written folder, and a failed write (an error raised in the block)
+    leaves nothing behind.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=prefix or f".{final.name}.", dir=final.parent))
+    os.chmod(tmp, DIR_MODE)
+    try:
+        yield tmp
+        if final.is_dir():
+            final.rmdir()  # an empty folder only: rmdir refuses anything else
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 

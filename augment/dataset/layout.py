@@ -19,16 +19,14 @@ leftovers and renders only the missing indices.
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
 from ..errors import InputError
-from ..paths import DIR_MODE, atomic_path
+from ..paths import atomic_dir, atomic_path
 
 SEQ_PREFIX = "seq_"
 TMP_PREFIX = ".tmp-"
@@ -102,16 +100,10 @@ class DatasetLayout:
         final = self.sequence_dir(index)
         if final.exists():
             raise InputError(f"sequence folder {str(final)!r} exists already (use --resume to keep it)")
-        tmp = Path(tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{final.name}-", dir=self.root))
-        os.chmod(tmp, DIR_MODE)
-        try:
+        with atomic_dir(final, prefix=f"{TMP_PREFIX}{final.name}-") as tmp:
             yield tmp
             if not (tmp / "meta.json").is_file():
                 raise RuntimeError(f"sequence {index} was written without meta.json")
-            os.replace(tmp, final)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
 
     def rebuild_manifest(self) -> int:
         """Rewrite ``manifest.jsonl`` from the committed sequences' ``meta.json``; returns the row count."""

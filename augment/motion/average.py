@@ -12,9 +12,6 @@ takes and validation set the first checkpoint trained with.
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -22,6 +19,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
+from ..paths import atomic_dir
 from ..rig.model import FaceRig
 from ..rig.torch_rig import RigLayer
 from .checkpoint import Checkpoint, load_checkpoint, resolve_checkpoint, save_checkpoint, write_json
@@ -92,17 +90,9 @@ def average_checkpoints(sources: Sequence[str | Path], weights: Sequence[float],
     val = evaluate_mm(model, RigLayer(rig), data.validation, rig.face_region(), torch.device("cpu"))
     summary = {"sources": [{"checkpoint": str(ck.folder), "weight": w, "step": ck.step} for ck, w in zip(cks, shares)],
                "validation": {"face_mm": val["face_mm"], "all_mm": val["all_mm"]}}
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with atomic_dir(out) as tmp:  # out is absent or empty (checked above)
         save_checkpoint(tmp, model, rig, cks[0].step, cks[0].train_config, latents)
         write_json(tmp / "val_curve.json", [{"step": cks[0].step, **summary["validation"]}])
         write_json(tmp / "average.json", summary)
-        if out.exists():
-            out.rmdir()  # empty, checked above
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return {"out": str(out), **summary}
 

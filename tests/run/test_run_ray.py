@@ -19,22 +19,27 @@ ray = pytest.importorskip("ray")
 psutil = pytest.importorskip("psutil")
 
 
-def _task_workers() -> list[psutil.Process]:
+def _processes(matches) -> list[tuple[psutil.Process, str]]:
+    """(process, its command line and name) for every process whose text ``matches``."""
     out = []
     for p in psutil.process_iter(["name", "cmdline"]):
         text = " ".join(p.info["cmdline"] or []) + " " + (p.info["name"] or "")
-        if "ray::_sequence_task" in text:
-            out.append(p)
+        if matches(text):
+            out.append((p, text))
     return out
 
 
+def _task_workers() -> list[psutil.Process]:
+    return [p for p, _ in _processes(lambda text: "ray::_sequence_task" in text)]
+
+
 def _ray_daemons() -> list[str]:
-    names = []
-    for p in psutil.process_iter(["name", "cmdline"]):
-        text = " ".join(p.info["cmdline"] or []) + " " + (p.info["name"] or "")
-        if "raylet" in text or "gcs_server" in text:
-            names.append(text[:80])
-    return names
+    return [text[:80] for _, text in _processes(lambda text: "raylet" in text or "gcs_server" in text)]
+
+
+def _instance_processes(port: int) -> list[tuple[psutil.Process, str]]:
+    """The processes of the Ray instance whose GCS listens on ``port`` (each names it on its command line)."""
+    return _processes(lambda text: f":{port} " in text or f"_port={port}" in text)
 
 
 @pytest.mark.slow
@@ -100,16 +105,6 @@ def test_only_this_machine_tells_a_single_node_here_from_a_cluster():
     assert not _only_this_machine(fake(("10.0.0.9", True)))
 
 
-def _instance_processes(port: int) -> list[psutil.Process]:
-    """The processes of the Ray instance whose GCS listens on ``port`` (each names it on its command line)."""
-    out = []
-    for p in psutil.process_iter(["cmdline"]):
-        text = " ".join(p.info["cmdline"] or [])
-        if f":{port} " in text + " " or f"_port={port}" in text:
-            out.append(p)
-    return out
-
-
 @pytest.mark.slow
 def test_ray_joins_a_running_instance_and_equals_local(tmp_path, perf_dir):
     """``--ray-address`` joins an instance started beforehand (``ray start --head``, as for many
@@ -130,15 +125,14 @@ def test_ray_joins_a_running_instance_and_equals_local(tmp_path, perf_dir):
                                "--backend", "ray", "--ray-address", "auto", "--no-progress"],
                               capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stdout + proc.stderr
-        assert any("gcs_server" in " ".join(p.cmdline()) for p in _instance_processes(port)), \
-            "the joined instance was shut down"
+        assert any("gcs_server" in text for _, text in _instance_processes(port)), "the joined instance was shut down"
         # without --ray-address a run starts its own instance, also while another one is running
         own = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(tmp_path / "own"),
                               "--backend", "ray", "--workers", "2", "--no-progress"],
                              capture_output=True, text=True, timeout=300)
         assert own.returncode == 0, own.stdout + own.stderr
     finally:
-        for p in _instance_processes(port):
+        for p, _ in _instance_processes(port):
             p.kill()
     local = DatasetLayout(tmp_path / "local" / "rigrun")
     for other in ("ray", "own"):
