@@ -1,16 +1,20 @@
 """Motion checkpoints: the only model I/O. A folder holding
 
 - ``config.json``: format/version, the ``MotionConfig``, the training config, the rig's name and
-  fingerprint, the step and parameter count;
+  fingerprint, the step and parameter count, and the sha256 of every other file;
+- ``rig.json``: the training rig's ``rig.compat.rig_signature``;
 - ``weights.safetensors``: the trainable state (no rig geometry: the output basis and canonical
   face are recomputed from the rig at load time);
 - ``latents.safetensors`` (after training): mean and full covariance of z_perf and z_id.
 
-Loading against a rig with another fingerprint raises ``RigMismatchError``. Never pickle.
+Loading checks the files against their sha256 (``InputError`` on a mismatch) and the rig against
+the signature: another rig, or geometry beyond ``rig.compat.GEOMETRY_TOL_M``, raises
+``RigMismatchError`` naming the difference; last-bit differences of another CPU pass. Never pickle.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +28,7 @@ from safetensors.torch import load_file, save_file
 
 from ..errors import InputError, RigMismatchError
 from ..paths import atomic_path
+from ..rig.compat import check_compatible, rig_signature
 from ..rig.model import FaceRig
 from .latents import Gaussian
 from .model import MotionBase, MotionConfig, count_parameters
@@ -33,7 +38,8 @@ from .space import dense_whitening
 _DENSE_WHITEN = "identity_encoder.whiten"  # the fifth session's layout of the whitening map
 
 FORMAT = "augment-motion"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+HASHED = ("weights.safetensors", "latents.safetensors", "rig.json")
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
@@ -64,6 +70,30 @@ def write_json(path: Path, data: Any) -> None:
         tmp.write_text(json.dumps(data, indent=2) + "\n")
 
 
+def file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def file_hashes(folder: Path) -> dict[str, str]:
+    """sha256 of each of the checkpoint's files that exists (``HASHED``)."""
+    return {name: file_sha256(folder / name) for name in HASHED if (folder / name).is_file()}
+
+
+def verify_files(folder: Path, meta: dict[str, Any]) -> None:
+    """InputError naming the first file that is missing or whose sha256 is not the recorded one."""
+    for name, want in meta["sha256"].items():
+        path = folder / name
+        if not path.is_file():
+            raise InputError(f"motion checkpoint {str(folder)!r}: {name} is missing")
+        if file_sha256(path) != want:
+            raise InputError(f"motion checkpoint {str(folder)!r}: {name} does not match its sha256 in config.json "
+                             f"(corrupt or edited)")
+
+
 def save_checkpoint(folder: Path | str, model: MotionBase, rig: FaceRig, step: int,
                     train_config: dict[str, Any] | None = None, latents: dict[str, Gaussian] | None = None) -> Path:
     """Write weights, latents (if given) and then config.json, each atomically; returns the folder."""
@@ -77,6 +107,7 @@ def save_checkpoint(folder: Path | str, model: MotionBase, rig: FaceRig, step: i
             tensors.update(g.to_tensors(name))
         with atomic_path(folder / "latents.safetensors") as tmp:
             save_file(tensors, str(tmp), metadata={"format": FORMAT, "step": str(step)})
+    write_json(folder / "rig.json", rig_signature(rig))
     write_json(folder / "config.json", {
         "format": FORMAT, "version": FORMAT_VERSION, "step": step,
         "model": model.config.model_dump(mode="json"),
@@ -86,6 +117,7 @@ def save_checkpoint(folder: Path | str, model: MotionBase, rig: FaceRig, step: i
         "parameters": count_parameters(model),
         "space_check": space_check(model),
         "latents": sorted(latents) if latents is not None else None,
+        "sha256": file_hashes(folder),
     })
     return folder
 
@@ -133,10 +165,8 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     """Rebuild the model for ``rig`` (which must be the training rig) and load its weights and latents."""
     folder = Path(folder)
     meta = read_config(folder)
-    want = meta["rig"]["fingerprint"]
-    if rig.fingerprint() != want:
-        raise RigMismatchError(f"motion checkpoint {str(folder)!r} was trained on rig {meta['rig']['name']!r} "
-                               f"({want}); got rig {rig.name!r} ({rig.fingerprint()})")
+    verify_files(folder, meta)
+    check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {str(folder)!r}")
     try:
         # checkpoints from before these MotionConfig options existed had the old layouts
         legacy = {"output_norm": True, "decoder_stream": "identity", "encoder_time": False,

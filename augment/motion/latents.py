@@ -8,6 +8,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from .. import portable
 from ..errors import InputError
 from ..perf.performance import Performance
 from .data import sample_batch
@@ -31,12 +32,12 @@ class Gaussian:
         return cls(x.mean(0), np.cov(x, rowvar=False, bias=True))
 
     def sample(self, rng: np.random.Generator, n: int, temperature: float = 1.0) -> np.ndarray:
-        """(n, D) float32 codes ``mean + temperature * L eps`` with ``L L^T = cov`` (eigen-factor, so a
-        rank-deficient covariance is fine)."""
-        vals, vecs = np.linalg.eigh(self.cov)
-        factor = vecs * np.sqrt(np.clip(vals, 0.0, None))
+        """(n, D) float32 codes ``mean + temperature * L eps`` with ``L L^T = cov`` (``portable.cholesky_psd``:
+        unique, computed in a fixed order, so the codes are the same on every machine; a rank-deficient
+        covariance is fine)."""
+        factor = portable.cholesky_psd(self.cov)
         eps = rng.standard_normal((n, self.mean.shape[0]))
-        return (self.mean + temperature * eps @ factor.T).astype(np.float32)
+        return (self.mean + temperature * portable.matmul(eps, factor.T)).astype(np.float32)
 
     def to_tensors(self, prefix: str) -> dict[str, torch.Tensor]:
         return {f"{prefix}.mean": torch.from_numpy(self.mean.copy()), f"{prefix}.cov": torch.from_numpy(self.cov.copy())}

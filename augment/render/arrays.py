@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import portable
 from ..rig.model import PART_ID
 from ..scene.model import Camera, Scene
 from . import labels as L
@@ -25,7 +26,8 @@ OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies withi
 def rotation_y(deg: float) -> np.ndarray:
     """(4, 4) rotation about the world's +y axis."""
     a = math.radians(deg)
-    return np.array([[math.cos(a), 0, math.sin(a), 0], [0, 1, 0, 0], [-math.sin(a), 0, math.cos(a), 0], [0, 0, 0, 1]])
+    c, s = float(portable.cos(a)), float(portable.sin(a))
+    return np.array([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]])
 
 
 def blend_pose(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
@@ -40,8 +42,8 @@ def pixel_centre_rays(cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndar
     """((H·W, 3) float32 origins, (H·W, 3) float32 unit world directions) through every pixel centre."""
     ys, xs = np.mgrid[0:cam.height, 0:cam.width]
     pix = np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5, np.ones(xs.size)], 1)
-    d = pix @ np.linalg.inv(K).T @ R
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = portable.matmul(portable.matmul(pix, L.inverse_intrinsics(K).T), R)
+    d /= portable.norm(d, axis=1)[:, None]
     return np.broadcast_to(centre, d.shape).astype(np.float32), d.astype(np.float32)
 
 
@@ -85,9 +87,9 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
     cls[ok] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
     p = hit["p"]
     p[~ok] = 0.0
-    depth = (p - centre.astype(np.float32)) @ R[2].astype(np.float32)  # camera z = forward component
+    depth = portable.matmul(p - centre.astype(np.float32), R[2].astype(np.float32))  # camera z = forward component
     depth[~ok] = 0.0
-    normal = hit["n"] @ R.T.astype(np.float32)
+    normal = portable.matmul(hit["n"], R.T.astype(np.float32))
     normal[~ok] = 0.0
     uv = hit["uv"]
     uv[~ok] = 0.0

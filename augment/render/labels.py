@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import portable
 from ..rig.model import PART_ID, PART_NAMES
 
 CLASS_NAMES: dict[int, str] = {0: "background", 1: "skin", 2: "lips", 3: "sclera", 4: "iris_pupil", 6: "teeth",
@@ -48,34 +49,40 @@ def look_at_extrinsics(position: np.ndarray, target: np.ndarray, up: np.ndarray)
     """World→camera (R (3, 3), t (3,)) for an OpenCV camera at ``position`` looking at ``target``."""
     position, target, up = (np.asarray(a, dtype=np.float64) for a in (position, target, up))
     forward = target - position
-    forward /= np.linalg.norm(forward)
+    forward /= portable.norm(forward)
     right = np.cross(forward, up)
-    if np.linalg.norm(right) < 1e-9:  # looking along up: pick any perpendicular
+    if portable.norm(right) < 1e-9:  # looking along up: pick any perpendicular
         right = np.cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
+    right /= portable.norm(right)
     down = np.cross(forward, right)
     R = np.stack([right, down, forward])  # rows: camera axes in world
-    return R, -R @ position
+    return R, -portable.matmul(R, position)
 
 
 def intrinsics(width: int, height: int, fov_deg: float, principal_offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """(3, 3) K for a horizontal field of view, square pixels, principal point offset in pixels."""
-    fx = 0.5 * width / np.tan(np.radians(fov_deg) / 2.0)
+    fx = 0.5 * width / float(portable.tan(np.radians(fov_deg) / 2.0))
     return np.array([[fx, 0.0, width / 2.0 + principal_offset[0]],
                      [0.0, fx, height / 2.0 + principal_offset[1]],
                      [0.0, 0.0, 1.0]])
 
 
+def inverse_intrinsics(K: np.ndarray) -> np.ndarray:
+    """(3, 3) K⁻¹ of a zero-skew K in closed form (the same bits everywhere, unlike LAPACK's inverse)."""
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    return np.array([[1.0 / fx, 0.0, -cx / fx], [0.0, 1.0 / fy, -cy / fy], [0.0, 0.0, 1.0]])
+
+
 def to_camera(points: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(N, 3) world points → (N, 3) camera coordinates."""
-    return points @ R.T + t
+    return portable.matmul(points, R.T) + t
 
 
 def project(points_world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) world points → ((N, 2) pixel coordinates, (N,) camera z)."""
     cam = to_camera(points_world, R, t)
     z = cam[:, 2]
-    uv = (cam @ K.T)[:, :2] / np.where(np.abs(z) < 1e-12, 1e-12, z)[:, None]
+    uv = portable.matmul(cam, K.T)[:, :2] / np.where(np.abs(z) < 1e-12, 1e-12, z)[:, None]
     return uv, z
 
 
@@ -106,10 +113,11 @@ def rigid_transform(rotation: np.ndarray | None, translation: np.ndarray | None)
 def euler_to_matrix(yaw_deg: float, pitch_deg: float, roll_deg: float) -> np.ndarray:
     """(3, 3) R = R_y(yaw) @ R_x(pitch) @ R_z(roll); yaw about +y, pitch about +x, roll about +z."""
     y, p, r = np.radians([yaw_deg, pitch_deg, roll_deg])
-    Ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
-    Rx = np.array([[1, 0, 0], [0, np.cos(p), -np.sin(p)], [0, np.sin(p), np.cos(p)]])
-    Rz = np.array([[np.cos(r), -np.sin(r), 0], [np.sin(r), np.cos(r), 0], [0, 0, 1]])
-    return Ry @ Rx @ Rz
+    (cy, sy), (cp, sp), (cr, sr) = ((float(portable.cos(a)), float(portable.sin(a))) for a in (y, p, r))
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rx = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+    Rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+    return portable.matmul(portable.matmul(Ry, Rx), Rz)
 
 
 # ---- colour --------------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from .. import portable
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene, pattern_spp
@@ -206,7 +207,7 @@ class FaceRenderer:
         """(V, 3) rig-space vertices → world: centred on the face anchor, then the rigid head pose."""
         v = np.asarray(vertices, dtype=np.float64) - self.anchor
         if head_pose is not None:
-            v = v @ np.asarray(head_pose)[:3, :3].T + np.asarray(head_pose)[:3, 3]
+            v = portable.matmul(v, np.asarray(head_pose)[:3, :3].T) + np.asarray(head_pose)[:3, 3]
         return v
 
     def _upload(self, world: np.ndarray) -> None:
@@ -433,7 +434,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
                            "install LLVM >= 16 (e.g. apt-get install libllvm19)")
     rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
-    anchor = rest[rig.landmarks].astype(np.float64).mean(axis=0)
+    anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
     color, cornea, roughness = vertex_appearance(rig, rest, scene.material, rng)
     meshes = split_parts(rig)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,

@@ -1,6 +1,11 @@
 """The built-in head, ``builtin``: a procedural face rig made entirely by this package's own code.
 
-No downloaded or copied data and no randomness: the same code gives the same rig (and fingerprint).
+No downloaded or copied data and no randomness. The rig that every command uses is the data file
+``augment/assets/builtin_rig.npz``, made once by :func:`generate_builtin_rig` (``python
+scripts/make_builtin_rig.py``): the generator's floating-point work (trigonometry, nearest-neighbour
+searches, BLAS products) differs in the last bits between CPUs, numpy builds and thread counts, and
+a shipped file is the same rig, with the same fingerprint, everywhere. ``tests/rig`` regenerate it
+and check the result against the file within ``REGENERATE_TOL_M``.
 Anatomy, in rig space (metres, +y up, +z out of the face, origin near the head centre): head 0.23 m
 from crown to chin and 0.15 m wide; eyeballs with iris and pupil behind eyelids that close; a nose;
 lips round a mouth slit that opens onto a cavity with teeth, gums and a tongue; ears; a neck.
@@ -13,6 +18,7 @@ Pieces: ``builtin_skin`` (grid and eyelid warp), ``builtin_face`` (the skin surf
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -21,13 +27,20 @@ from .builtin_face import EYE_Y, lip_borders
 from .builtin_mesh import HeadMesh, build_head
 from .builtin_shapes import BROW_Y, Fields, identity_fields, left_expressions
 from .builtin_skin import MOUTH_HALF_WIDTH, MOUTH_Y
+from .io import load_rig
 from .model import FaceRig
 from .names import ARKIT_SHAPES
 
 SOURCE = "augment builtin"
 VERSION = 1
 MIRROR = np.array([-1.0, 1.0, 1.0])
-GRID_M = 1e-7   # geometry is rounded to 0.1 µm so last-bit differences between CPUs keep the fingerprint
+SHIPPED = Path(__file__).resolve().parents[1] / "assets" / "builtin_rig.npz"
+REGENERATE_TOL_M = 1e-6
+"""How far a regenerated head may be from the shipped file, per coordinate (last-bit CPU differences)."""
+GRID_M = 1e-7
+"""The generator rounds geometry to 0.1 µm. The shipped checkpoint's output space is a fixed
+combination of these exact values (``motion.space.rig_span_basis``); it is ill-conditioned, so
+even 50 nm of noise on the modes breaks its orthonormality."""
 
 
 def _quantise(a: np.ndarray) -> np.ndarray:
@@ -159,7 +172,13 @@ def _face_region(mesh: HeadMesh) -> list[int]:
 
 @functools.lru_cache(maxsize=1)
 def builtin_rig() -> FaceRig:
-    """The built-in head as a :class:`FaceRig` (memoised; built in well under a second)."""
+    """The built-in head as a :class:`FaceRig`, read from the shipped file (memoised)."""
+    return load_rig(SHIPPED)
+
+
+def generate_builtin_rig() -> FaceRig:
+    """The built-in head made by the procedural code (about a second); what the shipped file holds,
+    up to last-bit differences of the machine that runs it."""
     mesh = build_head()
     mirror = mirror_map(mesh.vertices)
     fields = Fields(mesh)

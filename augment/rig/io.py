@@ -2,34 +2,18 @@
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..npzio import read_typed_npz, write_typed_npz
+from .compat import fingerprint
 from .model import FaceRig
 
 FORMAT_VERSION = 1
 _ARRAYS = ("canonical", "identity_basis", "expression_basis", "triangles", "triangle_uvs", "triangle_parts",
            "vertex_parts", "landmarks", "polygon_offsets", "polygon_vertices")
-
-
-def fingerprint(rig: FaceRig) -> str:
-    """sha256 (first 16 hex digits) over topology, geometry and expression names.
-
-    Two rigs with the same fingerprint give the same vertices for the same weights, so checkpoints
-    and fitted performances record it and refuse to load against another rig.
-    """
-    h = hashlib.sha256()
-    for name in ("canonical", "identity_basis", "expression_basis", "triangles", "landmarks"):
-        arr = np.ascontiguousarray(getattr(rig, name))
-        h.update(name.encode())
-        h.update(str(arr.dtype).encode() + str(arr.shape).encode())
-        h.update(arr.tobytes())
-    h.update("\0".join(rig.expression_names).encode())
-    return h.hexdigest()[:16]
 
 
 def save_rig(rig: FaceRig, path: Path | str) -> Path:

@@ -18,7 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import portable
 from ..errors import InputError
+from .compat import fingerprint
 
 # Part labels shared by every rig (index = part id). Segmentation classes are part id + 1, with
 # 0 for background; ``pupil`` and ``iris`` share one segmentation class (see render.labels).
@@ -108,9 +110,7 @@ class FaceRig:
         return self.part_vertices("skin", "lips")
 
     def fingerprint(self) -> str:
-        """Content hash of the geometry and names (see ``rig.io.fingerprint``)."""
-        from .io import fingerprint
-
+        """Content hash of the geometry and names (see ``rig.compat.fingerprint``)."""
         return fingerprint(self)
 
     # ---- evaluation --------------------------------------------------------------------------
@@ -178,6 +178,5 @@ def evaluate_numpy(rig: FaceRig, identity_weights: np.ndarray | None,
         shape = np.broadcast_shapes(shape, e.shape[:-1])
     out = np.broadcast_to(rig.canonical, shape + rig.canonical.shape).astype(np.float32, copy=True)
     for w, basis in out_terms:
-        flat = basis.reshape(basis.shape[0], -1)  # (K, V*3)
-        out += (w.reshape(-1, w.shape[-1]) @ flat).reshape(w.shape[:-1] + rig.canonical.shape)
+        out += portable.lincomb(w, basis)  # fixed summation order: the same bits on every CPU
     return out

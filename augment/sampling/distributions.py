@@ -21,6 +21,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.special import ndtr, ndtri
 
+from .. import portable
+
 
 class _Dist(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
@@ -130,7 +132,8 @@ class LogUniform(_Dist):
         return self
 
     def sample(self, rng: np.random.Generator, size: int | tuple[int, ...] | None = None) -> Any:
-        return np.exp(rng.uniform(math.log(self.low), math.log(self.high), size))
+        out = portable.exp(rng.uniform(*portable.log([self.low, self.high]), size))
+        return float(out) if size is None else out
 
     def bounds(self) -> tuple[float, float]:
         return self.low, self.high

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable
+
 
 @dataclass(frozen=True)
 class HeadPoseProcess:
@@ -47,15 +49,15 @@ def smooth_gaussian_curves(rng: np.random.Generator, times: np.ndarray, n: int, 
     freq = rng.normal(0.0, 1.0 / timescale_s, size=(n, n_features))  # rad/s
     phase = rng.uniform(0.0, 2 * np.pi, size=(n, n_features))
     amp = np.sqrt(2.0 / n_features)
-    return (amp * np.cos(times[:, None, None] * freq[None] + phase[None])).sum(-1)
+    return portable.sum_axis(amp * portable.cos(times[:, None, None] * freq[None] + phase[None]), axis=-1)
 
 
 def euler_ypr_to_matrix(ypr: np.ndarray) -> np.ndarray:
     """(..., 3) yaw (about +y), pitch (about +x), roll (about +z), radians → (..., 3, 3) R = Ry @ Rx @ Rz."""
     y, p, r = ypr[..., 0], ypr[..., 1], ypr[..., 2]
-    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    cy, sy, cp, sp, cr, sr = (f(a) for a in (y, p, r) for f in (portable.cos, portable.sin))
     one, zero = np.ones_like(y), np.zeros_like(y)
     ry = np.stack([cy, zero, sy, zero, one, zero, -sy, zero, cy], -1).reshape(ypr.shape[:-1] + (3, 3))
     rx = np.stack([one, zero, zero, zero, cp, -sp, zero, sp, cp], -1).reshape(ypr.shape[:-1] + (3, 3))
     rz = np.stack([cr, -sr, zero, sr, cr, zero, zero, zero, one], -1).reshape(ypr.shape[:-1] + (3, 3))
-    return ry @ rx @ rz
+    return portable.matmul(portable.matmul(ry, rx), rz)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .. import portable
 from ..errors import InputError
 
 Vec3 = tuple[float, float, float]
@@ -69,8 +70,9 @@ class Camera:
         """A camera ``distance`` metres from ``target``; yaw turns about +y (positive: towards the
         subject's left, +x), pitch raises it (positive: looking down at the face)."""
         yaw, pitch = math.radians(yaw_deg), math.radians(pitch_deg)
-        offset = (distance * math.cos(pitch) * math.sin(yaw), distance * math.sin(pitch),
-                  distance * math.cos(pitch) * math.cos(yaw))
+        cy, sy, cp, sp = (float(f(a)) for f, a in ((portable.cos, yaw), (portable.sin, yaw),
+                                                     (portable.cos, pitch), (portable.sin, pitch)))
+        offset = (distance * cp * sy, distance * sp, distance * cp * cy)
         pos = tuple(t + o for t, o in zip(target, offset))
         return Camera(position=pos, target=tuple(target), **kw)  # type: ignore[arg-type]
 

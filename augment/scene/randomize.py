@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable
 from ..errors import InputError
 from .model import Background, Camera, Light, Material, Scene
 
@@ -54,16 +55,17 @@ class SceneRanges:
 
 def _rotate_y(p: tuple[float, float, float], deg: float) -> tuple[float, float, float]:
     a = math.radians(deg)
-    return (p[0] * math.cos(a) + p[2] * math.sin(a), p[1], -p[0] * math.sin(a) + p[2] * math.cos(a))
+    c, s = float(portable.cos(a)), float(portable.sin(a))
+    return (p[0] * c + p[2] * s, p[1], -p[0] * s + p[2] * c)
 
 
 def sample_camera(cam: Camera, rng: np.random.Generator, r: SceneRanges) -> Camera:
     """Orbit the template camera about its target by random yaw/pitch/distance, jitter fov and centre."""
     d = np.subtract(cam.position, cam.target)
-    dist = float(np.linalg.norm(d))
-    yaw0 = math.degrees(math.atan2(d[0], d[2]))
-    pitch0 = math.degrees(math.asin(np.clip(d[1] / dist, -1, 1)))
-    scale = math.exp(rng.uniform(math.log(r.distance_scale[0]), math.log(r.distance_scale[1])))
+    dist = float(portable.norm(d))
+    yaw0 = math.degrees(float(portable.atan2(d[0], d[2])))
+    pitch0 = math.degrees(float(portable.asin(np.clip(d[1] / dist, -1, 1))))
+    scale = float(portable.exp(rng.uniform(*portable.log(r.distance_scale))))
     target = tuple(float(x) for x in np.asarray(cam.target) + rng.normal(0, r.target_jitter_m, 3))
     fov = float(np.clip(cam.fov_deg * rng.uniform(*r.fov_scale), 1.0, 150.0))
     placed = Camera.orbit(dist * scale, yaw0 + rng.uniform(*r.yaw_deg),
@@ -106,7 +108,7 @@ def sample_background(bg: Background, rng: np.random.Generator) -> Background:
     if bg.kind not in ("color", "gradient", "noise"):
         return bg
     def colour() -> tuple[float, ...]:  # mostly muted, like real walls and backdrops
-        level = float(np.exp(rng.uniform(np.log(0.02), np.log(0.5))))
+        level = float(portable.exp(rng.uniform(*portable.log([0.02, 0.5]))))
         return tuple(float(x) for x in np.clip(level * (1 + 0.3 * rng.normal(size=3)), 0.0, 1.0))
 
     c1, c2 = colour(), colour()

@@ -21,6 +21,7 @@ import pytest
 
 from augment.dataset.writers import read_image, read_json, write_json, write_png
 from augment.render import mitsuba as R
+from augment.rig.compat import compatibility_problem, rig_signature
 from augment.scene.templates import load_scene
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
@@ -62,12 +63,14 @@ def test_golden_render(rig_name, template, request, talking_frames):
             pytest.fail(f"no golden image {rgb_path}; run with AUGMENT_UPDATE_GOLDEN=1 to create it")
         write_png(rgb_path, view["rgb8"])
         write_png(seg_path, view["seg"])
-        write_json(meta_path, {"rig_fingerprint": rig.fingerprint(), "spp": 36, "size": 64})
+        write_json(meta_path, {"spp": 36, "size": 64})
+        write_json(GOLDEN / f"rig_{rig_name}.json", rig_signature(rig))
         return
-    recorded = read_json(meta_path)["rig_fingerprint"] if meta_path.exists() else None
-    if recorded != rig.fingerprint():
-        pytest.fail(f"the {rig_name} rig changed since {rgb_path.name} was made (fingerprint {recorded} -> "
-                    f"{rig.fingerprint()}); look at a new render and rerun with AUGMENT_UPDATE_GOLDEN=1")
+    # the rig check of rig.compat: last-bit differences of another CPU pass, a changed head does not
+    problem = compatibility_problem(read_json(GOLDEN / f"rig_{rig_name}.json"), rig)
+    if problem is not None:
+        pytest.fail(f"the {rig_name} rig changed since {rgb_path.name} was made ({problem}); look at a new render "
+                    f"and rerun with AUGMENT_UPDATE_GOLDEN=1")
     ref_rgb, _ = read_image(rgb_path)
     ref_seg, _ = read_image(seg_path)
     diff = np.abs(_box4(view["rgb8"]) - _box4(ref_rgb))

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import time
+import hashlib
 
 import numpy as np
 import pytest
 
-from augment.rig.builtin import builtin_rig, mirror_map
+from augment.rig.builtin import REGENERATE_TOL_M, builtin_rig, generate_builtin_rig, mirror_map
+from augment.rig.compat import compatibility_problem, rig_signature
 from augment.rig.io import fingerprint, load_rig, save_rig
 from augment.rig.model import PART_ID, PART_NAMES
 
@@ -52,20 +53,30 @@ def test_proportions_in_metres(rig):
     assert lm[30, 2] > 0.09                                  # the face looks down +z
 
 
-def test_deterministic_and_fingerprint_stable(rig):
-    builtin_rig.cache_clear()
-    again = builtin_rig()
-    assert again is not rig
-    for name in ("canonical", "identity_basis", "expression_basis", "triangles", "triangle_uvs", "landmarks"):
-        np.testing.assert_array_equal(getattr(again, name), getattr(rig, name))
-    assert fingerprint(again) == fingerprint(rig)
+SHIPPED_SHA256 = {  # first 12 hex digits of each array's bytes in augment/assets/builtin_rig.npz
+    "canonical": "2dc9fc9c3e42", "identity_basis": "5b2903dc9d3b", "expression_basis": "4d295790bef1",
+    "triangles": "26bcbadaa4ff", "triangle_uvs": "10c096e41903", "landmarks": "aaf5bbb17b79",
+    "vertex_parts": "643acc422410", "triangle_parts": "f04de903d051",
+}
 
 
-def test_build_time_under_two_seconds():
+def test_the_head_is_the_shipped_file_on_every_machine(rig):
+    for name, want in SHIPPED_SHA256.items():
+        got = hashlib.sha256(np.ascontiguousarray(getattr(rig, name)).tobytes()).hexdigest()[:12]
+        assert got == want, f"{name}: {got} != {want}"
+    assert fingerprint(rig) == "6226eb4400e84ebe"
     builtin_rig.cache_clear()
-    t0 = time.perf_counter()
-    builtin_rig()
-    assert time.perf_counter() - t0 < 2.0
+    assert fingerprint(builtin_rig()) == fingerprint(rig)
+
+
+def test_the_generator_remakes_the_shipped_file(rig):
+    made = generate_builtin_rig()
+    for name in ("canonical", "identity_basis", "expression_basis", "triangle_uvs"):
+        np.testing.assert_allclose(getattr(made, name), getattr(rig, name), rtol=0, atol=REGENERATE_TOL_M, err_msg=name)
+    for name in ("triangles", "landmarks", "vertex_parts", "triangle_parts", "polygon_offsets", "polygon_vertices"):
+        np.testing.assert_array_equal(getattr(made, name), getattr(rig, name), err_msg=name)
+    assert made.expression_names == rig.expression_names and made.metadata == rig.metadata
+    assert compatibility_problem(rig_signature(rig), made) is None
 
 
 def test_landmarks_anatomically_ordered(rig):

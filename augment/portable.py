@@ -1,0 +1,244 @@
+"""Arithmetic that gives the same bits on every CPU, thread count and numpy/BLAS build.
+
+Datasets must not depend on what computed them. ``a @ b`` goes to BLAS, whose kernels sum in an
+order (and with or without fused multiply-add) that depends on the CPU (AVX2, AVX-512, NEON) and
+the thread count; numpy's ``sin``/``cos``/``exp`` dispatch to SIMD code that differs between CPUs
+in the last bit; reductions (``sum``, ``mean``) are pairwise in an order set by the SIMD width.
+The functions here use only elementwise IEEE-754 operations (``+ - * /``, ``sqrt``, ``rint``,
+``ldexp``, ``frexp``), each correctly rounded everywhere, applied in a fixed order, so their
+results are bit-identical across machines. They work in float64 (the transcendental functions'
+accuracy is within 2 ulp of the correctly rounded value on the ranges used here).
+
+Used wherever geometry and labels are computed: rig evaluation, head-pose and camera rotations,
+projections, face anchors, sampled scene values.
+"""
+
+from __future__ import annotations
+
+import math
+from decimal import Decimal, getcontext
+
+import numpy as np
+
+__all__ = ["matmul", "lincomb", "sum_axis", "mean_axis", "norm", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "cholesky_psd"]
+
+
+def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for (..., n, k) and (..., k, m) (or 1-D operands, as np.matmul), summed over k in
+    ascending order. Meant for small inner sizes (3, 4): poses, rotations, projections."""
+    a, b = np.asarray(a), np.asarray(b)
+    vec_a, vec_b = a.ndim == 1, b.ndim == 1
+    if vec_a:
+        a = a[None, :]
+    if vec_b:
+        b = b[:, None]
+    if a.shape[-1] != b.shape[-2]:
+        raise ValueError(f"matmul: shapes {a.shape} and {b.shape} do not align")
+    dtype = np.result_type(a, b, np.float32)
+    out = a[..., :, 0:1].astype(dtype) * b[..., 0:1, :]
+    for k in range(1, a.shape[-1]):
+        out = out + a[..., :, k:k + 1] * b[..., k:k + 1, :]
+    if vec_a:
+        out = out[..., 0, :]
+    if vec_b:
+        out = out[..., 0]
+    return out
+
+
+def lincomb(weights: np.ndarray, basis: np.ndarray, dtype=np.float32) -> np.ndarray:
+    """sum_k weights[..., k] * basis[k] → (..., *basis.shape[1:]), accumulated in ``dtype`` in
+    ascending k. Terms whose weights are all zero are skipped (the same choice on every machine)."""
+    w = np.asarray(weights)
+    basis = np.asarray(basis)
+    if w.shape[-1] != basis.shape[0]:
+        raise ValueError(f"lincomb: {w.shape[-1]} weights for {basis.shape[0]} basis elements")
+    lead, tail = w.shape[:-1], basis.shape[1:]
+    out = np.zeros(lead + tail, dtype)
+    for k in range(w.shape[-1]):
+        wk = w[..., k]
+        if not np.any(wk):
+            continue
+        out += wk.astype(dtype).reshape(lead + (1,) * len(tail)) * basis[k].astype(dtype, copy=False)
+    return out
+
+
+def sum_axis(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Sum along ``axis`` in index order (left to right)."""
+    x = np.moveaxis(np.asarray(x), axis, 0)
+    if x.shape[0] == 0:
+        return np.zeros(x.shape[1:], x.dtype)
+    out = x[0].copy()
+    for i in range(1, x.shape[0]):
+        out += x[i]
+    return out
+
+
+def mean_axis(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Mean along ``axis``: ``sum_axis`` divided by the count."""
+    x = np.asarray(x)
+    return sum_axis(x, axis) / x.shape[axis]
+
+
+def norm(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Euclidean norm along ``axis`` (squares summed in index order, then sqrt)."""
+    x = np.asarray(x)
+    return np.sqrt(sum_axis(x * x, axis))
+
+
+# ---- transcendental functions from elementwise operations -------------------------------------
+getcontext().prec = 50
+_PI_2 = Decimal("1.5707963267948966192313216916397514420985846996875529")
+_LN2 = Decimal(2).ln()
+
+
+def _split(value: Decimal, parts: int, bits: int) -> tuple[float, ...]:
+    """``value`` as ``parts`` floats, each of the first ones with only ``bits`` significant bits, so
+    that k * part is exact for |k| < 2**(53 - bits)."""
+    out, rest = [], value
+    for i in range(parts):
+        f = float(rest)
+        if i < parts - 1:
+            m, e = math.frexp(f)
+            f = math.ldexp(math.floor(m * 2.0 ** bits), e - bits)
+        out.append(f)
+        rest -= Decimal(f)
+    return tuple(out)
+
+
+_PIO2 = _split(_PI_2, 3, 30)
+_LN2_PARTS = _split(_LN2, 2, 32)
+_SIN_C = [(-1) ** i / math.factorial(2 * i + 1) for i in range(1, 10)]   # x^3 .. x^19
+_COS_C = [(-1) ** i / math.factorial(2 * i) for i in range(1, 11)]        # x^2 .. x^20
+_EXP_C = [1.0 / math.factorial(i) for i in range(15)]                      # x^0 .. x^14
+
+
+def _horner(coeffs: list[float], x: np.ndarray) -> np.ndarray:
+    out = np.full_like(x, coeffs[-1])
+    for c in coeffs[-2::-1]:
+        out = out * x + c
+    return out
+
+
+def _reduce_pio2(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x = k π/2 + r with |r| <= π/4 (Cody-Waite, three parts of π/2; exact for |x| < 1e7)."""
+    k = np.rint(x / float(_PI_2))
+    r = x - k * _PIO2[0]
+    r = r - k * _PIO2[1]
+    r = r - k * _PIO2[2]
+    return r, k
+
+
+def _sin_cos_reduced(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r2 = r * r
+    s = r + r * r2 * _horner(_SIN_C, r2)
+    c = 1.0 + r2 * _horner(_COS_C, r2)
+    return s, c
+
+
+def _check_range(x: np.ndarray, limit: float, what: str) -> None:
+    if np.any(np.abs(x[np.isfinite(x)]) > limit):
+        raise ValueError(f"portable.{what}: argument beyond ±{limit:g}")
+
+
+def sin(x: np.ndarray) -> np.ndarray:
+    """sin(x), float64; |x| < 1e7."""
+    x = np.asarray(x, np.float64)
+    _check_range(x, 1e7, "sin")
+    r, k = _reduce_pio2(x)
+    s, c = _sin_cos_reduced(r)
+    q = np.mod(k, 4)
+    return np.where(q == 0, s, np.where(q == 1, c, np.where(q == 2, -s, -c)))
+
+
+def cos(x: np.ndarray) -> np.ndarray:
+    """cos(x), float64; |x| < 1e7."""
+    x = np.asarray(x, np.float64)
+    _check_range(x, 1e7, "cos")
+    r, k = _reduce_pio2(x)
+    s, c = _sin_cos_reduced(r)
+    q = np.mod(k, 4)
+    return np.where(q == 0, c, np.where(q == 1, -s, np.where(q == 2, -c, s)))
+
+
+def tan(x: np.ndarray) -> np.ndarray:
+    """tan(x) = sin / cos, float64."""
+    return sin(x) / cos(x)
+
+
+def exp(x: np.ndarray) -> np.ndarray:
+    """e**x, float64; |x| <= 700."""
+    x = np.asarray(x, np.float64)
+    _check_range(x, 700.0, "exp")
+    k = np.rint(x / float(_LN2))
+    r = (x - k * _LN2_PARTS[0]) - k * _LN2_PARTS[1]
+    return np.ldexp(_horner(_EXP_C, r), k.astype(np.int64))
+
+
+def log(x: np.ndarray) -> np.ndarray:
+    """Natural log of x > 0, float64: x = m 2**e with m in [√½, √2), log m = 2 atanh((m-1)/(m+1))."""
+    x = np.asarray(x, np.float64)
+    if np.any(~(x > 0)):
+        raise ValueError("portable.log: argument must be > 0")
+    m, e = np.frexp(x)
+    small = m < math.sqrt(0.5)
+    m = np.where(small, m * 2.0, m)
+    e = np.where(small, e - 1, e).astype(np.float64)
+    s = (m - 1.0) / (m + 1.0)
+    s2 = s * s
+    series = _horner([2.0 / (2 * i + 1) for i in range(16)], s2)
+    return (e * _LN2_PARTS[0] + (s * series + e * _LN2_PARTS[1]))
+
+
+def atan(x: np.ndarray) -> np.ndarray:
+    """arctan(x), float64: |x| > 1 folds to π/2 - atan(1/x), then two half-angle steps
+    (atan x = 2 atan(x / (1 + sqrt(1 + x²)))) bring |x| below tan(π/16) for the series."""
+    x = np.asarray(x, np.float64)
+    big = np.abs(x) > 1.0
+    y = np.where(big, 1.0 / np.where(x == 0, 1.0, x), x)
+    for _ in range(2):
+        y = y / (1.0 + np.sqrt(1.0 + y * y))
+    y2 = y * y
+    a = 4.0 * (y * _horner([(-1) ** i / (2 * i + 1) for i in range(15)], y2))
+    half_pi = float(_PI_2)
+    return np.where(big, np.where(x > 0, half_pi - a, -half_pi - a), a)
+
+
+def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """arctan2(y, x), float64, with numpy's quadrant conventions for finite arguments."""
+    y, x = np.broadcast_arrays(np.asarray(y, np.float64), np.asarray(x, np.float64))
+    pi = 2.0 * float(_PI_2)
+    base = atan(y / np.where(x == 0, 1.0, x))
+    out = np.where(x > 0, base, np.where(y >= 0, base + pi, base - pi))
+    return np.where(x == 0, np.where(y > 0, float(_PI_2), np.where(y < 0, -float(_PI_2), 0.0)), out)
+
+
+def asin(x: np.ndarray) -> np.ndarray:
+    """arcsin(x) for |x| <= 1, float64."""
+    x = np.asarray(x, np.float64)
+    return atan2(x, np.sqrt(np.maximum(0.0, (1.0 - x) * (1.0 + x))))
+
+
+def cholesky_psd(cov: np.ndarray, rel_tol: float = 1e-12) -> np.ndarray:
+    """(D, D) lower-triangular L with L Lᵀ = cov for a symmetric positive semi-definite ``cov``.
+
+    Unlike an eigen-factor (whose vectors' signs and order are up to LAPACK) the Cholesky factor is
+    unique, and here it is computed in a fixed order, so codes drawn as ``mean + L eps`` are the
+    same on every machine. Pivots below ``rel_tol`` × the largest diagonal entry (a rank-deficient
+    covariance) leave their column zero.
+    """
+    a = np.array(cov, np.float64)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"cholesky_psd: cov must be square, got {a.shape}")
+    n = a.shape[0]
+    tol = rel_tol * max(float(np.max(np.diag(a), initial=0.0)), 0.0)
+    low = np.zeros_like(a)
+    for j in range(n):
+        col = a[j:, j].copy()
+        for k in range(j):
+            col -= low[j:, k] * low[j, k]
+        if col[0] <= tol:
+            continue
+        d = np.sqrt(col[0])
+        low[j, j] = d
+        low[j + 1:, j] = col[1:] / d
+    return low
