@@ -20,7 +20,7 @@ from decimal import Decimal, getcontext
 
 import numpy as np
 
-__all__ = ["matmul", "lincomb", "sum_axis", "mean_axis", "norm", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "cholesky_psd"]
+__all__ = ["matmul", "lincomb", "sum_axis", "mean_axis", "norm", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "cholesky_psd", "erf", "exact_matmul", "fixed_right_operand"]
 
 
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -54,12 +54,50 @@ def lincomb(weights: np.ndarray, basis: np.ndarray, dtype=np.float32) -> np.ndar
         raise ValueError(f"lincomb: {w.shape[-1]} weights for {basis.shape[0]} basis elements")
     lead, tail = w.shape[:-1], basis.shape[1:]
     out = np.zeros(lead + tail, dtype)
-    for k in range(w.shape[-1]):
-        wk = w[..., k]
-        if not np.any(wk):
-            continue
-        out += wk.astype(dtype).reshape(lead + (1,) * len(tail)) * basis[k].astype(dtype, copy=False)
+    tmp = np.empty_like(out)
+    columns = np.ascontiguousarray(np.moveaxis(w.astype(dtype, copy=False), -1, 0))  # (K, ...)
+    used = np.any(columns.reshape(columns.shape[0], -1) != 0, axis=1)
+    for k in np.flatnonzero(used):
+        np.multiply(columns[k].reshape(lead + (1,) * len(tail)), basis[k].astype(dtype, copy=False), out=tmp)
+        np.add(out, tmp, out=out)
     return out
+
+
+def _fixed_point(x: np.ndarray, bits: int) -> tuple[np.ndarray, float]:
+    """(integers as float64 with |q| <= 2**bits, power-of-two scale) with x ≈ q * scale."""
+    m = float(np.max(np.abs(x), initial=0.0))
+    if m == 0.0 or not math.isfinite(m):
+        if not math.isfinite(m):
+            raise ValueError("portable.exact_matmul: operands must be finite")
+        return np.zeros(x.shape), 1.0
+    scale = math.ldexp(1.0, math.frexp(m)[1] - bits)
+    return np.rint(np.asarray(x, np.float64) / scale), scale
+
+
+def _bits(k: int) -> tuple[int, int]:
+    """Significant bits of the left and right operands of a product over ``k`` terms."""
+    budget = 53 - max(1, math.ceil(math.log2(max(k, 2))))
+    return budget // 2, budget - budget // 2
+
+
+def fixed_right_operand(b: np.ndarray) -> tuple[np.ndarray, float]:
+    """``b`` (k, m) rounded for ``exact_matmul`` once, for a right operand used many times (weights)."""
+    return _fixed_point(b, _bits(np.shape(b)[-2])[1])
+
+
+def exact_matmul(a: np.ndarray, b: np.ndarray | tuple[np.ndarray, float]) -> np.ndarray:
+    """``a @ b`` (float64) computed exactly on a fixed-point rounding of the operands, through BLAS.
+
+    Each operand is rounded to integers times a power of two (``bits`` significant bits relative to
+    its largest entry, ``bits_a + bits_b + log2(k) <= 53``). Every product and partial sum is then an
+    integer below 2**53, exact in float64 whatever order, blocking or FMA the BLAS uses, so the
+    result is the same bits everywhere, at BLAS speed. The rounding is the only error: about 2**-22
+    of each operand's largest entry. ``b`` may be a ``fixed_right_operand``.
+    """
+    a = np.asarray(a)
+    qb, sb = b if isinstance(b, tuple) else fixed_right_operand(b)
+    qa, sa = _fixed_point(a, _bits(a.shape[-1])[0])
+    return (qa @ qb) * (sa * sb)
 
 
 def sum_axis(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -242,3 +280,21 @@ def cholesky_psd(cov: np.ndarray, rel_tol: float = 1e-12) -> np.ndarray:
         low[j, j] = d
         low[j + 1:, j] = col[1:] / d
     return low
+
+
+_ERF_C = [(-1) ** n / (math.factorial(n) * (2 * n + 1)) for n in range(45)]  # x^(2n+1) terms, / √π·2
+
+
+def erf(x: np.ndarray) -> np.ndarray:
+    """erf(x), float64: its Taylor series for |x| <= 2, 1 - erfc by a continued fraction beyond."""
+    x = np.asarray(x, np.float64)
+    ax = np.minimum(np.abs(x), 27.0)  # erf is ±1 to double precision past 6
+    two_over_sqrt_pi = 2.0 / math.sqrt(math.pi)
+    small = np.minimum(ax, 2.0)
+    series = two_over_sqrt_pi * small * _horner(_ERF_C, small * small)
+    big = np.maximum(ax, 2.0)
+    t = big.copy()
+    for k in range(60, 0, -1):  # erfc(x) = e^(-x²)/√π / (x + (1/2)/(x + 1/(x + (3/2)/(x + ...))))
+        t = big + (k / 2.0) / t
+    tail = 1.0 - exp(-big * big) / (math.sqrt(math.pi) * t)
+    return np.sign(x) * np.where(ax <= 2.0, series, tail)

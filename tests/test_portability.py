@@ -132,9 +132,10 @@ def test_compatibility_passes_last_bit_noise_and_names_real_differences():
 
 # ---- datasets --------------------------------------------------------------------------------
 def _recipe(tmp: Path, perf_dir: Path, decoder: str) -> Path:
-    data = {"name": decoder, "seed": 4, "sequences": 2, "rig": "builtin", "decoder": decoder,
-            "performance": {"source": {"dist": "choice", "values": ["sample", "take"] if decoder == "model" else ["take"]},
-                            "takes": [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]},
+    data = {"name": decoder, "seed": 4, "sequences": 3, "rig": "builtin", "decoder": decoder,
+            "performance": {"source": {"dist": "choice", "values": ["sample", "take", "interpolate"] if decoder == "model"
+                                       else ["take"]},
+                            "takes": [str(perf_dir / "livelinkface-alexdjulin" / n) for n in ("apfel.csv", "facial.csv")]},
             "timing": {"duration_s": 0.4, "fps": 10},
             "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
                       "ranges": {"yaw_deg": [-30, 30]}},
@@ -163,8 +164,7 @@ def _run_elsewhere(recipe: Path, out: Path, env: dict[str, str], threads: int) -
 @pytest.mark.parametrize("decoder", ["rig", "model"])
 def test_datasets_do_not_depend_on_threads_or_the_cpu(tmp_path, perf_dir, decoder):
     """Geometry and every label bit for bit across 1 and 2 threads (BLAS and render) and an emulated
-    plainer CPU. Through the motion network (torch) the emulated CPU moves codes by 1e-5, vertices by
-    at most 0.1 µm and landmarks by 1e-4 px: torch's own kernels are not portable (see BENCHMARKS.md)."""
+    plainer CPU, through the rig and through the motion network (``PortableForward``)."""
     recipe = _recipe(tmp_path, perf_dir, decoder)
     assert main(["run", str(recipe), "--out", str(tmp_path / "here"), "--no-progress"]) == 0
     here = _arrays(tmp_path / "here" / decoder)
@@ -174,8 +174,25 @@ def test_datasets_do_not_depend_on_threads_or_the_cpu(tmp_path, perf_dir, decode
     assert here.keys() == one_thread.keys() == other_cpu.keys()
     for key, value in here.items():
         assert np.array_equal(value, one_thread[key]), f"{key} differs with one thread"
-        if decoder == "rig" or value.dtype.kind not in "f":
-            assert np.array_equal(value, other_cpu[key]), f"{key} differs on another CPU"
-        else:
-            tol = 1e-4 if "landmarks_2d" in key or "bbox" in key else 1e-5 if ":z_" in key else 1e-7
-            np.testing.assert_allclose(other_cpu[key], value, rtol=0, atol=tol, err_msg=key)
+        assert np.array_equal(value, other_cpu[key]), f"{key} differs on another CPU"
+
+
+def test_portable_forward_matches_the_torch_model():
+    import torch
+
+    from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
+    from augment.motion.portable_forward import PortableForward
+
+    rig = builtin_rig()
+    model = load_checkpoint(resolve_checkpoint("builtin"), rig).model
+    fast = PortableForward(model)
+    rng = np.random.default_rng(1)
+    coeffs = torch.from_numpy(rng.normal(size=(2, rig.n_identity)).astype(np.float32)) @ model.space.identity_coeffs
+    weights = torch.from_numpy(rng.uniform(0, 0.7, (1, 40, rig.n_expressions)).astype(np.float32))
+    times = torch.arange(40, dtype=torch.float32)[None] / 30
+    with torch.no_grad():
+        z_id, z_perf = model.encode_identity(coeffs), model.encode_performance(weights, times)
+        np.testing.assert_allclose(fast.encode_identity(coeffs), z_id, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(fast.encode_performance(weights, times), z_perf, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(fast.decode(z_id[:1], z_perf, times), model.decode(z_id[:1], z_perf, times),
+                                   rtol=0, atol=2e-7)  # metres

@@ -14,6 +14,7 @@ the signature: another rig, or geometry beyond ``rig.compat.GEOMETRY_TOL_M``, ra
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from dataclasses import dataclass
@@ -33,9 +34,6 @@ from ..rig.model import FaceRig
 from .latents import Gaussian
 from .model import MotionBase, MotionConfig, count_parameters
 from .simple import build_model
-from .space import dense_whitening
-
-_DENSE_WHITEN = "identity_encoder.whiten"  # the fifth session's layout of the whitening map
 
 FORMAT = "augment-motion"
 FORMAT_VERSION = 2
@@ -53,6 +51,15 @@ class Checkpoint:
     latents: dict[str, Gaussian] | None
     step: int
     folder: Path
+
+    @functools.cached_property
+    def inference(self) -> Any:
+        """The model as datasets decode it: ``PortableForward`` (the same bits on every machine) for
+        the paper's model, the torch model itself for the ``simple`` baseline."""
+        from .model import MotionModel
+        from .portable_forward import PortableForward
+
+        return PortableForward(self.model) if isinstance(self.model, MotionModel) else self.model
 
     @property
     def window_s(self) -> float:
@@ -142,25 +149,6 @@ def read_config(folder: Path | str) -> dict[str, Any]:
     return meta
 
 
-def upgrade_state(model, state: dict[str, torch.Tensor], folder: Path) -> dict[str, torch.Tensor]:
-    """``state`` in the current layout. Checkpoints of the fifth session hold the identity whitening as
-    one dense (C, C) matrix; the model now keeps its factors (rebuilt from the rig). The stored matrix
-    must equal the rebuilt one, else the weights were trained on another map."""
-    dense = state.get(_DENSE_WHITEN)
-    if dense is None or model.identity_encoder.whiten_dirs is None:
-        return state
-    enc = model.identity_encoder
-    rebuilt = dense_whitening(enc.whiten_dirs.double().numpy(), enc.whiten_gain.double().numpy(),
-                              float(enc.whiten_floor))
-    if dense.shape != rebuilt.shape or not np.allclose(dense.double().numpy(), rebuilt, rtol=1e-4,
-                                                       atol=1e-5 * float(np.abs(rebuilt).max())):
-        raise RigMismatchError(f"motion checkpoint {str(folder)!r}: its identity whitening differs from the one "
-                               f"rebuilt from the rig")
-    upgraded = {k: v for k, v in state.items() if k != _DENSE_WHITEN}
-    upgraded.update({f"identity_encoder.whiten_{k}": getattr(enc, f"whiten_{k}") for k in ("dirs", "gain", "floor")})
-    return upgraded
-
-
 def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str = "cpu") -> Checkpoint:
     """Rebuild the model for ``rig`` (which must be the training rig) and load its weights and latents."""
     folder = Path(folder)
@@ -184,8 +172,7 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     if len(stored) != len(rebuilt) or any(abs(a - b) > 1e-4 * (1 + abs(a)) for a, b in zip(stored, rebuilt)):
         raise RigMismatchError(f"motion checkpoint {str(folder)!r}: the output space rebuilt from rig {rig.name!r} "
                                f"differs from the one it was trained with ({stored[:3]} vs {rebuilt[:3]})")
-    missing, unexpected = model.load_state_dict(upgrade_state(model, state, folder), strict=False)
-    missing = [k for k in missing if k != "space.mix"]  # checkpoints saved before the mix was stored
+    missing, unexpected = model.load_state_dict(state, strict=False)
     if missing or unexpected:
         raise InputError(f"motion checkpoint {str(folder)!r}: weights do not fit the config "
                          f"(missing {missing[:5]}, unexpected {unexpected[:5]})")

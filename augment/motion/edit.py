@@ -16,6 +16,7 @@ from typing import Callable, Literal, Sequence
 import numpy as np
 import torch
 
+from .. import portable
 from ..errors import InputError
 from ..rig.model import FaceRig
 from .latents import Gaussian
@@ -98,7 +99,8 @@ def encode_identities(model: MotionBase, identity_weights: np.ndarray) -> np.nda
     if ident.shape[1] != model.space.identity_coeffs.shape[0]:
         raise InputError(f"identity weights have {ident.shape[1]} modes, the model's rig has "
                          f"{model.space.identity_coeffs.shape[0]}")
-    return model.encode_identity(ident @ model.space.identity_coeffs).float().cpu().numpy()
+    coeffs = portable.exact_matmul(ident.double().cpu().numpy(), model.space.identity_coeffs.double().cpu().numpy())
+    return model.encode_identity(_tensor(coeffs, model)).float().cpu().numpy()
 
 
 @torch.no_grad()
@@ -183,7 +185,7 @@ def rest_face(model: MotionBase, z_id: np.ndarray, window_s: float = 4.0, fps: f
     e = int(model.space.expression_coeffs.shape[0])
     times = frame_times(max(int(round(window_s * fps)) + 1, 2), fps)
     neutral = encode_performance(model, np.zeros((len(times), e), np.float32), times)
-    return decode(model, z_id, neutral, times).mean(axis=0)
+    return portable.mean_axis(decode(model, z_id, neutral, times), axis=0)
 
 
 # ---- applications ------------------------------------------------------------------------------------

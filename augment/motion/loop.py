@@ -14,7 +14,7 @@ from safetensors.torch import load_file, save_file
 from ..errors import InputError
 from ..paths import atomic_path
 from ..rig.torch_rig import RigLayer
-from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint, upgrade_state, write_json
+from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint, write_json
 from .latents import fit_latents
 from .model import MotionBase
 from .simple import build_model
@@ -84,7 +84,7 @@ def load_train_state(out: Path, cfg: TrainConfig, model: MotionBase, opt: torch.
     state = json.loads((out / "train_state.json").read_text())
     if int(meta["step"]) != int(state["step"]):
         raise InputError(f"run folder {str(out)!r}: weights are from step {meta['step']}, state from {state['step']}")
-    model.load_state_dict(upgrade_state(model, load_file(str(out / "weights.safetensors")), out))
+    model.load_state_dict(load_file(str(out / "weights.safetensors")))
     moments = load_file(str(out / "train_state.safetensors"))
     params = dict(model.named_parameters())
     for key, value in moments.items():

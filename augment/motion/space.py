@@ -180,5 +180,5 @@ def identity_whitening(identity_coeffs: np.ndarray, rel_tol: float = 1e-6
 
 
 def dense_whitening(dirs: np.ndarray, gain: np.ndarray, floor: float) -> np.ndarray:
-    """(C, C) matrix of ``identity_whitening``'s factors (small C only: checks and old checkpoints)."""
+    """(C, C) matrix of ``identity_whitening``'s factors (small C only: checks)."""
     return floor * np.eye(dirs.shape[0]) + (dirs * gain) @ dirs.T

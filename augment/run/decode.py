@@ -46,7 +46,7 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     from ..motion.chain import decode_segments, segment_codes
     from ..motion.edit import encode_identities, rest_face
 
-    model, perf = checkpoint.model, plan.performance
+    model, perf = checkpoint.inference, plan.performance  # keyframe projection below trains in torch
     starts = np.asarray(perf.segment_starts, np.float64)
     if plan.identity_weights is not None:
         z_id = encode_identities(model, plan.identity_weights)[0]

@@ -1,8 +1,10 @@
 """Shared by the test_edit_* files: a small checkpoint trained briefly on the built-in head and the
-real takes, cached on disk by rig fingerprint (so the two files, and later sessions, train it once)."""
+real takes, cached on disk by rig fingerprint and a hash of the code that trains and saves it (so the
+test files, and later sessions, train it once, and a change to that code retrains it)."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -10,6 +12,15 @@ import numpy as np
 
 TEST_CACHE = Path(os.environ.get("AUGMENT_TEST_CACHE", Path.home() / ".cache" / "augment-tests"))
 HELD_OUT = "livelinkface-alexdjulin/facial.csv"
+MOTION = Path(__file__).resolve().parents[2] / "augment" / "motion"
+
+
+def training_code_hash() -> str:
+    """sha256 (12 hex digits) of the motion package's sources: what the cached checkpoint depends on."""
+    h = hashlib.sha256()
+    for path in sorted(MOTION.glob("*.py")):
+        h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def tiny_checkpoint(perf_dir: Path) -> tuple[Path, object]:
@@ -22,7 +33,7 @@ def tiny_checkpoint(perf_dir: Path) -> tuple[Path, object]:
     from augment.rig.io import resolve_rig
 
     rig = resolve_rig("builtin")
-    folder = TEST_CACHE / f"edit_tiny_{rig.fingerprint()}"
+    folder = TEST_CACHE / f"edit_tiny_{rig.fingerprint()}_{training_code_hash()}"
     if not (folder / "latents.safetensors").is_file():
         threads = torch.get_num_threads()
         cfg = TrainConfig(rig="builtin", performances=[str(perf_dir)], steps=40, batch_size=4, lr=2e-3, warmup_steps=5,

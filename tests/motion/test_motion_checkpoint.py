@@ -64,7 +64,7 @@ def test_checkpoint_holds_no_rig_geometry(trained_folder, motion_rig):
 def test_loading_with_another_rig_is_a_clear_error(trained_folder, motion_rig):
     folder, _, _ = trained_folder
     moved = dataclasses.replace(motion_rig, canonical=motion_rig.canonical + np.float32(0.001))
-    with pytest.raises(RigMismatchError, match="trained on rig 'ict'"):
+    with pytest.raises(RigMismatchError, match="made for rig 'ict'"):
         load_checkpoint(folder, moved)
 
 
@@ -102,29 +102,3 @@ def test_checkpoint_from_before_the_layout_options_loads_in_its_layout(tmp_path,
     assert ckpt.model.state_dict().keys() == model.state_dict().keys()
 
 
-def test_checkpoint_with_the_dense_whitening_matrix_loads_and_decodes_the_same(tmp_path, motion_rig, tiny_config,
-                                                                              motion_takes):
-    """Fifth-session checkpoints (the shipped ICT one among them) store the whitening as one (C, C)
-    matrix; they load into the factored layout, and a matrix that is not the rig's is refused."""
-    from safetensors.torch import load_file, save_file
-
-    from augment.motion.space import dense_whitening
-
-    with torch.random.fork_rng():
-        torch.manual_seed(6)
-        model = build_model(tiny_config, motion_rig).eval()
-    save_checkpoint(tmp_path / "dense", model, motion_rig, 1, {})
-    path = tmp_path / "dense" / "weights.safetensors"
-    state = load_file(str(path))
-    parts = [state.pop(f"identity_encoder.whiten_{k}").double().numpy() for k in ("dirs", "gain", "floor")]
-    state["identity_encoder.whiten"] = torch.from_numpy(dense_whitening(parts[0], parts[1], float(parts[2]))).float()
-    save_file(state, str(path))
-    ckpt = load_checkpoint(tmp_path / "dense", motion_rig)
-    coeffs = torch.randn(3, model.space.n_coeffs, generator=torch.Generator().manual_seed(0))
-    with torch.no_grad():
-        np.testing.assert_allclose(ckpt.model.encode_identity(coeffs).numpy(), model.encode_identity(coeffs).numpy(),
-                                   rtol=0, atol=1e-6)
-    state["identity_encoder.whiten"] = state["identity_encoder.whiten"] * 1.01
-    save_file(state, str(path))
-    with pytest.raises(RigMismatchError, match="whitening"):
-        load_checkpoint(tmp_path / "dense", motion_rig)

@@ -85,7 +85,7 @@ def test_truncated_checkpoint_and_another_rigs_checkpoint(tmp_path, tiny_checkpo
     assert not out.exists()
     err = _fails_naming(capsys, ["run", str(_recipe(tmp_path, rig="ict", checkpoint=str(tiny_checkpoint))),
                                  "--out", str(out)], str(tiny_checkpoint))
-    assert "trained on rig 'builtin'" in err
+    assert "made for rig 'builtin'" in err
     assert not out.exists()
 
 
