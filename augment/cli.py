@@ -183,6 +183,10 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
         p.add_argument("dataset", help="dataset folder")
         p.add_argument("--out", default=None, help="output folder (webdataset) or file (coco)")
         p.add_argument("--shard-size", type=int, default=1000, help="samples per WebDataset shard")
+        p.add_argument("--window", type=int, default=1,
+                       help="WebDataset: frames per sample (1: one frame of one camera; N: N consecutive frames)")
+        p.add_argument("--stride", type=int, default=None,
+                       help="WebDataset: frames between the first frames of two windows (default: --window)")
 
     _cmd(sub, "inspect", "augment.dataset.inspect:inspect", "counts and coverage histograms of a dataset", inspect)
     _cmd(sub, "preview", "augment.dataset.inspect:preview", "contact sheet PNG and an MP4 per sequence", preview)

@@ -56,12 +56,14 @@ def atomic_path(final: Path | str, suffix: str | None = None) -> Iterator[Path]:
 
 
 @contextmanager
-def atomic_dir(final: Path | str, prefix: str | None = None) -> Iterator[Path]:
+def atomic_dir(final: Path | str, prefix: str | None = None, replace: bool = False) -> Iterator[Path]:
     """Yield an empty hidden folder beside ``final`` (named ``prefix``…, default ``.<name>.``); rename it
-    onto ``final``, which must be absent or an empty folder, only if the block succeeds.
+    onto ``final`` only if the block succeeds. ``final`` must be absent or an empty folder, unless
+    ``replace``: then an existing ``final`` is renamed aside, the new folder takes its name, and
+    the old one is deleted (the caller decides that ``final`` is its own to replace).
 
     Readers never see a half-written folder, and a failed write (an error raised in the block)
-    leaves nothing behind.
+    leaves nothing behind and the old ``final`` untouched.
     """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -69,6 +71,17 @@ def atomic_dir(final: Path | str, prefix: str | None = None) -> Iterator[Path]:
     os.chmod(tmp, DIR_MODE)
     try:
         yield tmp
+        if replace and final.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
+            os.replace(final, old / final.name)
+            try:
+                os.replace(tmp, final)
+            except BaseException:
+                os.replace(old / final.name, final)
+                raise
+            finally:
+                shutil.rmtree(old, ignore_errors=True)
+            return
         if final.is_dir():
             final.rmdir()  # an empty folder only: rmdir refuses anything else
         os.replace(tmp, final)

@@ -1,17 +1,14 @@
-"""``augment export``: WebDataset tar shards and COCO keypoint annotations of a generated dataset."""
+"""``augment export``: COCO keypoint annotations of a generated dataset, and the command handler
+(WebDataset shards are written by :mod:`.shards`)."""
 
 from __future__ import annotations
 
-import io
 import json
-import tarfile
 from pathlib import Path
-from itertools import islice
 from typing import Any, Iterator
 
 import numpy as np
 
-from ..errors import InputError
 from ..paths import atomic_path
 from .layout import DatasetLayout
 
@@ -30,40 +27,6 @@ def _frames(root: Path) -> Iterator[tuple[dict[str, Any], str, int, dict[str, An
         for cam in row["cameras"]:
             for f in range(row["n_frames"]):
                 yield row, cam, f, {**labels["frames"][f], "image_size": labels["image_size"][cam]}
-
-
-def _add_sample(tar: tarfile.TarFile, root: Path, row: dict[str, Any], cam: str, f: int, lab: dict[str, Any],
-                passes: tuple[str, ...]) -> None:
-    seq = f"seq_{int(row['id']):06d}"
-    key = f"{seq}.{cam}.{f:05d}"
-    for p in passes:
-        src = root / seq / cam / f"{p}_{f:05d}.png"
-        if not src.is_file():
-            raise InputError(f"{str(src)!r} is missing (was the dataset written with png images?)")
-        tar.add(str(src), arcname=f"{key}.{p}.png")
-    meta = {"sequence": seq, "camera": cam, "frame": f, "time_s": lab["time_s"], **lab["cameras"][cam],
-            "head_pose": lab.get("head_pose")}
-    data = json.dumps(meta).encode()
-    info = tarfile.TarInfo(f"{key}.json")
-    info.size = len(data)
-    tar.addfile(info, io.BytesIO(data))
-
-
-def export_webdataset(root: Path, out: Path, shard_size: int = 1000, passes: tuple[str, ...] = ("rgb", "seg", "depth")
-                      ) -> list[Path]:
-    """Tar shards ``out/shard-000000.tar`` …: one sample per frame and camera, key
-    ``seq_XXXXXX.camN.FFFFF``, members ``<key>.<pass>.png`` and ``<key>.json`` (that frame's labels)."""
-    if shard_size < 1:
-        raise InputError(f"--shard-size must be >= 1, got {shard_size}")
-    samples = _frames(root)
-    shards: list[Path] = []
-    while chunk := list(islice(samples, shard_size)):
-        path = out / f"shard-{len(shards):06d}.tar"
-        with atomic_path(path) as tmp, tarfile.open(tmp, "w") as tar:
-            for row, cam, f, lab in chunk:
-                _add_sample(tar, root, row, cam, f, lab, passes)
-        shards.append(path)
-    return shards
 
 
 def coco_keypoints(root: Path) -> dict[str, Any]:
@@ -95,11 +58,14 @@ def coco_keypoints(root: Path) -> dict[str, Any]:
             "categories": [category]}
 
 
-def export(format: str, dataset: str, out: str | None = None, shard_size: int = 1000) -> int:
+def export(format: str, dataset: str, out: str | None = None, shard_size: int = 1000, window: int = 1,
+           stride: int | None = None) -> int:
     root = Path(dataset)
     if format == "webdataset":
+        from .shards import export_webdataset
+
         dest = Path(out) if out else root / "webdataset"
-        shards = export_webdataset(root, dest, shard_size)
+        shards = export_webdataset(root, dest, shard_size, window, stride)
         print(f"{len(shards)} shard(s) in {dest}")
     else:
         dest = Path(out) if out else root / "coco_keypoints.json"

@@ -236,8 +236,8 @@ def test_inspect_preview_and_exports(reference_run, tmp_path):
     shards = sorted((tmp_path / "wds").glob("shard-*.tar"))
     assert len(shards) == -(-n_images // 2)
     names = [m for s in shards for m in tarfile.open(s).getnames()]
-    keys = {n.rsplit(".", 2)[0] if n.endswith(".png") else n[: -len(".json")] for n in names}
-    assert len(keys) == n_images and len(names) == n_images * 4
+    keys = {n.split(".", 1)[0] for n in names}  # WebDataset's key: the name up to its first dot
+    assert len(keys) == n_images and len([n for n in names if n.endswith(".png")]) == n_images * 4
     assert main(["export", "coco", str(root), "--out", str(tmp_path / "coco.json")]) == 0
     coco = json.loads((tmp_path / "coco.json").read_text())
     assert len(coco["images"]) == len(coco["annotations"]) == n_images
