@@ -6,7 +6,8 @@ seq_000000/
   labels.json                    per frame and camera: landmarks 2D (+ visibility), bbox, K, extrinsics,
                                  head pose; plus the class table and units
   labels.npz                     the same labels as arrays: "<camera>.<name>" (T, ...)
-  geometry.npz                   vertices (T, V, 3) m, times (T,), head_pose (T, 4, 4), codes, weights
+  geometry.npz                   vertices (T, V, 3) m in rig space, times (T,), head_pose (T, 4, 4), codes,
+                                 weights, rest_landmark_centre (3,), rig_to_world (T, 4, 4)
   meshes/frame_00000.ply         optional, one mesh per frame (rig space)
   <camera>/rgb_00000.png         8-bit sRGB
   <camera>/depth_00000.png       uint16 camera z in units of 0.1 mm (0 = background)
@@ -31,6 +32,16 @@ DEPTH_PNG_UNIT_M = 1e-4
 # Arrays of the renderer's per-camera output kept as labels (everything that is not an image).
 LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world",
               "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
+
+
+def rig_to_world(head_pose: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(T, 4, 4) transforms of rig-space points into the labels' world: ``head_pose[t] · (v − centre)``.
+
+    head_pose: (T, 4, 4); centre: (3,) the rest face's landmark centre (the world origin at rest).
+    """
+    shift = np.eye(4)
+    shift[:3, 3] = -np.asarray(centre, np.float64)
+    return np.asarray(head_pose, np.float64) @ shift
 
 
 class SequenceWriter:
@@ -71,8 +82,10 @@ class SequenceWriter:
         label_arrays = {f"{cam}.{k}": np.stack(v) for cam, keep in self.frames.items() for k, v in keep.items()
                         if self._wanted(k)}
         write_npz(self.folder / "labels.npz", times=np.asarray(self.times), **label_arrays)
-        write_json(self.folder / "labels.json", self._labels_json(classes))
         geo = {k: np.asarray(v) for k, v in geometry.items() if v is not None}
+        if "rest_landmark_centre" in geo:
+            geo["rig_to_world"] = rig_to_world(geo["head_pose"], geo["rest_landmark_centre"])
+        write_json(self.folder / "labels.json", self._labels_json(classes, geo.get("rest_landmark_centre")))
         if "npz" in self.geometry:
             if "codes" not in self.labels:
                 geo = {k: v for k, v in geo.items() if k not in ("z_id", "z_perf", "segment_start_s")}
@@ -88,7 +101,7 @@ class SequenceWriter:
                  "extrinsics": "camera", "face_bbox": "bbox", "head_pose": "head_pose"}[key]
         return group in self.labels
 
-    def _labels_json(self, classes: Mapping[int, str]) -> dict[str, Any]:
+    def _labels_json(self, classes: Mapping[int, str], centre: np.ndarray | None) -> dict[str, Any]:
         frames = []
         for f, t in enumerate(self.times):
             cams = {}
@@ -103,6 +116,10 @@ class SequenceWriter:
                                      "x_pixel ~ K @ (R @ X_world + t), extrinsics = [R | t]",
                 "world_frame": "rig frame (+y up, +z out of the face) centred on the mean of the rest face's "
                                "68 landmarks; head_pose maps that frame into the world",
+                "geometry_frame": "geometry.npz vertices and meshes/*.ply are in rig space (m); the labels' "
+                                  "world point of rig-space v is head_pose[t] @ (v - rest_landmark_centre), "
+                                  "i.e. geometry.npz rig_to_world[t] @ [v, 1]",
+                "rest_landmark_centre": None if centre is None else [float(x) for x in centre],
                 "classes": {str(k): v for k, v in sorted(classes.items())},
                 "image_size": self.sizes,
                 "landmarks": "iBUG 68; visible = in frame and not occluded (eyelash cards are seen through)",

@@ -110,7 +110,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
             "vertices": decoded.vertices, "times": seq.times, "head_pose": seq.head_pose,
             "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
             "segment_start_s": np.asarray(seq.performance.segment_starts) if decoded.z_perf is not None else None,
-            "weights": decoded.weights, "rest": decoded.rest,
+            "weights": decoded.weights, "rest": decoded.rest, "rest_landmark_centre": renderer.anchor,
         }, rig.triangles, CLASS_NAMES)
     del renderer
     ctx.sequences_done += 1
