@@ -111,8 +111,9 @@ def take_identity(ctx: Context, mean_face: bool) -> np.ndarray:
 # ---- writing -------------------------------------------------------------------------------------
 def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
     """Write one sequence's NPZ, meshes, preview and plot; returns its summary."""
-    from ..dataset.writers import write_npz, write_ply
-    from ..rig.obj import write_obj
+    from ..dataset.writers import obj_face_text, write_npz, write_obj, write_ply
+    from ..rig.model import PART_NAMES
+    from ..rig.obj import polygon_parts
 
     folder = ctx.out / seq.name
     arrays = {"vertices": seq.vertices.astype(np.float32), "times": seq.times.astype(np.float32)}
@@ -122,12 +123,16 @@ def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
     write_npz(folder / "sequence.npz", **arrays)
     files = ["sequence.npz"]
     if ctx.mesh_format != "none":
+        # Both formats load with the rig's vertex count and order (trimesh.load(..., process=False)).
+        rig = ctx.rig
+        faces = None if ctx.mesh_format == "ply" else obj_face_text(
+            rig.polygon_offsets, rig.polygon_vertices, [PART_NAMES[p] for p in polygon_parts(rig)])
         for i, v in enumerate(seq.vertices):
             name = f"meshes/frame_{i:05d}.{ctx.mesh_format}"
-            if ctx.mesh_format == "ply":
-                write_ply(folder / name, v, ctx.rig.triangles)
+            if faces is None:
+                write_ply(folder / name, v, rig.triangles)
             else:
-                write_obj(folder / name, v, ctx.rig)
+                write_obj(folder / name, v, faces)
         files.append(f"meshes/ ({len(seq.vertices)} {ctx.mesh_format})")
     if ctx.preview is not None:
         from .preview import write_preview

@@ -1,11 +1,13 @@
 """Meshes and labels in one frame: geometry.npz's rig-space vertices, moved by its rig_to_world and
-projected with the labels' K and extrinsics, land on the rendered silhouette (seg > 0)."""
+projected with the labels' K and extrinsics, land on the rendered silhouette (seg > 0); the PLY
+meshes hold the same vertices in the rig's order."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import trimesh
 from scipy.ndimage import binary_dilation
 
 from augment.dataset.layout import DatasetLayout
@@ -52,3 +54,14 @@ def test_geometry_reprojects_onto_the_rendered_silhouette(tiny_dataset):
                 pose = g["head_pose"][f]
                 naive = v @ pose[:3, :3].T + pose[:3, 3]
                 assert _on_silhouette(_project(naive, K, E), seg[..., 0]) < 0.9
+
+
+def test_dataset_ply_meshes_keep_the_rig_vertex_order(tiny_dataset):
+    n_vertices = resolve_rig("builtin").n_vertices
+    seq = tiny_dataset / "seq_000000"
+    with np.load(seq / "geometry.npz") as g:
+        vertices = g["vertices"]
+    for f, v in enumerate(vertices):
+        mesh = trimesh.load(seq / "meshes" / f"frame_{f:05d}.ply", process=False)
+        assert isinstance(mesh, trimesh.Trimesh) and mesh.vertices.shape == (n_vertices, 3)
+        np.testing.assert_array_equal(mesh.vertices, v)
