@@ -192,6 +192,13 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
     _cmd(sub, "preview", "augment.dataset.inspect:preview", "contact sheet PNG and an MP4 per sequence", preview)
     _cmd(sub, "export", "augment.dataset.export:export", "WebDataset shards or COCO keypoints", export)
 
+    def verify(p: argparse.ArgumentParser) -> None:
+        p.add_argument("dataset", help="dataset folder (datasets_out/<name>)")
+        _json(p)
+
+    _cmd(sub, "verify", "augment.dataset.checksums:verify",
+         "check every file of a dataset against its checksums.sha256 (exit 2 naming a bad file)", verify)
+
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
     def render(p: argparse.ArgumentParser) -> None:

@@ -7,8 +7,11 @@ datasets_out/<name>/
   versions.json        package and dependency versions, machine, render variant
   seed.txt             the run's root seed
   manifest.jsonl       one JSON row per committed sequence (rebuilt from the sequence folders)
+  README.md            the dataset card (dataset.card), written when a run finishes
+  checksums.sha256     sha256 of every file above and below (dataset.checksums), written last
   seq_000000/          one folder per sequence, complete or absent
     meta.json          id, seed, length, identity/performance source, scene parameters
+    checksums.sha256   sha256 of the sequence's files
     ...                frames, labels, geometry written by dataset.writers
 ```
 A sequence is written into a hidden ``.tmp-seq_XXXXXX-*`` folder and renamed into place only when
@@ -100,10 +103,13 @@ class DatasetLayout:
         final = self.sequence_dir(index)
         if final.exists():
             raise InputError(f"sequence folder {str(final)!r} exists already (use --resume to keep it)")
+        from .checksums import write_sequence_checksums
+
         with atomic_dir(final, prefix=f"{TMP_PREFIX}{final.name}-") as tmp:
             yield tmp
             if not (tmp / "meta.json").is_file():
                 raise RuntimeError(f"sequence {index} was written without meta.json")
+            write_sequence_checksums(tmp)  # hashed by the process that wrote the files, before the commit
 
     def rebuild_manifest(self) -> int:
         """Rewrite ``manifest.jsonl`` from the committed sequences' ``meta.json``; returns the row count."""

@@ -82,11 +82,27 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
             rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not no_progress, threads=threads)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
+    _finish_dataset(r, layout)
     frames = sum(m["n_frames"] * len(m["cameras"]) for m in rows)
     rate = frames / wall * 3600 if wall > 0 else 0.0
     print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
           f"({rate:.0f} frames/hour, {workers} worker(s), {backend} backend)")
     return 0
+
+
+def _finish_dataset(r: Recipe, layout: DatasetLayout) -> None:
+    """The dataset card, then the sha256 manifest of every file, written last (see dataset.checksums)."""
+    from importlib import metadata
+
+    from ..dataset.card import write_card
+    from ..dataset.checksums import write_dataset_checksums
+
+    try:
+        version: str | None = metadata.version("augment")
+    except metadata.PackageNotFoundError:
+        version = None
+    write_card(layout.root, r.model_dump(mode="json"), layout.read_manifest(), version)
+    write_dataset_checksums(layout.root)
 
 
 def _ray_or_nothing(backend: str, recipe_json: str, base: str, workers: int, address: str | None, threads: int):
