@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Callable
 
@@ -345,9 +346,20 @@ def main(argv: list[str] | None = None) -> int:
     options = {k: v for k, v in options.items() if not k.endswith("_cmd") and k != "kind"}
     try:
         handler = getattr(importlib.import_module(module_name), func_name)
-        return int(handler(**options) or 0)
+        code = int(handler(**options) or 0)
+        sys.stdout.flush()  # here, so that a reader that went away (``| head``) is reported like any error
+        return code
     except AugmentError as exc:
         print(f"augment: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        print("augment: error: the output was closed before everything was written (broken pipe)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        print(f"augment: error: cannot write or read {str(exc.filename)!r}: {exc.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("augment: interrupted", file=sys.stderr)

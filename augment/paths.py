@@ -97,3 +97,18 @@ def inside(root: Path | str, relative: str | Path) -> Path:
     if out != root_r and root_r not in out.parents:
         raise InputError(f"path {str(relative)!r} escapes the output folder {str(root_r)!r}")
     return out
+
+
+def check_output_dir(path: Path | str, flag: str = "--out") -> Path:
+    """Refuse, before anything is written, an output folder that is a file, lies under a file, or
+    whose nearest existing folder cannot be written. Returns ``path``."""
+    path = Path(path)
+    probe = path
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        where = "is a file" if probe == path else f"lies under the file {str(probe)!r}"
+        raise InputError(f"{flag} {str(path)!r} {where}; expected a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {str(path)!r}: {str(probe)!r} is not writable")
+    return path

@@ -9,7 +9,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..paths import atomic_path
+from ..errors import InputError
+from ..paths import atomic_path, check_output_dir
 from .layout import DatasetLayout
 
 # iBUG 68 skeleton (0-based index pairs): jaw, brows, nose, eyes, outer and inner lips.
@@ -64,11 +65,14 @@ def export(format: str, dataset: str, out: str | None = None, shard_size: int = 
     if format == "webdataset":
         from .shards import export_webdataset
 
-        dest = Path(out) if out else root / "webdataset"
+        dest = check_output_dir(Path(out) if out else root / "webdataset")
         shards = export_webdataset(root, dest, shard_size, window, stride)
         print(f"{len(shards)} shard(s) in {dest}")
     else:
         dest = Path(out) if out else root / "coco_keypoints.json"
+        check_output_dir(dest.parent)
+        if dest.is_dir():
+            raise InputError(f"--out {str(dest)!r} is a folder; expected the COCO JSON file to write")
         data = coco_keypoints(root)
         with atomic_path(dest) as tmp:
             tmp.write_text(json.dumps(data))

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from ..dataset.layout import DatasetLayout, write_json, write_text
 from ..errors import InputError
+from ..paths import check_output_dir
 from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
 from ..recipe.schema import Recipe
 
@@ -47,7 +48,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         raise InputError(f"--backend must be local or ray, got {backend!r}")
     if ray_address and backend != "ray":
         raise InputError("--ray-address needs --backend ray")
-    layout = DatasetLayout(Path(out) / r.name)
+    layout = DatasetLayout(check_output_dir(out) / r.name)
     resolved = dump_yaml(r)
     if dry_run:
         return _dry_run(r, base)
