@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Callable
 
@@ -183,10 +184,21 @@ def _add_dataset(sub: argparse._SubParsersAction) -> None:
         p.add_argument("dataset", help="dataset folder")
         p.add_argument("--out", default=None, help="output folder (webdataset) or file (coco)")
         p.add_argument("--shard-size", type=int, default=1000, help="samples per WebDataset shard")
+        p.add_argument("--window", type=int, default=1,
+                       help="WebDataset: frames per sample (1: one frame of one camera; N: N consecutive frames)")
+        p.add_argument("--stride", type=int, default=None,
+                       help="WebDataset: frames between the first frames of two windows (default: --window)")
 
     _cmd(sub, "inspect", "augment.dataset.inspect:inspect", "counts and coverage histograms of a dataset", inspect)
     _cmd(sub, "preview", "augment.dataset.inspect:preview", "contact sheet PNG and an MP4 per sequence", preview)
     _cmd(sub, "export", "augment.dataset.export:export", "WebDataset shards or COCO keypoints", export)
+
+    def verify(p: argparse.ArgumentParser) -> None:
+        p.add_argument("dataset", help="dataset folder (datasets_out/<name>)")
+        _json(p)
+
+    _cmd(sub, "verify", "augment.dataset.checksums:verify",
+         "check every file of a dataset against its checksums.sha256 (exit 2 naming a bad file)", verify)
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:
@@ -334,9 +346,20 @@ def main(argv: list[str] | None = None) -> int:
     options = {k: v for k, v in options.items() if not k.endswith("_cmd") and k != "kind"}
     try:
         handler = getattr(importlib.import_module(module_name), func_name)
-        return int(handler(**options) or 0)
+        code = int(handler(**options) or 0)
+        sys.stdout.flush()  # here, so that a reader that went away (``| head``) is reported like any error
+        return code
     except AugmentError as exc:
         print(f"augment: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        print("augment: error: the output was closed before everything was written (broken pipe)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        print(f"augment: error: cannot write or read {str(exc.filename)!r}: {exc.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("augment: interrupted", file=sys.stderr)
