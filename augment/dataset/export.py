@@ -69,7 +69,9 @@ def export_webdataset(root: Path, out: Path, shard_size: int = 1000, passes: tup
 def coco_keypoints(root: Path) -> dict[str, Any]:
     """COCO keypoint annotations of every frame and camera (one face per image).
 
-    Visibility flags follow COCO: 2 visible, 1 in frame but occluded, 0 outside the image.
+    Keypoints are the 2D annotation convention (``landmarks_2d``: contour points on the face's outline,
+    docs/labels.md), as in 300-W. Visibility flags follow COCO: 2 visible, 1 in frame but occluded, 0
+    outside the image.
     """
     images, annotations = [], []
     for row, cam, f, lab in _frames(root):

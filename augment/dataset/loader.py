@@ -1,8 +1,9 @@
 """PyTorch Dataset over a generated dataset folder: per frame or per window of frames, chosen passes.
 
 Each item is a dict of tensors: images ``rgb`` (3, H, W) float in [0, 1] (sRGB as stored), ``depth``
-(H, W) metres, ``normal`` (3, H, W), ``seg`` (H, W) int64; labels ``landmarks_2d`` (68, 2),
-``landmarks_visible`` (68,), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose`` (4, 4),
+(H, W) metres, ``normal`` (3, H, W), ``seg`` (H, W) int64; labels ``landmarks_2d`` (68, 2) (2D annotation
+convention), ``landmarks_2d_fixed`` (68, 2) (fixed vertices), ``landmarks_visible[_fixed]`` (68,),
+``landmarks_3d_camera`` (68, 3), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose`` (4, 4),
 ``face_bbox`` (4,), and ``vertices`` (V, 3) when asked for. Windows add a leading time axis (T, ...).
 """
 
@@ -22,8 +23,8 @@ from .sequence import DEPTH_PNG_UNIT_M
 from .writers import read_image
 
 PASSES = ("rgb", "depth", "normal", "seg")
-LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_camera", "K", "extrinsics",
-          "face_bbox", "head_pose")
+LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_2d_fixed", "landmarks_visible_fixed",
+          "landmarks_in_frame_fixed", "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
 
 
 @dataclass(frozen=True)

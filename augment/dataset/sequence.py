@@ -3,7 +3,8 @@
 ```
 seq_000000/
   meta.json                      id, seed, length, sources, scene parameters (the manifest row)
-  labels.json                    per frame and camera: landmarks 2D (+ visibility), bbox, K, extrinsics,
+  labels.json                    per frame and camera: landmarks 2D in both conventions (+ visibility), 3D,
+                                 bbox, K, extrinsics,
                                  head pose; plus the class table and units
   labels.npz                     the same labels as arrays: "<camera>.<name>" (T, ...)
   geometry.npz                   vertices (T, V, 3) m, times (T,), head_pose (T, 4, 4), codes, weights
@@ -29,8 +30,9 @@ DEPTH_PNG_UNIT_M = 1e-4
 """Metres per unit of the 16-bit depth PNGs (0.1 mm; the range ends at 6.55 m)."""
 
 # Arrays of the renderer's per-camera output kept as labels (everything that is not an image).
-LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world",
-              "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
+LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_2d_fixed",
+                 "landmarks_visible_fixed", "landmarks_in_frame_fixed", "landmarks_3d_world", "landmarks_3d_camera")
+LABEL_KEYS = LANDMARK_KEYS + ("K", "extrinsics", "face_bbox", "head_pose")
 
 
 class SequenceWriter:
@@ -83,9 +85,8 @@ class SequenceWriter:
         write_json(self.folder / "meta.json", meta)
 
     def _wanted(self, key: str) -> bool:
-        group = {"landmarks_2d": "landmarks", "landmarks_visible": "landmarks", "landmarks_in_frame": "landmarks",
-                 "landmarks_3d_world": "landmarks", "landmarks_3d_camera": "landmarks", "K": "camera",
-                 "extrinsics": "camera", "face_bbox": "bbox", "head_pose": "head_pose"}[key]
+        group = {**dict.fromkeys(LANDMARK_KEYS, "landmarks"), "K": "camera", "extrinsics": "camera",
+                 "face_bbox": "bbox", "head_pose": "head_pose"}[key]
         return group in self.labels
 
     def _labels_json(self, classes: Mapping[int, str]) -> dict[str, Any]:
@@ -105,5 +106,8 @@ class SequenceWriter:
                                "68 landmarks; head_pose maps that frame into the world",
                 "classes": {str(k): v for k, v in sorted(classes.items())},
                 "image_size": self.sizes,
-                "landmarks": "iBUG 68; visible = in frame and not occluded (eyelash cards are seen through)",
+                "landmarks": "iBUG 68 in two sets (docs/labels.md): landmarks_2d* follow the 2D annotation "
+                             "convention (jaw contour 0-7, 9-16 on the face's outline as this camera sees it, by "
+                             "landmark marching); landmarks_*_fixed and landmarks_3d_* are the rig's fixed vertices; "
+                             "visible = in frame and not occluded (eyelash cards are seen through)",
                 "frames": frames}

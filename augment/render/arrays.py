@@ -12,14 +12,16 @@ from typing import Callable
 
 import numpy as np
 
-from ..rig.model import PART_ID
+from ..rig.model import N_LANDMARKS, PART_ID, FaceRig
 from ..scene.model import Camera, Scene
 from . import labels as L
 from .materials import lash_opacity
 from .backgrounds import composite
 from .denoise import denoise
+from .landmarks_contour import CONTOUR, ON_SILHOUETTE, contour_lines, march
 
 OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
+GRAZING_EPS_M = 0.02       # the same for contour points on a silhouette edge (see landmark_targets)
 
 
 def rotation_y(deg: float) -> np.ndarray:
@@ -95,18 +97,45 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
             "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
 
 
-def landmark_labels(lm: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                    cam: Camera) -> dict[str, np.ndarray]:
-    """2D/3D landmarks of (L, 3) world ``lm``, the camera, and the face box; visible = in frame and not
-    ``blocked`` (L,) (the first non-eyelash hit lies before the landmark)."""
-    uv, z = L.project(lm, K, R, t)
+def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((68 + C, 3) world points, (68 + C,) occlusion tolerance in metres) the label pass casts rays to:
+    the rig's fixed landmark vertices, then the C contour points of the 2D annotation convention
+    (``landmarks_contour.march``) seen from the camera centre (3,). world: (V, 3) posed vertices.
+
+    A contour point on a silhouette edge is reached by a grazing ray, which can clip the cheek's own
+    folds beside the point; only a surface more than ``GRAZING_EPS_M`` in front of it hides it."""
+    contour, how = march(contour_lines(rig), world, rig.triangles, rig.landmarks, centre)
+    eps = np.full(N_LANDMARKS + len(contour), OCCLUSION_EPS_M)
+    eps[N_LANDMARKS:][how == ON_SILHOUETTE] = GRAZING_EPS_M
+    return np.concatenate([world[rig.landmarks], contour]), eps
+
+
+def _landmark_set(points: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
+                  cam: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """((L, 2) float32 pixels, (L,) visible, (L,) in frame, (L,) camera z) of (L, 3) world ``points``."""
+    uv, z = L.project(points, K, R, t)
     frame = L.in_frame(uv, z, cam.width, cam.height)
+    return uv.astype(np.float32), frame & ~blocked, frame, z
+
+
+def landmark_labels(targets: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
+                    cam: Camera) -> dict[str, np.ndarray]:
+    """Both 68-point sets, the camera and the face box from ``landmark_targets`` (68 + C, 3) and whether
+    each one's ray is ``blocked`` (68 + C,) (the first non-eyelash hit lies before the point).
+
+    ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline);
+    ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md)."""
+    lm = targets[:N_LANDMARKS]
+    uv, vis, frame, z = _landmark_set(lm, blocked[:N_LANDMARKS], K, R, t, cam)
+    conv, conv_blocked = lm.copy(), blocked[:N_LANDMARKS].copy()
+    conv[list(CONTOUR)], conv_blocked[list(CONTOUR)] = targets[N_LANDMARKS:], blocked[N_LANDMARKS:]
+    uv2, vis2, frame2, _ = _landmark_set(conv, conv_blocked, K, R, t, cam)
     ext = np.eye(4)
     ext[:3, :3], ext[:3, 3] = R, t
-    return {"landmarks_2d": uv.astype(np.float32), "landmarks_visible": frame & ~blocked,
-            "landmarks_in_frame": frame, "landmarks_3d_world": lm.astype(np.float32),
-            "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32), "K": K, "R": R, "t": t,
-            "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
+    return {"landmarks_2d": uv2, "landmarks_visible": vis2, "landmarks_in_frame": frame2,
+            "landmarks_2d_fixed": uv, "landmarks_visible_fixed": vis, "landmarks_in_frame_fixed": frame,
+            "landmarks_3d_world": lm.astype(np.float32), "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32),
+            "K": K, "R": R, "t": t, "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
 
 
 def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None

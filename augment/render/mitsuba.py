@@ -19,8 +19,8 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
-from .arrays import (OCCLUSION_EPS_M, blend_pose, cast_through_lashes, finish_rgb, landmark_labels, pixel_centre_rays,
-                     pixel_labels, rotation_y)
+from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_labels, landmark_targets,
+                     pixel_centre_rays, pixel_labels, rotation_y)
 from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
 from .denoise import set_denoise_threads
 from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
@@ -285,13 +285,13 @@ class FaceRenderer:
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
     def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
-        """Exact labels: one ray per pixel centre plus one per landmark, traced together (one launch
+        """Exact labels: one ray per pixel centre plus one per landmark point, traced together (one launch
         per eyelash layer) because on the CPU every launch costs as much as thousands of rays."""
         K = L.intrinsics(cam.width, cam.height, cam.fov_deg, cam.principal_offset)
         R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
         centre = -R.T @ t
         origins, d_world = self._rays_through_pixel_centres(cam, K, R, centre)
-        lm = world[self.rig.landmarks]
+        lm, lm_eps = landmark_targets(self.rig, world, centre)
         lm_dist = np.linalg.norm(lm - centre, axis=1)
         lm_dirs = ((lm - centre) / lm_dist[:, None]).astype(np.float32)
         n_pix = len(origins)
@@ -302,7 +302,7 @@ class FaceRenderer:
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
                            self.triangle_class, self.triangle_cornea)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        blocked = lm_hit["any"] & (lm_hit["t"] < lm_dist - OCCLUSION_EPS_M)  # the head or environment geometry
+        blocked = lm_hit["any"] & (lm_hit["t"] < lm_dist - lm_eps)  # the head or environment geometry
         out.update(landmark_labels(lm, blocked, K, R, t, cam))
         return out
 

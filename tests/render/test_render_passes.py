@@ -44,9 +44,9 @@ def test_no_kernel_recompiles_after_the_first_frame(frames):
 
 def test_depth_at_visible_landmarks_equals_their_camera_z(frames):
     view = frames[0][1]["cam0"]
-    vis = view["landmarks_visible"]
+    vis = view["landmarks_visible_fixed"]
     assert vis.sum() >= 40
-    px = np.floor(view["landmarks_2d"][vis]).astype(int)
+    px = np.floor(view["landmarks_2d_fixed"][vis]).astype(int)
     depth = view["depth"][px[:, 1], px[:, 0]]
     z = view["landmarks_3d_camera"][vis, 2]
     err = np.abs(depth - z)
@@ -61,10 +61,16 @@ def test_depth_at_visible_landmarks_equals_their_camera_z(frames):
 
 def test_visible_landmarks_fall_on_face_classes_and_eye_landmarks_on_eye_or_skin(frames):
     view = frames[0][1]["cam0"]
-    vis = view["landmarks_visible"]
-    px = np.floor(view["landmarks_2d"]).astype(int)
+    vis = view["landmarks_visible_fixed"]
+    px = np.floor(view["landmarks_2d_fixed"]).astype(int)
     cls = view["seg"][np.clip(px[:, 1], 0, CAM.height - 1), np.clip(px[:, 0], 0, CAM.width - 1)]
     assert (cls[vis] > 0).all()
+    # the 2D convention's contour points sit on the face's outline: a face pixel lies within one pixel
+    px2 = np.floor(view["landmarks_2d"]).astype(int)
+    pad = np.pad(view["seg"], 1)
+    near = np.stack([pad[np.clip(px2[:, 1], -1, CAM.height) + 1 + dy, np.clip(px2[:, 0], -1, CAM.width) + 1 + dx]
+                     for dy in (-1, 0, 1) for dx in (-1, 0, 1)]).max(axis=0)
+    assert (near[view["landmarks_visible"]] > 0).all()
     eye = np.zeros(68, bool)
     eye[36:48] = True
     allowed = {1, 3, 4, 9}  # skin, sclera, iris_pupil, eyelashes
@@ -86,12 +92,15 @@ def test_intrinsics_and_extrinsics_reproject_onto_2d_landmarks_and_match_mitsuba
     for index, name in enumerate(("cam0", "side")):
         view = views[name]
         uv, z = project(view["landmarks_3d_world"].astype(np.float64), view["K"], view["R"], view["t"])
-        assert np.abs(uv - view["landmarks_2d"]).max() < 1e-3
+        assert np.abs(uv - view["landmarks_2d_fixed"]).max() < 1e-3
         cam3 = view["landmarks_3d_world"] @ view["extrinsics"][:3, :3].T + view["extrinsics"][:3, 3]
         assert np.abs(cam3 - view["landmarks_3d_camera"]).max() < 1e-6
         # Mitsuba's own camera (sample_direction) puts the landmarks at the same pixels
         _, mi_uv = R.mitsuba_camera_check(renderer, index, view["landmarks_3d_world"].astype(np.float64))
-        assert np.abs(mi_uv - view["landmarks_2d"]).max() < 0.01
+        assert np.abs(mi_uv - view["landmarks_2d_fixed"]).max() < 0.01
+        # the 2D convention moves only the contour points off the fixed vertices
+        moved = np.abs(view["landmarks_2d"] - view["landmarks_2d_fixed"]).max(axis=1) > 0
+        assert not moved[17:].any()
 
 
 def test_segmentation_covers_exactly_the_pixels_where_mitsubas_camera_rays_hit(renderer, render_ict, talking_frames):

@@ -77,6 +77,9 @@ def test_dataset_layout_and_labels(reference_run):
         assert g["vertices"].shape[0] == t and g["vertices"].shape[2] == 3
         assert g["weights"].shape == (t, 53)
         assert lab["cam0.landmarks_2d"].shape == (t, 68, 2)
+        # both sets: only the contour points (0-16) differ between the 2D convention and the fixed vertices
+        assert lab["cam0.landmarks_2d_fixed"].shape == (t, 68, 2) and lab["cam0.landmarks_visible_fixed"].shape == (t, 68)
+        assert np.array_equal(lab["cam0.landmarks_2d"][:, 17:], lab["cam0.landmarks_2d_fixed"][:, 17:])
         assert lab["cam0.K"].shape == (t, 3, 3)
     exr, names = read_image(seq / "cam0" / "frame_00000.exr")
     assert names[:5] == ("R", "G", "B", "A", "depth") and exr.shape[:2] == (48, 48)
@@ -95,6 +98,7 @@ def test_loader_returns_frames_and_windows(reference_run):
     item = ds[0]
     assert item["rgb"].shape == (3, 48, 48) and 0 <= float(item["rgb"].min()) and float(item["rgb"].max()) <= 1
     assert item["landmarks_2d"].shape == (68, 2) and item["vertices"].shape[1] == 3
+    assert item["landmarks_2d_fixed"].shape == (68, 2) and item["landmarks_visible_fixed"].shape == (68,)
     win = FaceDataset(root, window=2, passes=("seg",))
     assert win[0]["seg"].shape == (2, 48, 48)
 
@@ -245,6 +249,9 @@ def test_inspect_preview_and_exports(reference_run, tmp_path):
     assert len(ann["keypoints"]) == 68 * 3 and img["width"] == 48 and img["height"] == 48
     with np.load(root / "seq_000000" / "labels.npz") as lab:
         vis = lab["cam0.landmarks_visible"][0]
+        shown = np.asarray(ann["keypoints"]).reshape(68, 3)
+        inside = lab["cam0.landmarks_in_frame"][0]
+        assert np.allclose(shown[inside, :2], lab["cam0.landmarks_2d"][0][inside], atol=1e-3)  # the 2D convention
         assert [v for v in ann["keypoints"][2::3]] == [2 if x else int(f) for x, f in
                                                        zip(vis, lab["cam0.landmarks_in_frame"][0])]
 
