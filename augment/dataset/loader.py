@@ -3,6 +3,7 @@
 Each item is a dict of tensors: images ``rgb`` (3, H, W) float in [0, 1] (sRGB as stored), ``depth``
 (H, W) metres, ``normal`` (3, H, W), ``seg`` (H, W) int64; labels ``landmarks_2d`` (68, 2) (2D annotation
 convention), ``landmarks_2d_fixed`` (68, 2) (fixed vertices), ``landmarks_visible[_fixed]`` (68,),
+``landmarks_occluded_by[_fixed]`` (68,) int8 (render.visibility),
 ``landmarks_3d_camera`` (68, 3), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose`` (4, 4),
 ``face_bbox`` (4,), and ``vertices`` (V, 3) when asked for. Windows add a leading time axis (T, ...).
 """
@@ -23,8 +24,9 @@ from .sequence import DEPTH_PNG_UNIT_M
 from .writers import read_image
 
 PASSES = ("rgb", "depth", "normal", "seg")
-LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_2d_fixed", "landmarks_visible_fixed",
-          "landmarks_in_frame_fixed", "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
+LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by", "landmarks_2d_fixed",
+          "landmarks_visible_fixed", "landmarks_in_frame_fixed", "landmarks_occluded_by_fixed", "landmarks_3d_camera",
+          "K", "extrinsics", "face_bbox", "head_pose")
 
 
 @dataclass(frozen=True)

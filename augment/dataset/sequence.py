@@ -24,14 +24,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..render.visibility import OCCLUDED_BY_NAMES
 from .writers import write_exr, write_json, write_npz, write_ply, write_png
 
 DEPTH_PNG_UNIT_M = 1e-4
 """Metres per unit of the 16-bit depth PNGs (0.1 mm; the range ends at 6.55 m)."""
 
 # Arrays of the renderer's per-camera output kept as labels (everything that is not an image).
-LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_2d_fixed",
-                 "landmarks_visible_fixed", "landmarks_in_frame_fixed", "landmarks_3d_world", "landmarks_3d_camera")
+LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by",
+                 "landmarks_2d_fixed", "landmarks_visible_fixed", "landmarks_in_frame_fixed",
+                 "landmarks_occluded_by_fixed", "landmarks_3d_world", "landmarks_3d_camera")
 LABEL_KEYS = LANDMARK_KEYS + ("K", "extrinsics", "face_bbox", "head_pose")
 
 
@@ -109,5 +111,7 @@ class SequenceWriter:
                 "landmarks": "iBUG 68 in two sets (docs/labels.md): landmarks_2d* follow the 2D annotation "
                              "convention (jaw contour 0-7, 9-16 on the face's outline as this camera sees it, by "
                              "landmark marching); landmarks_*_fixed and landmarks_3d_* are the rig's fixed vertices; "
-                             "visible = in frame and not occluded (eyelash cards are seen through)",
+                             "visible = in frame and nothing opaque in front (eyelashes never hide a point); "
+                             "occluded_by says what is in front (see occluded_by)",
+                "occluded_by": {str(k): v for k, v in OCCLUDED_BY_NAMES.items()},
                 "frames": frames}

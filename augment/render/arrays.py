@@ -18,10 +18,10 @@ from . import labels as L
 from .materials import lash_opacity
 from .backgrounds import composite
 from .denoise import denoise
+from .visibility import OCCLUSION_EPS_M, occluded_by, visible
 from .landmarks_contour import CONTOUR, ON_SILHOUETTE, contour_lines, march
 
-OCCLUSION_EPS_M = 0.002    # a landmark is visible when the first hit lies within this of it
-GRAZING_EPS_M = 0.02       # the same for contour points on a silhouette edge (see landmark_targets)
+GRAZING_EPS_M = 0.02       # occlusion tolerance of contour points on a silhouette edge (see landmark_targets)
 
 
 def rotation_y(deg: float) -> np.ndarray:
@@ -48,30 +48,36 @@ def pixel_centre_rays(cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndar
 
 
 def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]], triangle_parts: np.ndarray,
-                        origins: np.ndarray, dirs: np.ndarray, see_all: np.ndarray | None = None, rounds: int = 3
-                        ) -> dict[str, np.ndarray]:
+                        origins: np.ndarray, dirs: np.ndarray, see_all: np.ndarray | None = None, rounds: int = 3,
+                        see_all_rounds: int = 8) -> dict[str, np.ndarray]:
     """``cast`` (N, 3) rays (returning hit records with ``valid``, ``triangle``, ``t``, ``p``, ``uv``, ...),
     continuing them through transparent eyelash texels, as the RGB pass sees them, and through every
     eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays). ``triangle_parts``: (F,) part id per
-    rig triangle. Up to ``rounds`` layers of lashes are crossed."""
+    rig triangle. Up to ``rounds`` layers of lashes are crossed, ``see_all_rounds`` for flagged rays
+    (ICT's upper lashes stack four or more cards in front of the eye corners). Adds ``lash`` (N,) bool:
+    the ray crossed a lash card."""
     hit = cast(origins, dirs)
     lashes = PART_ID["eyelashes"]
-    for _ in range(rounds):
+    crossed = np.zeros(len(origins), bool)
+    for layer in range(max(rounds, see_all_rounds if see_all is not None else 0)):
         tri = np.maximum(hit["triangle"], 0)
         on_lash = hit["valid"] & (triangle_parts[tri] == lashes)
         clear = np.zeros_like(on_lash)
-        lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
-        clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
+        if layer < rounds:
+            lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
+            clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
         if see_all is not None:
             clear |= on_lash & see_all
         if not clear.any():
             break
+        crossed |= clear
         idx = np.flatnonzero(clear)
         again = cast(hit["p"][idx] + dirs[idx] * 1e-5, dirs[idx])
         for key, value in again.items():
             if key == "t":
                 value = value + hit["t"][idx] + 1e-5
             hit[key][idx] = value
+    hit["lash"] = crossed
     return hit
 
 
@@ -103,39 +109,40 @@ def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tup
     (``landmarks_contour.march``) seen from the camera centre (3,). world: (V, 3) posed vertices.
 
     A contour point on a silhouette edge is reached by a grazing ray, which can clip the cheek's own
-    folds beside the point; only a surface more than ``GRAZING_EPS_M`` in front of it hides it."""
+    folds beside the point; only a part of the face more than ``GRAZING_EPS_M`` in front hides it."""
     contour, how = march(contour_lines(rig), world, rig.triangles, rig.landmarks, centre)
     eps = np.full(N_LANDMARKS + len(contour), OCCLUSION_EPS_M)
     eps[N_LANDMARKS:][how == ON_SILHOUETTE] = GRAZING_EPS_M
     return np.concatenate([world[rig.landmarks], contour]), eps
 
 
-def _landmark_set(points: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                  cam: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """((L, 2) float32 pixels, (L,) visible, (L,) in frame, (L,) camera z) of (L, 3) world ``points``."""
-    uv, z = L.project(points, K, R, t)
-    frame = L.in_frame(uv, z, cam.width, cam.height)
-    return uv.astype(np.float32), frame & ~blocked, frame, z
-
-
-def landmark_labels(targets: np.ndarray, blocked: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                    cam: Camera) -> dict[str, np.ndarray]:
-    """Both 68-point sets, the camera and the face box from ``landmark_targets`` (68 + C, 3) and whether
-    each one's ray is ``blocked`` (68 + C,) (the first non-eyelash hit lies before the point).
+def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray,
+                    K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera) -> dict[str, np.ndarray]:
+    """Both 68-point sets, why each point is hidden, the camera and the face box, from the
+    ``landmark_targets`` (68 + C, 3) and tolerances (68 + C,), the hit record of each one's ray from the
+    camera centre (``cast_through_lashes``) and the rig's (F,) triangle parts.
 
     ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline);
     ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md)."""
+    # the fixed vertices projected on their own, as they always were (same arithmetic, same bits)
+    uv, z = (np.concatenate(p) for p in zip(L.project(targets[:N_LANDMARKS], K, R, t),
+                                             L.project(targets[N_LANDMARKS:], K, R, t)))
+    frame = L.in_frame(uv, z, cam.width, cam.height)
+    centre = -R.T @ t
+    code = occluded_by(hit, np.linalg.norm(targets - centre, axis=1), eps, frame, triangle_parts)
+    conv = np.arange(N_LANDMARKS)
+    conv[list(CONTOUR)] = N_LANDMARKS + np.arange(len(CONTOUR))  # the 2D convention's rows of targets
     lm = targets[:N_LANDMARKS]
-    uv, vis, frame, z = _landmark_set(lm, blocked[:N_LANDMARKS], K, R, t, cam)
-    conv, conv_blocked = lm.copy(), blocked[:N_LANDMARKS].copy()
-    conv[list(CONTOUR)], conv_blocked[list(CONTOUR)] = targets[N_LANDMARKS:], blocked[N_LANDMARKS:]
-    uv2, vis2, frame2, _ = _landmark_set(conv, conv_blocked, K, R, t, cam)
     ext = np.eye(4)
     ext[:3, :3], ext[:3, 3] = R, t
-    return {"landmarks_2d": uv2, "landmarks_visible": vis2, "landmarks_in_frame": frame2,
-            "landmarks_2d_fixed": uv, "landmarks_visible_fixed": vis, "landmarks_in_frame_fixed": frame,
+    return {"landmarks_2d": uv[conv].astype(np.float32), "landmarks_visible": visible(code[conv]),
+            "landmarks_in_frame": frame[conv], "landmarks_occluded_by": code[conv],
+            "landmarks_2d_fixed": uv[:N_LANDMARKS].astype(np.float32),
+            "landmarks_visible_fixed": visible(code[:N_LANDMARKS]), "landmarks_in_frame_fixed": frame[:N_LANDMARKS],
+            "landmarks_occluded_by_fixed": code[:N_LANDMARKS],
             "landmarks_3d_world": lm.astype(np.float32), "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32),
-            "K": K, "R": R, "t": t, "extrinsics": ext, "face_bbox": L.bbox(uv[z > 0], cam.width, cam.height)}
+            "K": K, "R": R, "t": t, "extrinsics": ext,
+            "face_bbox": L.bbox(uv[:N_LANDMARKS][z[:N_LANDMARKS] > 0], cam.width, cam.height)}
 
 
 def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None

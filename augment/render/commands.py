@@ -19,8 +19,9 @@ import numpy as np
 from ..errors import InputError
 
 log = logging.getLogger(__name__)
-LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_2d_fixed", "landmarks_visible_fixed",
-              "landmarks_in_frame_fixed", "landmarks_3d_world", "landmarks_3d_camera",
+LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by", "landmarks_2d_fixed",
+              "landmarks_visible_fixed", "landmarks_in_frame_fixed", "landmarks_occluded_by_fixed",
+              "landmarks_3d_world", "landmarks_3d_camera",
               "K", "R", "t", "extrinsics", "head_pose", "face_bbox")
 
 

@@ -302,8 +302,7 @@ class FaceRenderer:
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
                            self.triangle_class, self.triangle_cornea)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        blocked = lm_hit["any"] & (lm_hit["t"] < lm_dist - lm_eps)  # the head or environment geometry
-        out.update(landmark_labels(lm, blocked, K, R, t, cam))
+        out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray

@@ -41,6 +41,7 @@ def test_environment_xml_geometry_is_rendered_and_occludes(tmp_path, render_ict)
     assert ((view["seg"] > 0) <= (plain["seg"] > 0)).all()
     hidden = plain["landmarks_visible"] & ~view["landmarks_visible"]
     assert hidden.sum() >= 3                      # landmarks behind the card are no longer visible
+    assert (view["landmarks_occluded_by"][hidden] == 5).all()  # ... and say so: occluder (scene geometry)
     uv = view["landmarks_2d"][hidden]
     assert (np.abs(uv - [32, 36]) < 14).all()    # ... and they are the ones behind the card
 
