@@ -5,7 +5,8 @@ Each item is a dict of tensors: images ``rgb`` (3, H, W) float in [0, 1] (sRGB a
 convention), ``landmarks_2d_fixed`` (68, 2) (fixed vertices), ``landmarks_visible[_fixed]`` (68,),
 ``landmarks_occluded_by[_fixed]`` (68,) int8 (render.visibility),
 ``landmarks_3d_camera`` (68, 3), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose`` (4, 4),
-``face_bbox`` (4,), and ``vertices`` (V, 3) when asked for. Windows add a leading time axis (T, ...).
+``face_bbox`` / ``face_box_landmarks`` / ``face_box_wider`` (4,), the eye and openness labels of
+docs/labels.md, and ``vertices`` (V, 3) when asked for. Windows add a leading time axis (T, ...).
 """
 
 from __future__ import annotations
@@ -20,13 +21,11 @@ from torch.utils.data import Dataset
 
 from ..errors import InputError
 from .layout import DatasetLayout
-from .sequence import DEPTH_PNG_UNIT_M
+from .sequence import DEPTH_PNG_UNIT_M, LABEL_KEYS
 from .writers import read_image
 
 PASSES = ("rgb", "depth", "normal", "seg")
-LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by", "landmarks_2d_fixed",
-          "landmarks_visible_fixed", "landmarks_in_frame_fixed", "landmarks_occluded_by_fixed", "landmarks_3d_camera",
-          "K", "extrinsics", "face_bbox", "head_pose")
+LABELS = tuple(k for k in LABEL_KEYS if k != "landmarks_3d_world")  # every label array, camera frame only
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,11 @@ DEPTH_PNG_UNIT_M = 1e-4
 LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by",
                  "landmarks_2d_fixed", "landmarks_visible_fixed", "landmarks_in_frame_fixed",
                  "landmarks_occluded_by_fixed", "landmarks_3d_world", "landmarks_3d_camera")
-LABEL_KEYS = LANDMARK_KEYS + ("K", "extrinsics", "face_bbox", "head_pose")
+EYE_FACE_KEYS = ("iris_center_2d", "iris_radius_2d", "iris_center_3d_camera", "iris_radius_3d", "pupil_center_2d",
+                 "pupil_radius_2d", "pupil_center_3d_camera", "pupil_radius_3d", "gaze_camera", "eye_openness",
+                 "eye_openness_iod", "mouth_openness", "mouth_openness_iod", "iod")
+BOX_KEYS = ("face_bbox", "face_box_landmarks", "face_box_wider")
+LABEL_KEYS = LANDMARK_KEYS + EYE_FACE_KEYS + ("K", "extrinsics") + BOX_KEYS + ("head_pose",)
 
 
 class SequenceWriter:
@@ -87,8 +91,8 @@ class SequenceWriter:
         write_json(self.folder / "meta.json", meta)
 
     def _wanted(self, key: str) -> bool:
-        group = {**dict.fromkeys(LANDMARK_KEYS, "landmarks"), "K": "camera", "extrinsics": "camera",
-                 "face_bbox": "bbox", "head_pose": "head_pose"}[key]
+        group = {**dict.fromkeys(LANDMARK_KEYS + EYE_FACE_KEYS, "landmarks"), **dict.fromkeys(BOX_KEYS, "bbox"),
+                 "K": "camera", "extrinsics": "camera", "head_pose": "head_pose"}[key]
         return group in self.labels
 
     def _labels_json(self, classes: Mapping[int, str]) -> dict[str, Any]:
@@ -114,4 +118,9 @@ class SequenceWriter:
                              "visible = in frame and nothing opaque in front (eyelashes never hide a point); "
                              "occluded_by says what is in front (see occluded_by)",
                 "occluded_by": {str(k): v for k, v in OCCLUDED_BY_NAMES.items()},
+                "eyes": "index 0 = subject's right eye (iBUG 36-41), 1 = left; iris/pupil centres, radii "
+                        "(pixels, m) and gaze (unit, camera frame) from the rig's iris ring; openness in m "
+                        "and per IOD (outer eye corners 36-45); see docs/labels.md",
+                "boxes": "[x0, y0, x1, y1] px: face_bbox = fixed landmarks, face_box_landmarks = tight box of "
+                         "landmarks_2d, face_box_wider = that box with its top raised by a third of the brow-chin height",
                 "frames": frames}

@@ -18,6 +18,7 @@ from . import labels as L
 from .materials import lash_opacity
 from .backgrounds import composite
 from .denoise import denoise
+from .face_measures import face_boxes, openness
 from .visibility import OCCLUSION_EPS_M, occluded_by, visible
 from .landmarks_contour import CONTOUR, ON_SILHOUETTE, contour_lines, march
 
@@ -142,7 +143,8 @@ def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndar
             "landmarks_occluded_by_fixed": code[:N_LANDMARKS],
             "landmarks_3d_world": lm.astype(np.float32), "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32),
             "K": K, "R": R, "t": t, "extrinsics": ext,
-            "face_bbox": L.bbox(uv[:N_LANDMARKS][z[:N_LANDMARKS] > 0], cam.width, cam.height)}
+            "face_bbox": L.bbox(uv[:N_LANDMARKS][z[:N_LANDMARKS] > 0], cam.width, cam.height),
+            **face_boxes(uv[conv], z[conv], cam.width, cam.height), **openness(lm)}
 
 
 def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None

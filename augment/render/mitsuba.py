@@ -23,6 +23,7 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_label
                      pixel_centre_rays, pixel_labels, rotation_y)
 from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
 from .denoise import set_denoise_threads
+from .landmarks_eyes import eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
@@ -303,6 +304,7 @@ class FaceRenderer:
                            self.triangle_class, self.triangle_cornea)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
         out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam))
+        out.update(eye_labels(eye_rings(self.rig), world, K, R, t))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray

@@ -1,0 +1,91 @@
+"""Iris, pupil and gaze labels from the rig's own eye geometry (pure numpy).
+
+Per rig, once (from the rest mesh): each eye's iris ring is the largest UV island of that eye's
+``iris`` triangles (ICT's iris material also has islands inside the eyeball; the built-in head's is
+one annulus). Its *limbus* is the ring's outer boundary (vertices within ``BOUNDARY_M`` of its largest
+radius about the ring's axis) and its *pupil edge* the ring's inner boundary, the hole the pupil is
+seen through.
+
+Per frame, from the posed vertices: the iris centre is the mean of the limbus vertices, the iris
+radius their mean distance from it; the same for the pupil edge. The gaze is the limbus plane's
+normal, pointing out of the eyeball (away from the mean of the eye's sclera vertices). In the image,
+a centre is its projection and a radius the mean pixel distance from the projected centre to the
+projected boundary vertices (the circle is an ellipse off-axis; this is its mean radius).
+
+Eye order in every array: 0 = the subject's right eye (iBUG 36-41, on the image's left in a frontal
+view), 1 = the subject's left eye (iBUG 42-47).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..rig.ict_parts import eye_axis, uv_islands
+from ..rig.model import PART_ID, FaceRig
+from . import labels as L
+
+BOUNDARY_M = 2.5e-4
+"""Ring vertices within this of the ring's largest (smallest) radius form its outer (inner) boundary."""
+
+
+@dataclass(frozen=True)
+class EyeRings:
+    """Vertex indices of both eyes' boundaries (lists of 2 arrays: right eye, left eye)."""
+
+    limbus: tuple[np.ndarray, np.ndarray]
+    """Outer boundary of each iris ring."""
+    pupil: tuple[np.ndarray, np.ndarray]
+    """Inner boundary of each iris ring (the pupil's edge)."""
+    sclera: tuple[np.ndarray, np.ndarray]
+    """The eyeball's sclera vertices (for the outward direction of the gaze)."""
+
+
+def _eye_ring(rig: FaceRig, side: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    v = rig.canonical.astype(np.float64)
+    tris = np.flatnonzero(rig.triangle_parts == PART_ID["iris"])
+    tris = tris[np.sign(v[rig.triangles[tris]].mean(axis=1)[:, 0]) == side]
+    island = uv_islands(rig.triangles[tris], rig.triangle_uvs[tris])
+    ring = np.unique(rig.triangles[tris[island == np.bincount(island).argmax()]])
+    centre, axis, r_in, r_out = eye_axis(v[ring])
+    rel = v[ring] - centre
+    radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+    sclera = rig.part_vertices("sclera")
+    return ring[radial > r_out - BOUNDARY_M], ring[radial < r_in + BOUNDARY_M], sclera[np.sign(v[sclera, 0]) == side]
+
+
+@functools.lru_cache(maxsize=4)
+def eye_rings(rig: FaceRig) -> EyeRings:
+    """Both eyes' boundary vertices of ``rig`` (memoised per rig object); the right eye has x < 0."""
+    right, left = _eye_ring(rig, -1.0), _eye_ring(rig, 1.0)
+    return EyeRings((right[0], left[0]), (right[1], left[1]), (right[2], left[2]))
+
+
+def _circle(points: np.ndarray) -> tuple[np.ndarray, float]:
+    centre = points.mean(axis=0)
+    return centre, float(np.linalg.norm(points - centre, axis=1).mean())
+
+
+def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray
+               ) -> dict[str, np.ndarray]:
+    """Iris and pupil centres (2D pixels, 3D camera metres) and radii (pixels, metres) and the gaze
+    (unit, camera frame) of both eyes, from (V, 3) posed world vertices and the camera (K, R, t).
+    Shapes: centres (2, 2) / (2, 3), radii (2,), gaze (2, 3)."""
+    world = np.asarray(world, np.float64)
+    out: dict[str, list] = {}
+    for e in range(2):
+        for name, idx in (("iris", rings.limbus[e]), ("pupil", rings.pupil[e])):
+            centre, radius = _circle(world[idx])
+            uv, _ = L.project(np.vstack([centre, world[idx]]), K, R, t)
+            out.setdefault(f"{name}_center_2d", []).append(uv[0])
+            out.setdefault(f"{name}_radius_2d", []).append(np.linalg.norm(uv[1:] - uv[0], axis=1).mean())
+            out.setdefault(f"{name}_center_3d_camera", []).append(L.to_camera(centre[None], R, t)[0])
+            out.setdefault(f"{name}_radius_3d", []).append(radius)
+        limbus = world[rings.limbus[e]]
+        centre = limbus.mean(axis=0)
+        normal = np.linalg.eigh((limbus - centre).T @ (limbus - centre))[1][:, 0]
+        normal *= np.sign(normal @ (centre - world[rings.sclera[e]].mean(axis=0))) or 1.0
+        out.setdefault("gaze_camera", []).append(R @ normal)
+    return {k: np.asarray(v, np.float32) for k, v in out.items()}
