@@ -85,7 +85,7 @@ def coco_keypoints(root: Path) -> dict[str, Any]:
         flag = np.where(np.asarray(c["landmarks_visible"]), 2, np.where(np.asarray(c["landmarks_in_frame"]), 1, 0))
         kps = np.concatenate([uv, flag[:, None]], 1)
         kps[flag == 0, :2] = 0.0
-        x0, y0, x1, y1 = c["face_bbox"]
+        x0, y0, x1, y1 = c.get("face_box_landmarks", c["face_bbox"])  # the box of these keypoints
         annotations.append({"id": image_id, "image_id": image_id, "category_id": 1, "iscrowd": 0,
                             "keypoints": [round(float(v), 3) for v in kps.ravel()],
                             "num_keypoints": int((flag > 0).sum()),

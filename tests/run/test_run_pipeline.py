@@ -252,6 +252,8 @@ def test_inspect_preview_and_exports(reference_run, tmp_path):
         shown = np.asarray(ann["keypoints"]).reshape(68, 3)
         inside = lab["cam0.landmarks_in_frame"][0]
         assert np.allclose(shown[inside, :2], lab["cam0.landmarks_2d"][0][inside], atol=1e-3)  # the 2D convention
+        x0, y0, x1, y1 = lab["cam0.face_box_landmarks"][0]
+        assert np.allclose(ann["bbox"], [x0, y0, x1 - x0, y1 - y0])
         assert [v for v in ann["keypoints"][2::3]] == [2 if x else int(f) for x, f in
                                                        zip(vis, lab["cam0.landmarks_in_frame"][0])]
 
