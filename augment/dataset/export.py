@@ -33,7 +33,9 @@ def _frames(root: Path) -> Iterator[tuple[dict[str, Any], str, int, dict[str, An
 def coco_keypoints(root: Path) -> dict[str, Any]:
     """COCO keypoint annotations of every frame and camera (one face per image).
 
-    Visibility flags follow COCO: 2 visible, 1 in frame but occluded, 0 outside the image.
+    Keypoints are the 2D annotation convention (``landmarks_2d``: contour points on the face's outline,
+    docs/labels.md), as in 300-W. Visibility flags follow COCO: 2 visible, 1 in frame but occluded, 0
+    outside the image.
     """
     images, annotations = [], []
     for row, cam, f, lab in _frames(root):
@@ -47,7 +49,7 @@ def coco_keypoints(root: Path) -> dict[str, Any]:
         flag = np.where(np.asarray(c["landmarks_visible"]), 2, np.where(np.asarray(c["landmarks_in_frame"]), 1, 0))
         kps = np.concatenate([uv, flag[:, None]], 1)
         kps[flag == 0, :2] = 0.0
-        x0, y0, x1, y1 = c["face_bbox"]
+        x0, y0, x1, y1 = c.get("face_box_landmarks", c["face_bbox"])  # the box of these keypoints
         annotations.append({"id": image_id, "image_id": image_id, "category_id": 1, "iscrowd": 0,
                             "keypoints": [round(float(v), 3) for v in kps.ravel()],
                             "num_keypoints": int((flag > 0).sum()),

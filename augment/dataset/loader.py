@@ -3,11 +3,14 @@
 Each item is a dict of tensors: images ``rgb`` (3, H, W) float in [0, 1] (sRGB as stored), ``depth``
 (H, W) metres, ``normal`` (3, H, W), ``seg`` (H, W) int64; with ``exr=`` the float EXR channels
 ``exr_rgb`` (3, H, W) linear, ``exr_alpha`` / ``exr_depth`` (H, W) metres, ``exr_seg`` (H, W) int64,
-``exr_normal`` / ``exr_position`` (3, H, W), ``exr_uv`` (2, H, W); labels ``landmarks_2d`` (68, 2),
-``landmarks_visible`` / ``landmarks_in_frame`` (68,), ``landmarks_3d_world`` / ``landmarks_3d_camera``
-(68, 3), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose`` (4, 4), ``face_bbox`` (4,), ``image_size``
-(2,) = (W, H), ``time_s`` (); and ``vertices`` (V, 3) rig space with ``rig_to_world`` (4, 4) when asked
-for. Windows add a leading time axis (T, ...). ``collate`` batches items of different image sizes.
+``exr_normal`` / ``exr_position`` (3, H, W), ``exr_uv`` (2, H, W); labels ``landmarks_2d`` (68, 2) (2D
+annotation convention), ``landmarks_2d_fixed`` (68, 2) (fixed vertices), ``landmarks_visible[_fixed]`` /
+``landmarks_in_frame[_fixed]`` (68,), ``landmarks_occluded_by[_fixed]`` (68,) int8 (render.visibility),
+``landmarks_3d_world`` / ``landmarks_3d_camera`` (68, 3), ``K`` (3, 3), ``extrinsics`` (4, 4), ``head_pose``
+(4, 4), ``face_bbox`` / ``face_box_landmarks`` / ``face_box_wider`` (4,), the eye and openness labels of
+docs/labels.md, ``image_size`` (2,) = (W, H), ``time_s`` (); and ``vertices`` (V, 3) rig space with
+``rig_to_world`` (4, 4) when asked for. Windows add a leading time axis (T, ...). ``collate`` batches
+items of different image sizes.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from torch.utils.data import Dataset, default_collate
 
 from ..errors import InputError
 from .layout import DatasetLayout
-from .sequence import DEPTH_PNG_UNIT_M
+from .sequence import DEPTH_PNG_UNIT_M, LABEL_KEYS
 from .writers import read_image
 
 PASSES = ("rgb", "depth", "normal", "seg")
@@ -30,8 +33,7 @@ EXR_PASSES = {"rgb": ("R", "G", "B"), "alpha": ("A",), "depth": ("depth",), "seg
               "normal": ("normal.x", "normal.y", "normal.z"), "position": ("position.x", "position.y", "position.z"),
               "uv": ("uv.x", "uv.y")}
 """EXR pass name → its channels in ``frame_XXXXX.exr`` (uv and position only where the renderer wrote them)."""
-LABELS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world", "landmarks_3d_camera",
-          "K", "extrinsics", "face_bbox", "head_pose")
+LABELS = LABEL_KEYS  # every label array of labels.npz, landmarks_3d_world included
 IMAGES = set(PASSES) | {f"exr_{p}" for p in EXR_PASSES}
 """Item keys whose last two axes are (H, W)."""
 

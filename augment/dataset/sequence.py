@@ -3,7 +3,8 @@
 ```
 seq_000000/
   meta.json                      id, seed, length, sources, scene parameters (the manifest row)
-  labels.json                    per frame and camera: landmarks 2D (+ visibility), bbox, K, extrinsics,
+  labels.json                    per frame and camera: landmarks 2D in both conventions (+ visibility), 3D,
+                                 bbox, K, extrinsics,
                                  head pose; plus the class table and units
   labels.npz                     the same labels as arrays: "<camera>.<name>" (T, ...)
   geometry.npz                   vertices (T, V, 3) m in rig space, times (T,), head_pose (T, 4, 4), codes,
@@ -24,14 +25,21 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..render.visibility import OCCLUDED_BY_NAMES
 from .writers import write_exr, write_json, write_npz, write_ply, write_png
 
 DEPTH_PNG_UNIT_M = 1e-4
 """Metres per unit of the 16-bit depth PNGs (0.1 mm; the range ends at 6.55 m)."""
 
 # Arrays of the renderer's per-camera output kept as labels (everything that is not an image).
-LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world",
-              "landmarks_3d_camera", "K", "extrinsics", "face_bbox", "head_pose")
+LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by",
+                 "landmarks_2d_fixed", "landmarks_visible_fixed", "landmarks_in_frame_fixed",
+                 "landmarks_occluded_by_fixed", "landmarks_3d_world", "landmarks_3d_camera")
+EYE_FACE_KEYS = ("iris_center_2d", "iris_radius_2d", "iris_center_3d_camera", "iris_radius_3d", "pupil_center_2d",
+                 "pupil_radius_2d", "pupil_center_3d_camera", "pupil_radius_3d", "gaze_camera", "eye_openness",
+                 "eye_openness_iod", "mouth_openness", "mouth_openness_iod", "iod")
+BOX_KEYS = ("face_bbox", "face_box_landmarks", "face_box_wider")
+LABEL_KEYS = LANDMARK_KEYS + EYE_FACE_KEYS + ("K", "extrinsics") + BOX_KEYS + ("head_pose",)
 
 
 def rig_to_world(head_pose: np.ndarray, centre: np.ndarray) -> np.ndarray:
@@ -96,9 +104,8 @@ class SequenceWriter:
         write_json(self.folder / "meta.json", meta)
 
     def _wanted(self, key: str) -> bool:
-        group = {"landmarks_2d": "landmarks", "landmarks_visible": "landmarks", "landmarks_in_frame": "landmarks",
-                 "landmarks_3d_world": "landmarks", "landmarks_3d_camera": "landmarks", "K": "camera",
-                 "extrinsics": "camera", "face_bbox": "bbox", "head_pose": "head_pose"}[key]
+        group = {**dict.fromkeys(LANDMARK_KEYS + EYE_FACE_KEYS, "landmarks"), **dict.fromkeys(BOX_KEYS, "bbox"),
+                 "K": "camera", "extrinsics": "camera", "head_pose": "head_pose"}[key]
         return group in self.labels
 
     def _labels_json(self, classes: Mapping[int, str], centre: np.ndarray | None) -> dict[str, Any]:
@@ -122,5 +129,15 @@ class SequenceWriter:
                 "rest_landmark_centre": None if centre is None else [float(x) for x in centre],
                 "classes": {str(k): v for k, v in sorted(classes.items())},
                 "image_size": self.sizes,
-                "landmarks": "iBUG 68; visible = in frame and not occluded (eyelash cards are seen through)",
+                "landmarks": "iBUG 68 in two sets (docs/labels.md): landmarks_2d* follow the 2D annotation "
+                             "convention (jaw contour 0-7, 9-16 on the face's outline as this camera sees it, by "
+                             "landmark marching); landmarks_*_fixed and landmarks_3d_* are the rig's fixed vertices; "
+                             "visible = in frame and nothing opaque in front (eyelashes never hide a point); "
+                             "occluded_by says what is in front (see occluded_by)",
+                "occluded_by": {str(k): v for k, v in OCCLUDED_BY_NAMES.items()},
+                "eyes": "index 0 = subject's right eye (iBUG 36-41), 1 = left; iris/pupil centres, radii "
+                        "(pixels, m) and gaze (unit, camera frame) from the rig's iris ring; openness in m "
+                        "and per IOD (outer eye corners 36-45); see docs/labels.md",
+                "boxes": "[x0, y0, x1, y1] px: face_bbox = fixed landmarks, face_box_landmarks = tight box of "
+                         "landmarks_2d, face_box_wider = that box with its top raised by a third of the brow-chin height",
                 "frames": frames}
