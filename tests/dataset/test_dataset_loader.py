@@ -53,7 +53,7 @@ def test_exr_passes_and_3d_landmarks_agree_with_the_png_labels(tiny_dataset):
     # The 3D landmarks project onto the 2D ones.
     assert item["landmarks_3d_world"].shape == (68, 3)
     uv = _project(item["landmarks_3d_world"], item["K"], item["extrinsics"])
-    assert np.abs(uv - item["landmarks_2d"].numpy()).max() < 1e-2
+    assert np.abs(uv - item["landmarks_2d_fixed"].numpy()).max() < 1e-2
     assert item["image_size"].tolist() == [48, 48]
 
 
