@@ -34,7 +34,7 @@ def _json(p: argparse.ArgumentParser) -> None:
 # ---- rig ---------------------------------------------------------------------------------------
 def _add_rig(sub: argparse._SubParsersAction) -> None:
     rig = sub.add_parser("rig", help="import and inspect face rigs").add_subparsers(dest="rig_cmd", required=True)
-    imp = rig.add_parser("import", help="import a face rig into the native format").add_subparsers(dest="kind", required=True)
+    imp = rig.add_parser("import", help="import a face rig into the native format").add_subparsers(dest="import_cmd", required=True)
 
     def ict(p: argparse.ArgumentParser) -> None:
         p.add_argument("source", nargs="?", default=None,
@@ -52,14 +52,14 @@ def _add_rig(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--landmarks", default=None, help="JSON file with 68 landmark vertex indices")
         p.add_argument("--name", default=None, help="rig name (default: the folder name)")
 
-    _cmd(imp, "ict", "augment.rig.commands:import_ict", "import the ICT Face Model Light", ict)
-    _cmd(imp, "objdir", "augment.rig.commands:import_objdir", "import a neutral OBJ plus blend-shape OBJs", objdir)
+    _cmd(imp, "ict", "augment.commands.rig:import_ict", "import the ICT Face Model Light", ict)
+    _cmd(imp, "objdir", "augment.commands.rig:import_objdir", "import a neutral OBJ plus blend-shape OBJs", objdir)
 
     def info(p: argparse.ArgumentParser) -> None:
         p.add_argument("rig", help="'builtin', 'ict' (found and cached like 'rig import ict') or a native rig file (.npz)")
         _json(p)
 
-    _cmd(rig, "info", "augment.rig.commands:info", "counts, parts, expression names, landmarks, units", info)
+    _cmd(rig, "info", "augment.commands.rig:info", "counts, parts, expression names, landmarks, units", info)
 
 
 # ---- performances ------------------------------------------------------------------------------
@@ -77,8 +77,8 @@ def _add_perf(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--rig", default=None, help="map a CSV onto this rig first")
         _json(p)
 
-    _cmd(perf, "import", "augment.perf.commands:import_csv", "read Live Link Face CSVs into a performance file", imp)
-    _cmd(perf, "info", "augment.perf.commands:info", "frames, duration, per-channel range, blink count", info)
+    _cmd(perf, "import", "augment.commands.perf:import_csv", "read Live Link Face CSVs into a performance file", imp)
+    _cmd(perf, "info", "augment.commands.perf:info", "frames, duration, per-channel range, blink count", info)
 
 
 def _add_fit(sub: argparse._SubParsersAction) -> None:
@@ -96,7 +96,7 @@ def _add_fit(sub: argparse._SubParsersAction) -> None:
                        help="with --rig: fit the actor's identity weights to this expression-neutral frame first")
         _json(p)
 
-    _cmd(sub, "fit", "augment.perf.commands:fit", "mesh sequence → blend weights (bounded least squares)", fit)
+    _cmd(sub, "fit", "augment.commands.perf:fit", "mesh sequence → blend weights (bounded least squares)", fit)
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
@@ -131,8 +131,8 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                        help="takes to refit the latents on (default: the first checkpoint's training takes)")
         _json(p)
 
-    _cmd(sub, "train", "augment.motion.commands:train", "train the 4D motion model on real performances", train)
-    _cmd(sub, "average", "augment.motion.commands:average",
+    _cmd(sub, "train", "augment.commands.motion:train", "train the 4D motion model on real performances", train)
+    _cmd(sub, "average", "augment.commands.motion:average",
          "average the weights of checkpoints fine-tuned from one start (refits latents, validates)", average)
 
 
@@ -162,8 +162,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
                        help="render threads per worker (default: local, the cores / workers; ray, 1 per task)")
         p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
 
-    _cmd(sub, "validate", "augment.run.commands:validate", "check a recipe: every error names its field", validate)
-    _cmd(sub, "run", "augment.run.commands:run", "render a recipe into a labelled dataset", run)
+    _cmd(sub, "validate", "augment.commands.run:validate", "check a recipe: every error names its field", validate)
+    _cmd(sub, "run", "augment.commands.run:run", "render a recipe into a labelled dataset", run)
 
 
 def _add_dataset(sub: argparse._SubParsersAction) -> None:
@@ -215,7 +215,7 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
                        help="sample camera, lights, materials and background around the template with this seed")
         _json(p)
 
-    _cmd(sub, "render", "augment.render.commands:render", "render a rig driven by a take (images + labels)", render)
+    _cmd(sub, "render", "augment.commands.render:render", "render a rig driven by a take (images + labels)", render)
 
 
 def _anim_common(p: argparse.ArgumentParser) -> None:
@@ -318,7 +318,7 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
             ("retime", _anim_retime, "speed up, slow down or warp a take through the continuous time input"),
             ("inpaint", _anim_inpaint, "key-frames, gaps, missing regions or two blended takes → full motion"),
             ("denoise", _anim_denoise, "project a noisy sequence onto the model")):
-        _cmd(anim, name, f"augment.motion.animate:{name}", help_, add)
+        _cmd(anim, name, f"augment.commands.animate:{name}", help_, add)
 
 
 _GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate]
@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     module_name, func_name = args._handler.split(":")
     options = {k: v for k, v in vars(args).items() if not k.startswith("_") and k not in ("command",)}
-    options = {k: v for k, v in options.items() if not k.endswith("_cmd") and k != "kind"}
+    options = {k: v for k, v in options.items() if not k.endswith("_cmd")}
     try:
         handler = getattr(importlib.import_module(module_name), func_name)
         code = int(handler(**options) or 0)

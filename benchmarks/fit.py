@@ -24,7 +24,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.fit import fit_weights  # noqa: E402
 from augment.perf.livelink import import_take  # noqa: E402
 from augment.rig.ict import ict_rig  # noqa: E402

@@ -45,12 +45,12 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion import edit  # noqa: E402
-from augment.motion.chain import decode_segments  # noqa: E402
-from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
-from augment.motion.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
+from augment.motion.apps import edit  # noqa: E402
+from augment.motion.apps.chain import decode_segments  # noqa: E402
+from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
+from augment.motion.apps.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
                                          keyframe_mask, linear_fill, project)
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402

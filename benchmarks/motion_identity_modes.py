@@ -27,9 +27,9 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
-from augment.motion.train import TrainConfig, resolve_training_rig  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.motion.training.checkpoint import load_checkpoint, read_config  # noqa: E402
+from augment.motion.training.train import TrainConfig, resolve_training_rig  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 
 FRAMES = 30
 

@@ -35,9 +35,9 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from motion_applications import FPS, FRAMES, HELD_OUT, face_mm, windows_of  # noqa: E402
 
-from augment.motion import edit  # noqa: E402
-from augment.motion.edit_project import gap_mask, keyframe_mask, linear_fill  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.motion.apps import edit  # noqa: E402
+from augment.motion.apps.edit_project import gap_mask, keyframe_mask, linear_fill  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402

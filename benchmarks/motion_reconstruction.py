@@ -35,12 +35,12 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion.checkpoint import load_checkpoint, read_config  # noqa: E402
-from augment.motion.data import identity_batches, load_takes, split_takes, validation_set  # noqa: E402
-from augment.motion.loop import plot_curves, train_run  # noqa: E402
-from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
+from augment.motion.training.checkpoint import load_checkpoint, read_config  # noqa: E402
+from augment.motion.training.data import identity_batches, load_takes, split_takes, validation_set  # noqa: E402
+from augment.motion.training.loop import plot_curves, train_run  # noqa: E402
+from augment.motion.training.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data,  # noqa: E402
                                   resolve_training_rig, still_face)
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.rig.torch_rig import RigLayer  # noqa: E402
 
 

@@ -34,9 +34,9 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 import motion_applications as apps  # noqa: E402
 from motion_reconstruction import window_pca  # noqa: E402
-from augment.motion import edit  # noqa: E402
-from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.motion.apps import edit  # noqa: E402
+from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402

@@ -27,11 +27,11 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion.checkpoint import save_checkpoint  # noqa: E402
-from augment.motion.model import MotionConfig, count_parameters  # noqa: E402
-from augment.motion.simple import build_model  # noqa: E402
-from augment.motion.train import TrainConfig, draw_batch, prepare_data, reconstruction_loss  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.motion.training.checkpoint import save_checkpoint  # noqa: E402
+from augment.motion.network.model import MotionConfig, count_parameters  # noqa: E402
+from augment.motion.network.simple import build_model  # noqa: E402
+from augment.motion.training.train import TrainConfig, draw_batch, prepare_data, reconstruction_loss  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.rig.io import resolve_rig  # noqa: E402
 
 

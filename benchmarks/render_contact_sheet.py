@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--take", default=str(Path(__file__).resolve().parents[2] / "shared" / "performances"
                                           / "livelinkface-alexdjulin" / "apfel.csv"))
     args = ap.parse_args()
-    from augment.dataset.writers import write_png
+    from augment.io.files import write_png
     from augment.perf.livelink import import_take
     from augment.render.mitsuba import build_renderer
     from augment.rig.builtin import builtin_rig

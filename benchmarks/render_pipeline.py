@@ -74,7 +74,7 @@ def main() -> None:
     ap.add_argument("--take", default=str(Path(__file__).resolve().parents[2] / "shared" / "performances"
                                           / "livelinkface-alexdjulin" / "apfel.csv"))
     args = ap.parse_args()
-    from augment.paths import atomic_path
+    from augment.io.paths import atomic_path
     from augment.perf.livelink import import_take
     from augment.render.variant import choose_variant
     from augment.rig.ict import ict_rig

@@ -37,7 +37,7 @@ def main() -> None:
     ap.add_argument("--ref-spp", type=int, default=1024)
     ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "render_sampler.json")
     args = ap.parse_args()
-    from augment.paths import atomic_path
+    from augment.io.paths import atomic_path
     from augment.perf.livelink import import_take
     from augment.rig.ict import ict_rig
     from augment.scene.templates import load_scene

@@ -101,7 +101,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).with_name("render_upload.json")))
     ap.add_argument("--ict", default=None, help="ICT-FaceKit folder or archive (default: the rig resolver's)")
     args = ap.parse_args()
-    from augment.paths import atomic_path
+    from augment.io.paths import atomic_path
     from augment.render import mitsuba as R
     from augment.rig.ict import ict_rig
 

@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.rig.ict import ict_rig, import_ict  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.rig.io import load_rig, save_rig  # noqa: E402
 
 DEFAULT_ARCHIVE = REPO.parent / "shared" / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz"

@@ -25,7 +25,7 @@ from statistics import median
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 
 
 def wall_s(tree: Path, recipe: str, workers: int, backend: str = "local", ray_address: str | None = None) -> float:

@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from augment.dataset.layout import DatasetLayout  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.recipe.load import apply_overrides, read_yaml, validate  # noqa: E402
 from augment.recipe.schema import Recipe  # noqa: E402
 from augment.run.pipeline import RunContext, run_sequence  # noqa: E402

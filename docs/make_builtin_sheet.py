@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     sheet = contact_sheet(args.size, args.spp)
     from PIL import Image
 
-    from augment.paths import atomic_path
+    from augment.io.paths import atomic_path
 
     # a 256-colour palette keeps the sheet under 1 MB (render noise defeats plain PNG compression)
     img = Image.fromarray((sheet * 255 + 0.5).astype(np.uint8)).quantize(colors=256, dither=Image.Dither.NONE)

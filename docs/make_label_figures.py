@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from augment.dataset.writers import write_png
+from augment.io.files import write_png
 from augment.render import mitsuba as R
 from augment.rig.builtin import builtin_rig
 from augment.scene.model import Camera, Light, Scene

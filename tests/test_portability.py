@@ -180,8 +180,8 @@ def test_datasets_do_not_depend_on_threads_or_the_cpu(tmp_path, perf_dir, decode
 def test_portable_forward_matches_the_torch_model():
     import torch
 
-    from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
-    from augment.motion.portable_forward import PortableForward
+    from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+    from augment.motion.network.portable_forward import PortableForward
 
     rig = builtin_rig()
     model = load_checkpoint(resolve_checkpoint("builtin"), rig).model

@@ -9,7 +9,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from .layout import write_text
+from ..io.files import write_text
 
 LICENCES = {
     "ict": "ICT Face Model Light (USC Institute for Creative Technologies): MIT licence",

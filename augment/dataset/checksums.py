@@ -14,7 +14,8 @@ import hashlib
 from pathlib import Path
 
 from ..errors import InputError
-from .layout import SEQ_PREFIX, DatasetLayout, write_text
+from ..io.files import write_text
+from .layout import SEQ_PREFIX, DatasetLayout
 
 MANIFEST = "checksums.sha256"
 RUN_FILES = ("recipe.yaml", "resolved.yaml", "seed.txt", "versions.json", "manifest.jsonl", "README.md")

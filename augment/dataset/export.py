@@ -10,7 +10,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path, check_output_dir
+from ..io.paths import atomic_path, check_output_dir
 from .layout import DatasetLayout
 
 # iBUG 68 skeleton (0-based index pairs): jaw, brows, nose, eyes, outer and inner lips.

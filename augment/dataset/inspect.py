@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..io.paths import atomic_path
 from .layout import DatasetLayout
-from .writers import read_image, write_png
+from ..io.files import read_image, write_png
 
 
 def dataset_summary(root: Path) -> dict[str, Any]:

@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from ..errors import InputError
-from ..paths import atomic_dir, atomic_path
+from ..io.files import write_text
+from ..io.paths import atomic_dir
 
 SEQ_PREFIX = "seq_"
 TMP_PREFIX = ".tmp-"
@@ -37,27 +38,6 @@ TMP_PREFIX = ".tmp-"
 
 def sequence_name(index: int) -> str:
     return f"{SEQ_PREFIX}{index:06d}"
-
-
-def write_text(path: Path, text: str) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
-def write_json(path: Path, obj: Any) -> None:
-    write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
-
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 @dataclass(frozen=True)

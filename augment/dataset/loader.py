@@ -26,7 +26,7 @@ from torch.utils.data import Dataset, default_collate
 from ..errors import InputError
 from .layout import DatasetLayout
 from .sequence import DEPTH_PNG_UNIT_M, LABEL_KEYS
-from .writers import read_image
+from ..io.files import read_image
 
 PASSES = ("rgb", "depth", "normal", "seg")
 EXR_PASSES = {"rgb": ("R", "G", "B"), "alpha": ("A",), "depth": ("depth",), "seg": ("seg",),

@@ -34,7 +34,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_dir
+from ..io.paths import atomic_dir
 from .layout import DatasetLayout
 from .sequence import DEPTH_PNG_UNIT_M
 

@@ -36,11 +36,6 @@ def kkt_violation(x: np.ndarray, grad: np.ndarray, lo: float, hi: float, scale: 
     return (wrong / scale + infeasible).reshape(x.shape[0], -1).max(axis=1)
 
 
-def _predicted_sets(x: np.ndarray, y: np.ndarray, lo: float, hi: float, c: float) -> tuple[np.ndarray, np.ndarray]:
-    """PDAS prediction: y = b - Qx is the negative gradient (the bound multiplier's sign)."""
-    return y + c * (x - lo) < 0.0, y + c * (x - hi) > 0.0
-
-
 def _binding(x: np.ndarray, grad: np.ndarray, lo: float, hi: float, scale: float) -> np.ndarray:
     """Bertsekas' epsilon-binding set: at (or within eps of) a bound with the gradient pushing out."""
     step = np.clip(x - grad / scale, lo, hi) - x

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse
 
 from ..errors import InputError
-from ..npzio import npz_format, read_typed_npz, write_typed_npz
+from ..io.npz import npz_format, read_typed_npz, write_typed_npz
 from . import boxqp
 from .performance import Performance
 

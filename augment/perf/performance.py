@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..npzio import read_typed_npz, write_typed_npz
+from ..io.npz import read_typed_npz, write_typed_npz
 
 FORMAT = "augment-performances"
 FORMAT_VERSION = 1

@@ -2,35 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 from pydantic import BaseModel, ValidationError
 
 from ..errors import InputError
+from ..io.files import read_yaml  # noqa: F401  (recipes are read with it)
 
 M = TypeVar("M", bound=BaseModel)
-
-
-def read_yaml(path: Path | str, what: str = "file") -> dict[str, Any]:
-    """A YAML mapping from ``path``; errors name the kind of file (``what``), the file and the line."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{what} {str(path)!r} does not exist or is not a file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise InputError(f"{what} {str(path)!r}{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{what} {str(path)!r}: not a text file ({exc})") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise InputError(f"{what} {str(path)!r}: expected a mapping at the top level, got {type(data).__name__}")
-    return data
 
 
 def set_dotted(tree: dict[str, Any], key: str, value: Any, origin: str = "--set") -> None:

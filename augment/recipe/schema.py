@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ..sampling.distributions import Distribution, as_distribution
+from ..sampling.head_pose import DEFAULT_ROTATION_STD_DEG, DEFAULT_TIMESCALE_S, DEFAULT_TRANSLATION_STD_M
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 
@@ -62,7 +63,7 @@ class PerformanceSpec(_Section):
     chain_overlap_s: float = Field(1.0, ge=0.0, le=10.0)
     """Sequences longer than the motion model's training window are decoded as overlapping windows
     of that length, each from its own code, cross-faded over this many seconds (at most a third of
-    the window; see ``augment.motion.chain``). Shorter sequences are one window."""
+    the window; see ``augment.motion.apps.chain``). Shorter sequences are one window."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 
@@ -97,11 +98,11 @@ class TimingSpec(_Section):
 class HeadPoseSpec(_Section):
     """Rigid head motion: a smooth random process (see ``sampling.head_pose.HeadPoseProcess``)."""
 
-    rotation_std_deg: tuple[float, float, float] = (10.0, 6.0, 3.0)
+    rotation_std_deg: tuple[float, float, float] = DEFAULT_ROTATION_STD_DEG
     """Standard deviation of yaw, pitch, roll in degrees (each 0 to 90)."""
-    translation_std_m: tuple[float, float, float] = (0.005, 0.005, 0.005)
+    translation_std_m: tuple[float, float, float] = DEFAULT_TRANSLATION_STD_M
     """Standard deviation of the head translation in metres (each 0 to 0.2)."""
-    timescale_s: float = Field(0.8, gt=0.01, le=60.0)
+    timescale_s: float = Field(DEFAULT_TIMESCALE_S, gt=0.01, le=60.0)
     """Correlation time of the motion in seconds (larger is slower)."""
 
     @model_validator(mode="after")

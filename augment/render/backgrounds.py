@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..scene.model import Background
-from .labels import srgb8_to_linear
+from ..io.files import read_linear_rgb
 
 
 def hdri_dirs() -> list[Path]:
@@ -31,25 +31,6 @@ def resolve_image(name: str, what: str) -> Path:
             if cand.is_file():
                 return cand
     raise InputError(f"{what} {name!r}: file not found (looked in the working folder and {[str(d) for d in hdri_dirs()]})")
-
-
-def read_image(path: Path, what: str) -> np.ndarray:
-    """(H, W, 3) float32 linear RGB; 8-bit images are taken as sRGB."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise InputError(f"{what} {str(path)!r}: not a readable image ({oiio.geterror()})")
-    try:
-        spec = inp.spec()
-        is8 = spec.format == oiio.UINT8
-        data = inp.read_image(oiio.UINT8 if is8 else oiio.FLOAT)
-    finally:
-        inp.close()
-    if data is None or data.ndim != 3 or data.shape[2] < 3:
-        raise InputError(f"{what} {str(path)!r}: expected an RGB image, got shape {getattr(data, 'shape', None)}")
-    rgb = data[:, :, :3]
-    return srgb8_to_linear(rgb) if is8 else np.ascontiguousarray(rgb, dtype=np.float32)
 
 
 def env_mean_radiance(env: np.ndarray) -> float:
@@ -90,7 +71,7 @@ def background_image(bg: Background, width: int, height: int, rng: np.random.Gen
             n += 0.5**octave * np.sin(pts @ k.T * 0.5 + ph).mean(-1)
         t = np.clip(0.5 + n, 0, 1)[..., None]
         return (c1 * (1 - t) + c2 * t).astype(np.float32)
-    img = read_image(resolve_image(bg.image, "background image"), "background image")
+    img = read_linear_rgb(resolve_image(bg.image, "background image"), "background image")
     return resize_nearest(img, width, height).astype(np.float32)
 
 

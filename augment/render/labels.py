@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import portable
+from ..io.files import srgb8_to_linear  # noqa: F401  (part of this module's colour API)
 from ..rig.model import PART_ID, PART_NAMES
 
 CLASS_NAMES: dict[int, str] = {0: "background", 1: "skin", 2: "lips", 3: "sclera", 4: "iris_pupil", 6: "teeth",
@@ -149,9 +150,3 @@ def linear_to_srgb8(rgb: np.ndarray) -> np.ndarray:
     c = np.clip(rgb, 0.0, 1.0)
     s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
     return np.round(s * 255.0).astype(np.uint8)
-
-
-def srgb8_to_linear(img: np.ndarray) -> np.ndarray:
-    """(..., 3) uint8 sRGB → float32 linear."""
-    s = img.astype(np.float32) / 255.0
-    return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4).astype(np.float32)

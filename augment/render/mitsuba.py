@@ -22,7 +22,8 @@ from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_labels, landmark_targets,
                      pixel_centre_rays, pixel_labels, rotation_y)
-from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
+from ..io.files import read_linear_rgb
+from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
 from .landmarks_eyes import eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
@@ -92,7 +93,7 @@ def _light_dict(light: Light, index: int) -> tuple[str, dict]:
     gain = 2.0 ** light.ev
     tint = np.asarray(light.color if light.color is not None else L.kelvin_to_rgb(light.kelvin), dtype=np.float64)
     if light.kind == "envmap":
-        env = read_image(resolve_image(light.filename, "envmap"), "envmap")
+        env = read_linear_rgb(resolve_image(light.filename, "envmap"), "envmap")
         scale = gain / max(env_mean_radiance(env), 1e-6)
         mean_rgb = env.reshape(-1, 3).mean(axis=0)
         return "env", {"_tint": gain * mean_rgb / max(float(mean_rgb @ _LUMA), 1e-9),

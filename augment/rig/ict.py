@@ -36,7 +36,7 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path, cache_dir
+from ..io.paths import atomic_path, cache_dir
 from . import obj as objio
 from .ict_parts import label_parts
 from .model import FaceRig

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import InputError
-from ..npzio import read_typed_npz, write_typed_npz
+from ..io.npz import read_typed_npz, write_typed_npz
 from .compat import fingerprint
 from .model import FaceRig
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..io.paths import atomic_path
 
 if TYPE_CHECKING:
     from .model import FaceRig

@@ -43,8 +43,8 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     its part of the take window(s) (``take``, ``interpolate``) or projected onto its key-frames
     (``keyframes``); ``motion.chain.decode_segments`` cross-fades them.
     """
-    from ..motion.chain import decode_segments, segment_codes
-    from ..motion.edit import encode_identities, rest_face
+    from ..motion.apps.chain import decode_segments, segment_codes
+    from ..motion.apps.edit import encode_identities, rest_face
 
     model, perf = checkpoint.inference, plan.performance  # keyframe projection below trains in torch
     starts = np.asarray(perf.segment_starts, np.float64)
@@ -75,7 +75,7 @@ def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: 
     the sequence has one identity code."""
     from dataclasses import replace
 
-    from ..motion.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
+    from ..motion.apps.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
     from ..sampling.segments import segment_frames
 
     perf = plan.performance

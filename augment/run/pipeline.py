@@ -39,7 +39,7 @@ class RunContext:
     recipe: Recipe
     rig: FaceRig
     checkpoint: Any
-    """``augment.motion.checkpoint.Checkpoint`` (model in eval mode, latents); None for ``decoder: rig``."""
+    """``augment.motion.training.checkpoint.Checkpoint`` (model in eval mode, latents); None for ``decoder: rig``."""
     takes: list[Performance]
     hdris: list[str]
     base: Path
@@ -52,7 +52,7 @@ class RunContext:
     def load(cls, recipe: Recipe, base: Path) -> "RunContext":
         import torch
 
-        from ..motion.checkpoint import load_checkpoint, shipped_checkpoint
+        from ..motion.training.checkpoint import load_checkpoint, shipped_checkpoint
         from ..rig.io import resolve_rig
 
         torch.set_num_threads(1)  # one worker per core; torch's own threads would oversubscribe

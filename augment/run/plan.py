@@ -31,7 +31,7 @@ class PerformanceChoice:
     z_perf: np.ndarray | None = None
     """(S, D) codes drawn from the z_perf Gaussian, one per segment (``sample``)."""
     segment_starts: tuple[float, ...] = (0.0,)
-    """Start time of each decoded window (``augment.motion.chain``): one segment unless the sequence is
+    """Start time of each decoded window (``augment.motion.apps.chain``): one segment unless the sequence is
     longer than the motion model's training window."""
     segment_overlap_s: float = 0.0
     """Cross-fade length between segments, seconds."""

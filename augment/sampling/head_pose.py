@@ -9,19 +9,25 @@ import numpy as np
 from .. import portable
 
 
+DEFAULT_ROTATION_STD_DEG = (10.0, 6.0, 3.0)
+"""Yaw, pitch, roll standard deviations of the head's motion (degrees); the recipe's default too."""
+DEFAULT_TRANSLATION_STD_M = (0.005, 0.005, 0.005)
+DEFAULT_TIMESCALE_S = 0.8
+
+
 @dataclass(frozen=True)
 class HeadPoseProcess:
     """Stationary, smooth random process per axis with a squared-exponential covariance of length
     ``timescale_s``, scaled to the stated standard deviations. Sample paths are smooth (C∞) and do not
     depend on the frame rate: the same rng gives the same motion sampled at 30 or 60 fps."""
 
-    rotation_std_deg: tuple[float, float, float] = (12.0, 8.0, 4.0)
+    rotation_std_deg: tuple[float, float, float] = DEFAULT_ROTATION_STD_DEG
     """Standard deviation of yaw (about +y), pitch (about +x), roll (about +z) in degrees."""
     rotation_mean_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Mean yaw, pitch, roll in degrees."""
-    translation_std_m: tuple[float, float, float] = (0.01, 0.01, 0.01)
+    translation_std_m: tuple[float, float, float] = DEFAULT_TRANSLATION_STD_M
     """Standard deviation of the head translation along x, y, z in metres."""
-    timescale_s: float = 0.8
+    timescale_s: float = DEFAULT_TIMESCALE_S
     """Width (standard deviation, seconds) of the smoothing kernel: larger is slower motion."""
 
     def __post_init__(self) -> None:

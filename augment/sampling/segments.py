@@ -8,7 +8,7 @@ ICT's coordinates leave the range of the training meshes, against 18 % before), 
 slowly than the window it came from (``benchmarks/motion_applications.py``). A longer sequence is
 therefore made of ``S`` segments of
 ``window_s`` seconds, evenly spaced and overlapping by at least ``overlap_s``; each is decoded from
-its own performance code at times local to the segment (``augment.motion.chain``), and consecutive
+its own performance code at times local to the segment (``augment.motion.apps.chain``), and consecutive
 segments are cross-faded with a smoothstep over ``overlap_s`` in the middle of their overlap. A
 sequence that fits one window is one segment.
 """

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..recipe.load import read_yaml
+from ..io.files import read_yaml
 from .model import Background, Camera, Light, Material, Scene
 
 _ORBIT_KEYS = ("distance", "yaw_deg", "pitch_deg")

@@ -11,7 +11,7 @@ import trimesh
 from scipy.ndimage import binary_dilation
 
 from augment.dataset.layout import DatasetLayout
-from augment.dataset.writers import read_image
+from augment.io.files import read_image
 from augment.rig.io import resolve_rig
 
 

@@ -4,7 +4,7 @@ import pytest
 
 from augment.dataset.layout import DatasetLayout
 from augment.errors import InputError
-from augment.paths import atomic_path, inside
+from augment.io.paths import atomic_path, inside
 
 
 def test_sequence_commit_is_all_or_nothing(tmp_path):
@@ -52,7 +52,7 @@ def test_written_files_get_the_usual_permissions(tmp_path):
     import os
     import stat
 
-    from augment.paths import DIR_MODE, FILE_MODE
+    from augment.io.paths import DIR_MODE, FILE_MODE
 
     with atomic_path(tmp_path / "f.txt") as tmp:
         tmp.write_text("x")

@@ -15,7 +15,7 @@ import torch
 from augment.cli import main
 from augment.dataset.layout import DatasetLayout
 from augment.dataset.shards import decode_depth_png
-from augment.dataset.writers import read_image
+from augment.io.files import read_image
 
 wds = pytest.importorskip("webdataset", reason="the 'webdataset' extra is not installed")
 

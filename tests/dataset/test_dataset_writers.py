@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from augment.dataset.writers import read_image, write_exr, write_npz, write_ply, write_png
+from augment.io.files import read_image, write_exr, write_npz, write_ply, write_png
 from augment.errors import InputError
 
 

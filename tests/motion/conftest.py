@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from augment.motion.model import MotionConfig
+from augment.motion.network.model import MotionConfig
 
 
 @pytest.fixture(scope="session")

@@ -18,7 +18,8 @@ MOTION = Path(__file__).resolve().parents[2] / "augment" / "motion"
 def training_code_hash() -> str:
     """sha256 (12 hex digits) of the motion package's sources: what the cached checkpoint depends on."""
     h = hashlib.sha256()
-    for path in sorted(MOTION.glob("*.py")):
+    for path in sorted(MOTION.rglob("*.py")):
+        h.update(str(path.relative_to(MOTION)).encode())
         h.update(path.name.encode() + path.read_bytes())
     return h.hexdigest()[:12]
 
@@ -27,9 +28,9 @@ def tiny_checkpoint(perf_dir: Path) -> tuple[Path, object]:
     """(checkpoint folder, rig): a 32-wide styled model trained 40 steps (~15 s), with latents."""
     import torch
 
-    from augment.motion.loop import train_run
-    from augment.motion.model import MotionConfig
-    from augment.motion.train import TrainConfig
+    from augment.motion.training.loop import train_run
+    from augment.motion.network.model import MotionConfig
+    from augment.motion.training.train import TrainConfig
     from augment.rig.io import resolve_rig
 
     rig = resolve_rig("builtin")

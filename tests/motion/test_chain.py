@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from augment.motion.chain import decode_segments, segment_codes
-from augment.motion.checkpoint import load_checkpoint
-from augment.motion.edit import decode, encode_identities, encode_performance, frame_times
+from augment.motion.apps.chain import decode_segments, segment_codes
+from augment.motion.training.checkpoint import load_checkpoint
+from augment.motion.apps.edit import decode, encode_identities, encode_performance, frame_times
 from augment.perf.livelink import import_take
 from augment.sampling.segments import blend_weights, segment_frames, segment_starts
 from edit_support import HELD_OUT, identity, tiny_checkpoint

@@ -1,4 +1,4 @@
-"""Motion applications (augment.motion.edit / edit_project) on the built-in head and real held-out windows.
+"""Motion applications (augment.motion.apps.edit / edit_project) on the built-in head and real held-out windows.
 
 The checkpoint is small and briefly trained (``edit_support.tiny_checkpoint``): these tests check that
 each operation does what it says (codes kept or changed, times honoured, masks respected, an exact
@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.motion import edit
-from augment.motion.edit_project import (ProjectionConfig, blend_target, gap_mask, keyframe_mask, linear_fill,
+from augment.motion.apps import edit
+from augment.motion.apps.edit_project import (ProjectionConfig, blend_target, gap_mask, keyframe_mask, linear_fill,
                                          project)
 from edit_support import held_out_window, identity, tiny_checkpoint
 
 
 @pytest.fixture(scope="module")
 def ckpt(perf_dir):
-    from augment.motion.checkpoint import load_checkpoint
+    from augment.motion.training.checkpoint import load_checkpoint
 
     folder, rig = tiny_checkpoint(perf_dir)
     return load_checkpoint(folder, rig), rig

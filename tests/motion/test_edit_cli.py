@@ -51,8 +51,8 @@ def test_sample_writes_meshes_preview_and_plot(ckpt, tmp_path):
 
 
 def test_sample_past_the_training_window_is_made_of_cross_faded_segments(ckpt, tmp_path):
-    from augment.motion.chain import decode_segments
-    from augment.motion.checkpoint import load_checkpoint
+    from augment.motion.apps.chain import decode_segments
+    from augment.motion.training.checkpoint import load_checkpoint
 
     info = _run(ckpt, tmp_path, "sample", "--count", "1", "--seconds", "7", "--fps", "10", "--mesh-format", "none",
                 "--overlap", "0.5", "--seed", "2")

@@ -1,4 +1,4 @@
-"""The quick preview raster and the vertex-trajectory plot (augment.motion.preview)."""
+"""The quick preview raster and the vertex-trajectory plot (augment.commands.animate_preview)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.motion.preview import plot_vertex, rasterize, vertex_index, write_preview
+from augment.commands.animate_preview import plot_vertex, rasterize, vertex_index, write_preview
 
 
 def test_rasterize_covers_the_triangle_area_and_keeps_the_nearest():

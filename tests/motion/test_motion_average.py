@@ -10,11 +10,11 @@ import pytest
 import torch
 
 from augment.errors import InputError
-from augment.motion.average import average_checkpoints, average_states
-from augment.motion.checkpoint import load_checkpoint, save_checkpoint
-from augment.motion.model import MotionConfig
-from augment.motion.simple import build_model
-from augment.motion.train import TrainConfig, evaluate_mm, prepare_data
+from augment.motion.training.average import average_checkpoints, average_states
+from augment.motion.training.checkpoint import load_checkpoint, save_checkpoint
+from augment.motion.network.model import MotionConfig
+from augment.motion.network.simple import build_model
+from augment.motion.training.train import TrainConfig, evaluate_mm, prepare_data
 from augment.rig.io import resolve_rig
 from augment.rig.torch_rig import RigLayer
 

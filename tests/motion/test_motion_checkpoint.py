@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from augment.errors import InputError, RigMismatchError
-from augment.motion.checkpoint import load_checkpoint, save_checkpoint
-from augment.motion.latents import Gaussian, fit_latents
-from augment.motion.simple import build_model
+from augment.motion.training.checkpoint import load_checkpoint, save_checkpoint
+from augment.motion.training.latents import Gaussian, fit_latents
+from augment.motion.network.simple import build_model
 
 
 @pytest.fixture(params=[{}, {"identity_whiten": False, "shape_identity": False}],
@@ -83,22 +83,5 @@ def test_gaussian_fit_and_temperature():
     s = g.sample(np.random.default_rng(1), 20000, temperature=0.5)
     np.testing.assert_allclose(np.cov(s, rowvar=False), 0.25 * cov, atol=0.03)
     np.testing.assert_array_equal(s, g.sample(np.random.default_rng(1), 20000, temperature=0.5))
-
-
-def test_checkpoint_from_before_the_layout_options_loads_in_its_layout(tmp_path, motion_rig, tiny_config):
-    legacy = tiny_config.model_copy(update={"output_norm": True, "decoder_stream": "identity", "encoder_time": False,
-                                            "identity_whiten": False, "shape_identity": False})
-    with torch.random.fork_rng():
-        torch.manual_seed(5)
-        model = build_model(legacy, motion_rig).eval()
-    save_checkpoint(tmp_path / "old", model, motion_rig, 1, {})
-    meta_path = tmp_path / "old" / "config.json"
-    meta = json.loads(meta_path.read_text())
-    for key in ("output_norm", "decoder_stream", "encoder_time", "identity_whiten", "shape_identity"):  # what an old config.json lacks
-        del meta["model"][key]
-    meta_path.write_text(json.dumps(meta))
-    ckpt = load_checkpoint(tmp_path / "old", motion_rig)
-    assert ckpt.config == legacy
-    assert ckpt.model.state_dict().keys() == model.state_dict().keys()
 
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import torch
 
-from augment.motion.layers import SineLayer, SirenMLP, alibi_bias, alibi_slopes, attention_mask
-from augment.motion.model import MotionConfig, TimeEncoder
+from augment.motion.network.layers import SineLayer, SirenMLP, alibi_bias, alibi_slopes, attention_mask
+from augment.motion.network.model import MotionConfig, TimeEncoder
 
 
 def test_alibi_slopes_follow_the_paper():

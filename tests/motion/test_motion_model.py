@@ -8,11 +8,11 @@ import torch
 
 from augment.errors import InputError
 
-from augment.motion import space as space_module
-from augment.motion.data import pad_windows
-from augment.motion.model import MotionConfig, count_parameters
-from augment.motion.space import OutputSpace, dense_whitening, identity_whitening, rig_span_basis
-from augment.motion.simple import build_model
+from augment.motion.network import space as space_module
+from augment.motion.training.data import pad_windows
+from augment.motion.network.model import MotionConfig, count_parameters
+from augment.motion.network.space import OutputSpace, dense_whitening, identity_whitening, rig_span_basis
+from augment.motion.network.simple import build_model
 
 
 @pytest.mark.parametrize("options", [{"kind": "styled"}, {"kind": "styled", "shape_identity": False}, {"kind": "simple"}],
@@ -70,7 +70,7 @@ def test_squared_error_means_the_same_in_both_output_modes(motion_rig):
 
 def test_weighted_squared_error_is_the_weighted_vertex_mean_in_both_output_modes(motion_rig):
     """``TrainConfig.loss_emphasis``: the blink region weighs 10, the loss is still a mean over vertices."""
-    from augment.motion.train import emphasis_weights
+    from augment.motion.training.train import emphasis_weights
 
     weights = emphasis_weights(motion_rig, {"eyeBlink_L": 10.0, "eyeBlink_R": 10.0})
     names = list(motion_rig.expression_names)
@@ -120,28 +120,25 @@ def _perturbed(model: torch.nn.Module, seed: int) -> torch.nn.Module:
     return model.eval()
 
 
-def test_decoder_runs_the_stream_its_config_names(tiny_config):
-    from augment.motion.model import StyledDecoder
+def test_the_identity_tokens_modulate_the_performance_stream(tiny_config):
+    from augment.motion.network.model import StyledDecoder
 
     torch.manual_seed(3)
     id_tok, perf_tok = torch.randn(2, 1, 9, tiny_config.dim).unbind(0)
     padding = torch.zeros(1, 9, dtype=torch.bool)
-    for stream in ("performance", "identity"):
-        dec = _perturbed(StyledDecoder(tiny_config.model_copy(update={"decoder_stream": stream})), 0)
+    dec = _perturbed(StyledDecoder(tiny_config), 0)
 
-        def run(ident, perf):
-            with torch.no_grad():
-                return dec(ident, perf, padding)
+    def run(ident, perf):
+        with torch.no_grad():
+            return dec(ident, perf, padding)
 
-        out = run(id_tok, perf_tok)
-        drop_style = (lambda: run(id_tok * 0, perf_tok)) if stream == "performance" else (lambda: run(id_tok, perf_tok * 0))
-        drop_stream = (lambda: run(id_tok, perf_tok * 0)) if stream == "performance" else (lambda: run(id_tok * 0, perf_tok))
-        assert float((drop_style() - out).abs().max()) > 1e-4  # the style tokens modulate
-        for block in dec.blocks:  # without modulation only the running stream is left
-            block.modulation.weight.data.zero_(), block.modulation.bias.data.zero_()
-        out = run(id_tok, perf_tok)
-        torch.testing.assert_close(drop_style(), out)
-        assert float((drop_stream() - out).abs().max()) > 1e-3
+    out = run(id_tok, perf_tok)
+    assert float((run(id_tok * 0, perf_tok) - out).abs().max()) > 1e-4  # the identity tokens modulate
+    for block in dec.blocks:  # without modulation only the performance stream is left
+        block.modulation.weight.data.zero_(), block.modulation.bias.data.zero_()
+    out = run(id_tok, perf_tok)
+    torch.testing.assert_close(run(id_tok * 0, perf_tok), out)
+    assert float((run(id_tok, perf_tok * 0) - out).abs().max()) > 1e-3
 
 
 @pytest.mark.parametrize("shape_identity", [True, False])
@@ -159,16 +156,15 @@ def test_identity_reaches_the_shape_decoder_past_the_stream_only_with_shape_iden
     assert model.shape_decoder.mlp.inp.in_features == expected
 
 
-@pytest.mark.parametrize("encoder_time", [True, False])
-def test_performance_code_sees_absolute_time_only_with_encoder_time(encoder_time, motion_rig, motion_takes, tiny_config):
+def test_performance_code_sees_absolute_time(motion_rig, motion_takes, tiny_config):
     torch.manual_seed(2)
-    model = _perturbed(build_model(tiny_config.model_copy(update={"encoder_time": encoder_time}), motion_rig), 1)
+    model = _perturbed(build_model(tiny_config, motion_rig), 1)
     w = torch.from_numpy(motion_takes["apfel"].window(50, 40).weights)[None]
     t = torch.arange(40, dtype=torch.float32)[None] / 30
     with torch.no_grad():
         moved = float((model.encode_performance(w, t + 1.5) - model.encode_performance(w, t)).abs().max())
     # ALiBi reads only distances between frames; γ(t) adds where in time the window lies
-    assert moved > 1e-3 if encoder_time else moved < 1e-5, moved
+    assert moved > 1e-3, moved
 
 
 def test_identity_whitening_gives_unit_variance_inside_the_identity_span_only(motion_rig):

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint
-from augment.motion.data import identity_batches
-from augment.motion.train import evaluate_mm, mean_errors_mm, still_face
+from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+from augment.motion.training.data import identity_batches
+from augment.motion.training.train import evaluate_mm, mean_errors_mm, still_face
 from augment.rig.io import resolve_rig
 from augment.rig.torch_rig import RigLayer
 
@@ -103,8 +103,8 @@ def test_shipped_latents_sample_plausible_motion(name, request):
 def test_shipped_long_samples_are_chained_inside_the_trained_window_and_stay_bounded():
     """12 s samples (3× the 4 s training window) from the shipped built-in model, made as datasets
     make them: no decoded time leaves the window, and the motion neither blows up nor freezes."""
-    from augment.motion.chain import decode_segments
-    from augment.motion.edit import encode_identities, frame_times
+    from augment.motion.apps.chain import decode_segments
+    from augment.motion.apps.edit import encode_identities, frame_times
     from augment.sampling.segments import segment_frames, segment_starts
 
     rig = resolve_rig("builtin")
@@ -138,7 +138,7 @@ EXTRAPOLATION_OUTSIDE = {"builtin": 0.001, "ict": 0.002}
 
 @pytest.mark.parametrize("name", sorted(EXTRAPOLATION_OUTSIDE))
 def test_shipped_checkpoint_extrapolates_one_code_4x_inside_the_training_range(name, perf_dir, request):
-    from augment.motion import edit
+    from augment.motion.apps import edit
     from augment.perf.livelink import import_take, load_shared_takes
 
     rig, ckpt = _shipped(name, request)
@@ -170,7 +170,7 @@ REST_FACE_MM = {"builtin": 0.30, "ict": 0.50}
 
 @pytest.mark.parametrize("name", sorted(REST_FACE_MM))
 def test_shipped_checkpoint_rest_face_is_the_identitys_neutral(name, request):
-    from augment.motion import edit
+    from augment.motion.apps import edit
 
     rig, ckpt = _shipped(name, request)
     idents = np.random.default_rng(0).standard_normal((8, rig.n_identity)).astype(np.float32)
@@ -190,8 +190,8 @@ BLINK_PEAK = {"builtin": 0.30, "ict": 0.25}
 
 @pytest.mark.parametrize("name", sorted(BLINK_PEAK))
 def test_shipped_checkpoint_reconstructs_the_blinks_of_a_held_out_take(name, perf_dir, request):
-    from augment.motion import edit
-    from augment.motion.edit_project import fit_expression_weights
+    from augment.motion.apps import edit
+    from augment.motion.apps.edit_project import fit_expression_weights
     from augment.perf.livelink import import_take
 
     rig, ckpt = _shipped(name, request)

@@ -11,11 +11,11 @@ import yaml
 
 from augment.cli import main
 from augment.errors import InputError
-from augment.motion.commands import build_config
-from augment.motion.data import pad_windows, sample_batch, split_takes
-from augment.motion.loop import train_run
-from augment.motion.simple import build_model
-from augment.motion.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data, reconstruction_loss,
+from augment.commands.motion import build_config
+from augment.motion.training.data import pad_windows, sample_batch, split_takes
+from augment.motion.training.loop import train_run
+from augment.motion.network.simple import build_model
+from augment.motion.training.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data, reconstruction_loss,
                                   still_face)
 from augment.rig.torch_rig import RigLayer
 
@@ -121,24 +121,6 @@ def test_resume_refuses_another_config(tmp_path, perf_dir, motion_rig, motion_ta
         train_run(other, tmp_path / "run", progress=False, data=data)
 
 
-def test_run_begun_before_augmentation_resumes_only_without_it(tmp_path, perf_dir, motion_rig, motion_takes):
-    """A run folder whose config.json predates the augmentation options trained without them: resuming
-    it with the new defaults (augmentation on) is refused by name; with augmentation off it resumes."""
-    off = {"mirror_prob": 0.0, "speed_range": (1.0, 1.0), "gain_std": 0.0}
-    cfg = _smoke_config(perf_dir, 2).model_copy(update=off)
-    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
-    train_run(cfg, tmp_path / "old", progress=False, data=data)
-    meta_path = tmp_path / "old" / "config.json"
-    meta = json.loads(meta_path.read_text())
-    for key in off:
-        del meta["train"][key]
-    meta_path.write_text(json.dumps(meta))
-    on = cfg.model_copy(update={k: TrainConfig.model_fields[k].default for k in off} | {"steps": 4})
-    with pytest.raises(InputError, match="gain_std.*mirror_prob.*speed_range"):
-        train_run(on, tmp_path / "old", progress=False, data=data)
-    assert train_run(cfg.model_copy(update={"steps": 4}), tmp_path / "old", progress=False, data=data)["step"] == 4
-
-
 def test_yaml_config_maps_onto_the_training_config(tmp_path):
     path = tmp_path / "train.yaml"
     path.write_text(yaml.safe_dump({"steps": 7, "model": {"kind": "simple", "dim": 64}}))
@@ -172,7 +154,7 @@ def test_performance_files_are_training_data_and_foreign_rigs_are_refused(tmp_pa
     import dataclasses
 
     from augment.errors import RigMismatchError
-    from augment.motion.data import load_takes
+    from augment.motion.training.data import load_takes
     from augment.perf.performance import save_performances
 
     take = motion_takes["apfel"].window(0, 90)
@@ -201,8 +183,8 @@ def test_fine_tune_starts_from_a_checkpoints_weights(tmp_path, perf_dir, motion_
     """``init_from``: the network and weights are the checkpoint's; fields set against it, or another
     rig's checkpoint, are refused by name; the fine-tune itself trains and resumes like any run."""
     from augment.errors import RigMismatchError
-    from augment.motion.checkpoint import load_checkpoint
-    from augment.motion.loop import initial_model
+    from augment.motion.training.checkpoint import load_checkpoint
+    from augment.motion.training.loop import initial_model
 
     base = _smoke_config(perf_dir, 2)
     data = prepare_data(base, rig=motion_rig, takes=list(motion_takes.values()))

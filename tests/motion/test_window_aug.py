@@ -7,9 +7,9 @@ import pydantic
 import pytest
 
 from augment.errors import InputError
-from augment.motion.data import sample_batch
-from augment.motion.train import TrainConfig
-from augment.motion.window_aug import (WindowAugmentation, augmented_window, mirror_permutation,
+from augment.motion.training.data import sample_batch
+from augment.motion.training.train import TrainConfig
+from augment.motion.training.window_aug import (WindowAugmentation, augmented_window, mirror_permutation,
                                        window_at_speed)
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from augment.cli import main
 from augment.errors import InputError
-from augment.perf.commands import blink_count
+from augment.commands.perf import blink_count
 from augment.perf.livelink import import_take, read_live_link_csv
 from augment.perf.performance import (load_performances, random_window, save_performances, split_at_gaps,
                                       split_by_take)

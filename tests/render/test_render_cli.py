@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from augment.cli import main
-from augment.dataset.writers import read_image
+from augment.io.files import read_image
 
 
 def test_render_command_writes_png_exr_seg_and_labels(tmp_path, ict_dir, perf_dir, monkeypatch, capsys):

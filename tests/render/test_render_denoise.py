@@ -7,14 +7,14 @@ import pytest
 
 pyoidn = pytest.importorskip("pyoidn")
 
-from augment.render.backgrounds import read_image  # noqa: E402
+from augment.io.files import read_linear_rgb  # noqa: E402
 from augment.render.denoise import Denoiser  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def noisy_and_clean(hdri_dir):
     """A real HDR photograph (a 96 x 128 crop) and a copy with Poisson-like noise, as a low-spp render has."""
-    clean = read_image(hdri_dir / "brown_photostudio_02_1k.hdr", "hdri")[200:296, 300:428]
+    clean = read_linear_rgb(hdri_dir / "brown_photostudio_02_1k.hdr", "hdri")[200:296, 300:428]
     rng = np.random.default_rng(0)
     noisy = clean * rng.gamma(4.0, 0.25, clean.shape).astype(np.float32)  # mean 1, 50 % relative noise
     return np.ascontiguousarray(noisy, np.float32), clean

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from augment.dataset.writers import read_image, read_json, write_json, write_png
+from augment.io.files import read_image, read_json, write_json, write_png
 from augment.render import mitsuba as R
 from augment.rig.compat import compatibility_problem, rig_signature
 from augment.scene.templates import load_scene

@@ -4,7 +4,6 @@ a message naming the field, and nothing written — never a traceback."""
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import yaml
 from hypothesis import HealthCheck, event, given, settings

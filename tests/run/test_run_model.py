@@ -58,8 +58,8 @@ def test_ict_recipe_uses_the_shipped_ict_model(tmp_path, ict_env):
 def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, perf_dir, capsys):
     """5 s sequences from a model trained on 4 s windows: two segments, each with its own code, and the
     stored codes remake the stored vertices; a cross-fade longer than a third of the window is refused."""
-    from augment.motion.chain import decode_segments
-    from augment.motion.checkpoint import load_checkpoint, shipped_checkpoint
+    from augment.motion.apps.chain import decode_segments
+    from augment.motion.training.checkpoint import load_checkpoint, shipped_checkpoint
 
     takes = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]
     recipe = {"name": "long", "seed": 5, "sequences": 3, "rig": "builtin",  # seed 5 draws each source once

@@ -17,7 +17,7 @@ import yaml
 from augment.cli import main
 from augment.dataset.layout import DatasetLayout
 from augment.dataset.loader import FaceDataset
-from augment.dataset.writers import read_image
+from augment.io.files import read_image
 
 
 REGRESSION = Path(__file__).resolve().parents[2] / "recipes" / "regression.yaml"

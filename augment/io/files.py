@@ -1,4 +1,4 @@
-"""Writers for images (PNG, EXR via OpenImageIO), geometry (NPZ, PLY, OBJ) and JSON labels. All atomic.
+"""Readers and writers of images (PNG, EXR via OpenImageIO), geometry (NPZ, PLY, OBJ), JSON and YAML. Writes are atomic.
 
 Images are (H, W) or (H, W, C) numpy arrays. PNG takes uint8 or uint16; EXR takes float32 (or
 float16) with named channels, so one multi-channel EXR can hold rgb, depth, normals and ids.
@@ -13,8 +13,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import InputError
-from ..npzio import write_npz  # noqa: F401  (re-exported: writers are the dataset's one I/O module)
-from ..paths import atomic_path
+from .npz import write_npz  # noqa: F401  (re-exported beside the other writers)
+from .paths import atomic_path
 
 _PNG_TYPES = {np.dtype(np.uint8): "UINT8", np.dtype(np.uint16): "UINT16"}
 
@@ -157,13 +157,74 @@ def write_obj(path: Path | str, vertices: np.ndarray, face_text: bytes) -> Path:
     return Path(path)
 
 
-def write_json(path: Path | str, obj: Any) -> Path:
-    """JSON with numpy values converted (arrays → lists), atomically."""
-    from .layout import write_json as _write_json
-
-    _write_json(Path(path), obj)
+def write_text(path: Path | str, text: str) -> Path:
+    with atomic_path(Path(path)) as tmp:
+        tmp.write_text(text)
     return Path(path)
+
+
+def write_json(path: Path | str, obj: Any) -> Path:
+    """JSON (sorted keys; numpy values as Python numbers and lists, paths as strings), atomically."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def read_json(path: Path | str) -> Any:
     return json.loads(Path(path).read_text())
+
+
+def read_yaml(path: Path | str, what: str = "file") -> dict[str, Any]:
+    """A YAML mapping from ``path`` (``yaml.safe_load``); errors name the kind of file (``what``), the
+    file and the line."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} {str(path)!r} does not exist or is not a file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise InputError(f"{what} {str(path)!r}{where}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{what} {str(path)!r}: not a text file ({exc})") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(f"{what} {str(path)!r}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def srgb8_to_linear(img: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 sRGB → float32 linear."""
+    s = img.astype(np.float32) / 255.0
+    return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def read_linear_rgb(path: Path | str, what: str) -> np.ndarray:
+    """(H, W, 3) float32 linear RGB of any image OpenImageIO reads; 8-bit images are taken as sRGB."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise InputError(f"{what} {str(path)!r}: not a readable image ({oiio.geterror()})")
+    try:
+        spec = inp.spec()
+        is8 = spec.format == oiio.UINT8
+        data = inp.read_image(oiio.UINT8 if is8 else oiio.FLOAT)
+    finally:
+        inp.close()
+    if data is None or data.ndim != 3 or data.shape[2] < 3:
+        raise InputError(f"{what} {str(path)!r}: expected an RGB image, got shape {getattr(data, 'shape', None)}")
+    rgb = data[:, :, :3]
+    return srgb8_to_linear(rgb) if is8 else np.ascontiguousarray(rgb, dtype=np.float32)

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..rig.model import FaceRig
+from ...rig.model import FaceRig
 
 
 class OutputSpace(nn.Module):

@@ -15,10 +15,10 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from ..errors import InputError, RigMismatchError
-from ..perf.livelink import load_shared_takes, map_to_rig
-from ..perf.performance import Performance, load_performances, random_window, split_by_take
-from ..rig.model import FaceRig
+from ...errors import InputError, RigMismatchError
+from ...perf.livelink import load_shared_takes, map_to_rig
+from ...perf.performance import Performance, load_performances, random_window, split_by_take
+from ...rig.model import FaceRig
 from .window_aug import WindowAugmentation, augmented_window, mirror_permutation
 
 

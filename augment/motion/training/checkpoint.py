@@ -21,24 +21,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from pydantic import ValidationError
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from ..errors import InputError, RigMismatchError
-from ..paths import atomic_path
-from ..rig.compat import check_compatible, rig_signature
-from ..rig.model import FaceRig
+from ...errors import InputError, RigMismatchError
+from ...io.files import write_json
+from ...io.paths import atomic_path
+from ...rig.compat import check_compatible, rig_signature
+from ...rig.model import FaceRig
 from .latents import Gaussian
-from .model import MotionBase, MotionConfig, count_parameters
-from .simple import build_model
+from ..network.model import MotionBase, MotionConfig, count_parameters
+from ..network.simple import build_model
 
 FORMAT = "augment-motion"
 FORMAT_VERSION = 2
 HASHED = ("weights.safetensors", "latents.safetensors", "rig.json")
-ASSETS = Path(__file__).resolve().parents[1] / "assets"
+ASSETS = Path(__file__).resolve().parents[2] / "assets"
 
 
 @dataclass
@@ -56,8 +56,8 @@ class Checkpoint:
     def inference(self) -> Any:
         """The model as datasets decode it: ``PortableForward`` (the same bits on every machine) for
         the paper's model, the torch model itself for the ``simple`` baseline."""
-        from .model import MotionModel
-        from .portable_forward import PortableForward
+        from ..network.model import MotionModel
+        from ..network.portable_forward import PortableForward
 
         return PortableForward(self.model) if isinstance(self.model, MotionModel) else self.model
 
@@ -70,11 +70,6 @@ class Checkpoint:
         if "max_frames" in t and "fps" in t:
             return float(t["max_frames"]) / float(t["fps"])
         return float(self.config.time_scale_s)
-
-
-def write_json(path: Path, data: Any) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
 
 
 def file_sha256(path: Path) -> str:
@@ -156,10 +151,7 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     verify_files(folder, meta)
     check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {str(folder)!r}")
     try:
-        # checkpoints from before these MotionConfig options existed had the old layouts
-        legacy = {"output_norm": True, "decoder_stream": "identity", "encoder_time": False,
-                  "identity_whiten": False, "shape_identity": False}
-        cfg = MotionConfig.model_validate({**legacy, **meta["model"]})
+        cfg = MotionConfig.model_validate(meta["model"])
     except ValidationError as exc:
         raise InputError(f"motion checkpoint {str(folder / 'config.json')!r}: bad model config: {exc}") from exc
     try:

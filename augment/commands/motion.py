@@ -20,7 +20,7 @@ _FLAG_FIELDS = {
 def build_config(config: str | None = None, overrides: dict[str, Any] | None = None,
                  set_values: list[str] | None = None, source: str = "train config"):
     """YAML file (optional) + flag overrides + ``key.sub=value`` strings → a validated ``TrainConfig``."""
-    from .train import TrainConfig
+    from ..motion.training.train import TrainConfig
 
     tree = read_yaml(config, "train config") if config else {}
     for flag, value in (overrides or {}).items():
@@ -32,7 +32,7 @@ def build_config(config: str | None = None, overrides: dict[str, Any] | None = N
 def train(out: str, config: str | None = None, set_values: list[str] | None = None, no_progress: bool = False,
           show_config: bool = False, **flags: Any) -> int:
     """``augment train``: train or resume the run in ``out``; ``flags`` are the ``_FLAG_FIELDS`` and ``json``."""
-    from .loop import train_run
+    from ..motion.training.loop import train_run
 
     json_out = bool(flags.pop("json", False))
     unknown = set(flags) - set(_FLAG_FIELDS)
@@ -68,9 +68,9 @@ def average(checkpoints: list[str], out: str, weights: str | None = None, rig: s
     """``augment average``: the weighted average of fine-tuned checkpoints as a new checkpoint."""
     import json as json_lib
 
-    from .average import average_checkpoints
-    from .checkpoint import read_config, resolve_checkpoint
-    from .train import resolve_training_rig
+    from ..motion.training.average import average_checkpoints
+    from ..motion.training.checkpoint import read_config, resolve_checkpoint
+    from ..motion.training.train import resolve_training_rig
 
     rig_spec = rig or read_config(resolve_checkpoint(checkpoints[0])).get("train", {}).get("rig") or "builtin"
     summary = average_checkpoints(checkpoints, parse_weights(weights, len(checkpoints)),

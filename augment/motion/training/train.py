@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal, Sequence
@@ -18,14 +17,14 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from ..errors import InputError
-from ..rig.model import FaceRig
-from ..rig.torch_rig import RigLayer
+from ...errors import InputError
+from ...rig.model import FaceRig
+from ...rig.torch_rig import RigLayer
 from .data import Batch, load_takes, sample_batch, split_takes, validation_set
 from .window_aug import WindowAugmentation
-from .model import MotionBase, MotionConfig
+from ..network.model import MotionBase, MotionConfig
 
-_REPO_SHARED = Path(__file__).resolve().parents[3] / "shared" / "performances"
+_REPO_SHARED = Path(__file__).resolve().parents[4] / "shared" / "performances"
 
 
 def default_performances() -> list[str]:
@@ -151,7 +150,7 @@ class TrainConfig(BaseModel):
 
 
 def resolve_training_rig(spec: str) -> FaceRig:
-    from ..rig.io import resolve_rig
+    from ...rig.io import resolve_rig
 
     return resolve_rig(spec)
 
@@ -285,6 +284,3 @@ def draw_batch(cfg: TrainConfig, data: RunData, rng: np.random.Generator) -> Bat
 def config_to_json(cfg: TrainConfig) -> dict[str, Any]:
     return cfg.model_dump(mode="json")
 
-
-def elapsed_since(start: float) -> float:
-    return time.perf_counter() - start

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..rig.model import FaceRig
+from ...rig.model import FaceRig
 from .layers import TransformerBlock, attention_mask, sinusoidal_encoding
 from .model import (IdentityEncoder, MotionBase, MotionConfig, MotionModel, ShapeDecoder,
                     count_parameters, styled_parts)
@@ -57,7 +57,6 @@ class QueryDecoder(nn.Module):
         self.layers = nn.ModuleList(
             nn.TransformerDecoderLayer(cfg.dim, cfg.n_heads, ffn_hidden, dropout=0.0, activation="gelu",
                                        batch_first=True, norm_first=True) for _ in range(cfg.decoder_layers))
-        self.norm = nn.LayerNorm(cfg.dim) if cfg.output_norm else nn.Identity()
 
     def forward(self, z_id: torch.Tensor, z_perf: torch.Tensor, times: torch.Tensor, padding: torch.Tensor
                 ) -> torch.Tensor:
@@ -65,7 +64,7 @@ class QueryDecoder(nn.Module):
         memory = torch.stack([z_id, z_perf], dim=1)  # (B, 2, D)
         for layer in self.layers:
             h = layer(h, memory, tgt_key_padding_mask=padding)
-        return self.norm(h)
+        return h
 
 
 def simple_parts(cfg: MotionConfig, n_coeffs: int, n_expressions: int, n_identity: int, ffn_hidden: int

@@ -11,13 +11,14 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
-from ..errors import InputError
-from ..paths import atomic_path
-from ..rig.torch_rig import RigLayer
-from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint, write_json
+from ...errors import InputError
+from ...io.paths import atomic_path
+from ...rig.torch_rig import RigLayer
+from ...io.files import write_json
+from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint
 from .latents import fit_latents
-from .model import MotionBase
-from .simple import build_model
+from ..network.model import MotionBase
+from ..network.simple import build_model
 from .train import (RunData, TrainConfig, config_to_json, draw_batch, evaluate_mm, lr_factor, pick_device,
                     prepare_data, reconstruction_loss)
 
@@ -56,15 +57,10 @@ def save_train_state(out: Path, model: MotionBase, opt: torch.optim.Optimizer, s
     write_json(out / "train_state.json", {"step": step, "rng": rng.bit_generator.state})
 
 
-# what runs begun before these options existed trained with (augmentation off)
-LEGACY_TRAIN = {"mirror_prob": 0.0, "speed_range": [1.0, 1.0], "gain_std": 0.0}
-
-
 def stored_train_config(folder: Path | str, train: dict[str, Any]) -> TrainConfig:
-    """A checkpoint's stored training config, validated, so that options added since it was made take
-    their defaults (or, for the augmentation, their old behaviour)."""
+    """A checkpoint's stored training config, validated."""
     try:
-        return TrainConfig.model_validate({**LEGACY_TRAIN, **train})
+        return TrainConfig.model_validate(train)
     except ValueError as exc:
         raise InputError(f"run folder {str(folder)!r}: its training config no longer validates ({exc})") from exc
 

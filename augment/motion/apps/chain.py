@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
-from ..sampling.segments import blend_weights, segment_frames
+from ...errors import InputError
+from ...sampling.segments import blend_weights, segment_frames
 from .edit import decode, encode_performance
-from .model import MotionBase
+from ..network.model import MotionBase
 
 
 def decode_segments(model: MotionBase, z_id: np.ndarray, z_perfs: np.ndarray, times: np.ndarray, starts: np.ndarray,

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import PART_NAMES, FaceRig
+from ..rig.model import PART_NAMES, FaceRig
 
 
 def _report_written(rig: FaceRig, out: str, seconds: float) -> None:
@@ -21,9 +21,9 @@ def _report_written(rig: FaceRig, out: str, seconds: float) -> None:
 def import_ict(source: str | None = None, out: str = "", url: str | None = None,
                identities: int | None = None) -> int:
     """Find (or download) the ICT-FaceKit, import it and save the native rig to ``out``."""
-    from .ict import import_ict as do_import
-    from .ict import resolve_ict_source
-    from .io import save_rig
+    from ..rig.ict import import_ict as do_import
+    from ..rig.ict import resolve_ict_source
+    from ..rig.io import save_rig
 
     t0 = time.perf_counter()
     src = resolve_ict_source(source, url)
@@ -38,8 +38,8 @@ def import_ict(source: str | None = None, out: str = "", url: str | None = None,
 def import_objdir(source: str, out: str = "", neutral: str = "neutral.obj", units: str = "m",
                   landmarks: str | None = None, name: str | None = None) -> int:
     """Import a neutral OBJ plus blend-shape OBJs and save the native rig to ``out``."""
-    from .io import save_rig
-    from .objdir import import_objdir as do_import
+    from ..rig.io import save_rig
+    from ..rig.objdir import import_objdir as do_import
 
     t0 = time.perf_counter()
     rig = do_import(source, neutral=neutral, units=units, landmarks=landmarks, name=name)
@@ -96,7 +96,7 @@ def _print_table(s: dict[str, Any]) -> None:
 
 def info(rig: str, json: bool = False) -> int:
     """Print a rig's summary (``builtin``, ``ict`` or a native ``.npz``)."""
-    from .io import resolve_rig
+    from ..rig.io import resolve_rig
 
     t0 = time.perf_counter()
     face_rig = resolve_rig(rig)

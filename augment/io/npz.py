@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .paths import atomic_path
 
 _READ_ERRORS = (zipfile.BadZipFile, ValueError, OSError, EOFError)

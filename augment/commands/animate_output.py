@@ -55,8 +55,8 @@ def open_context(rig: str, checkpoint: str, out: str, fps: float, seed: int, mes
     import torch
 
     from ..rig.io import resolve_rig
-    from .checkpoint import load_checkpoint, resolve_checkpoint
-    from .preview import vertex_index
+    from ..motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+    from .animate_preview import vertex_index
 
     face_rig = resolve_rig(rig)
     if plot_vertex is not None:
@@ -111,7 +111,7 @@ def take_identity(ctx: Context, mean_face: bool) -> np.ndarray:
 # ---- writing -------------------------------------------------------------------------------------
 def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
     """Write one sequence's NPZ, meshes, preview and plot; returns its summary."""
-    from ..dataset.writers import obj_face_text, write_npz, write_obj, write_ply
+    from ..io.files import obj_face_text, write_npz, write_obj, write_ply
     from ..rig.model import PART_NAMES
     from ..rig.obj import polygon_parts
 
@@ -135,12 +135,12 @@ def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
                 write_obj(folder / name, v, faces)
         files.append(f"meshes/ ({len(seq.vertices)} {ctx.mesh_format})")
     if ctx.preview is not None:
-        from .preview import write_preview
+        from .animate_preview import write_preview
 
         write_preview(folder / f"preview.{ctx.preview}", ctx.rig, seq.vertices, 1.0 / _frame_step(seq.times))
         files.append(f"preview.{ctx.preview}")
     if ctx.plot_vertex is not None:
-        from .preview import plot_vertex, vertex_index
+        from .animate_preview import plot_vertex, vertex_index
 
         v = vertex_index(ctx.rig, ctx.plot_vertex)
         plot_vertex(folder / f"vertex_{v}.png", seq.times, seq.vertices, v, str(ctx.plot_vertex), seq.inputs)
@@ -157,7 +157,7 @@ def _frame_step(times: np.ndarray) -> float:
 
 def finish(ctx: Context, command: str, sequences: Sequence[OutputSequence], json_out: bool, **info: Any) -> int:
     """Write every sequence and ``animate.json``; print a summary."""
-    from ..dataset.writers import write_json
+    from ..io.files import write_json
 
     written = [write_sequence(ctx, s) for s in sequences]
     summary = {"command": command, "checkpoint": str(ctx.checkpoint.folder), "step": ctx.checkpoint.step,

@@ -19,7 +19,7 @@ import math
 import numpy as np
 import torch
 
-from .. import portable as P
+from ... import portable as P
 from .model import MotionModel
 
 _LN_EPS = 1e-5  # torch.nn.LayerNorm's default, used by every LayerNorm of the model
@@ -67,11 +67,11 @@ def _ffn(p: dict[str, np.ndarray], name: str, h: np.ndarray) -> np.ndarray:
     return _linear(p, f"{name}.net.3", _gelu(_linear(p, f"{name}.net.1", x)))
 
 
-def _residual_mlp(p: dict[str, np.ndarray], name: str, x: np.ndarray, n_layers: int, norm: bool) -> np.ndarray:
+def _residual_mlp(p: dict[str, np.ndarray], name: str, x: np.ndarray, n_layers: int) -> np.ndarray:
     h = _linear(p, f"{name}.inp", x)
     for i in range(n_layers):
         h = h + _linear(p, f"{name}.blocks.{i}.2", _gelu(_layer_norm(p, f"{name}.blocks.{i}.0", h)))
-    return _linear(p, f"{name}.out", _gelu(_layer_norm(p, f"{name}.norm", h)) if norm else h)
+    return _linear(p, f"{name}.out", h)
 
 
 def _key_padding(padding: np.ndarray, n_heads: int) -> np.ndarray:
@@ -113,14 +113,12 @@ class PortableForward:
         if cfg.identity_whiten:
             dirs, gain = p["identity_encoder.whiten_dirs"], p["identity_encoder.whiten_gain"]
             x = x * p["identity_encoder.whiten_floor"] + P.exact_matmul(P.exact_matmul(x, dirs) * gain, dirs.T)
-        return _residual_mlp(p, "identity_encoder.mlp", x, cfg.mlp_layers, cfg.output_norm)
+        return _residual_mlp(p, "identity_encoder.mlp", x, cfg.mlp_layers)
 
     def _performance(self, weights: np.ndarray, times: np.ndarray, padding: np.ndarray) -> np.ndarray:
         cfg, p = self.config, self.p
         b, t, _ = weights.shape
-        frames = _linear(p, "performance_encoder.embed", weights)
-        if cfg.encoder_time:
-            frames = frames + self._time(times)
+        frames = _linear(p, "performance_encoder.embed", weights) + self._time(times)
         query = np.broadcast_to(p["performance_encoder.query"], (b, 1, cfg.dim))
         h = np.concatenate([frames, query], axis=1)                                  # (B, T+1, D)
         pos = np.concatenate([times * cfg.alibi_fps, np.zeros((b, 1))], axis=1)
@@ -140,8 +138,6 @@ class PortableForward:
         cfg, p = self.config, self.p
         gamma = self._time(times)
         id_tokens, h = z_id[:, None] + gamma, z_perf[:, None] + gamma
-        if cfg.decoder_stream != "performance":
-            raise ValueError("portable inference covers the decoder_stream='performance' layout only")
         mask = _key_padding(np.zeros(times.shape, bool), cfg.n_heads)
         for i in range(cfg.decoder_layers):
             name = f"decoder.blocks.{i}"
@@ -150,10 +146,8 @@ class PortableForward:
             x = _layer_norm(p, None, _linear(p, f"{name}.expression", h)) * (1.0 + scale) + shift
             h = h + _attention(p, f"{name}.attn", x, mask, cfg.n_heads)
             h = h + _ffn(p, f"{name}.ffn", h)
-        if cfg.output_norm:
-            h = _layer_norm(p, "decoder.norm", h)
         inp = np.concatenate([h, id_tokens], axis=-1) if cfg.shape_identity else h
-        return _residual_mlp(p, "shape_decoder.mlp", inp, cfg.mlp_layers, cfg.output_norm)
+        return _residual_mlp(p, "shape_decoder.mlp", inp, cfg.mlp_layers)
 
     # ---- the MotionModel interface -------------------------------------------------------------
     @staticmethod

@@ -59,7 +59,7 @@ def load_weights(path: str, rig, fps: float):
 
 def head_poses(perf) -> np.ndarray:
     """(T, 4, 4) head poses from the take's head rotation (yaw, pitch, roll radians), identity if absent."""
-    from .labels import euler_to_matrix
+    from ..render.labels import euler_to_matrix
 
     T = len(perf.times)
     poses = np.tile(np.eye(4), (T, 1, 1))
@@ -71,7 +71,7 @@ def head_poses(perf) -> np.ndarray:
 
 def write_frame(out: Path, camera: str, frame: int, arrays: dict[str, np.ndarray], meta: dict) -> None:
     """Write one camera's outputs for one frame (PNG, EXR, seg PNG, JSON)."""
-    from ..dataset.writers import write_exr, write_json, write_png
+    from ..io.files import write_exr, write_json, write_png
 
     folder = out / camera
     stem = f"{frame:05d}"
@@ -87,8 +87,8 @@ def render(rig: str, weights: str, scene: str = "studio", frames: str = "0:1", o
     """Render frames of ``weights`` on ``rig`` under a scene template; returns 0."""
     from ..rig.io import resolve_rig
     from ..scene.templates import load_scene
-    from .labels import CLASS_NAMES
-    from .mitsuba import build_renderer
+    from ..render.labels import CLASS_NAMES
+    from ..render.mitsuba import build_renderer
 
     if not out:
         raise InputError("--out is required")
@@ -105,7 +105,7 @@ def render(rig: str, weights: str, scene: str = "studio", frames: str = "0:1", o
         sc = dataclasses.replace(sc, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
     rng = range(0) if perf is None else parse_frames(frames, len(perf.times))
     out_dir = Path(out)
-    from ..dataset.writers import write_json
+    from ..io.files import write_json
 
     write_json(out_dir / "scene.json", {"scene": dataclasses.asdict(sc), "rig": face.name, "weights": weights,
                                         "classes": {str(k): v for k, v in CLASS_NAMES.items()}})

@@ -18,11 +18,12 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
-from ..errors import InputError
-from ..paths import atomic_dir
-from ..rig.model import FaceRig
-from ..rig.torch_rig import RigLayer
-from .checkpoint import Checkpoint, load_checkpoint, resolve_checkpoint, save_checkpoint, write_json
+from ...errors import InputError
+from ...io.paths import atomic_dir
+from ...rig.model import FaceRig
+from ...rig.torch_rig import RigLayer
+from ...io.files import write_json
+from .checkpoint import Checkpoint, load_checkpoint, resolve_checkpoint, save_checkpoint
 from .latents import fit_latents
 
 

@@ -111,48 +111,30 @@ class TransformerBlock(nn.Module):
 class StyledBlock(nn.Module):
     """Style-modulated transformer layer of the decoder (the paper's identity-modulated performance decoder).
 
-    ``stream="performance"`` (the paper): the running tokens are the performance tokens. An affine map
-    turns each into this layer's expression token ``e``, which the same frame's identity token ``s``
-    modulates, StyleGAN-like, before the Q/K/V projections: ``x = LN(e) * (1 + scale(s)) + shift(s)``;
-    then ``h + Attn(x)`` and ``h + FFN(h)``. The feed-forward blocks thus see each frame's
-    performance token z_perf + γ(t) directly and can shape motion per frame.
-
-    ``stream="identity"`` (checkpoints made before the option existed): the running tokens are the
-    identity tokens, modulated by expression tokens made from the performance tokens:
-    ``x = LN(h) * (1 + scale(expression(p))) + shift(expression(p))``. Motion then reaches the
-    feed-forward blocks only through attention, which averages it over frames at first; measured
-    much slower (``MotionConfig.decoder_stream``).
-
-    The scale starts at 1 (zero-initialised); the shift starts at 0 in the old layout and with
-    PyTorch's default initialisation in the paper's, where identity reaches the stream only through
-    the modulation. Both layouts hold the same parameters (``expression``: D→D, ``modulation``: D→2D).
+    The running tokens are the performance tokens. An affine map turns each into this layer's
+    expression token ``e``, which the same frame's identity token ``s`` modulates, StyleGAN-like,
+    before the Q/K/V projections: ``x = LN(e) * (1 + scale(s)) + shift(s)``; then ``h + Attn(x)``
+    and ``h + FFN(h)``. The feed-forward blocks thus see each frame's performance token
+    z_perf + γ(t) directly and can shape motion per frame. The scale starts at 1 (zero-initialised);
+    the shift keeps PyTorch's default initialisation, since identity reaches the stream only through
+    the modulation.
     """
 
-    def __init__(self, dim: int, n_heads: int, ffn_hidden: int, stream: str = "performance") -> None:
+    def __init__(self, dim: int, n_heads: int, ffn_hidden: int) -> None:
         super().__init__()
-        if stream not in ("performance", "identity"):
-            raise ValueError(f"unknown decoder stream {stream!r}")
-        self.stream = stream
         self.expression = nn.Linear(dim, dim)  # performance token → layer-specific expression token
         self.modulation = nn.Linear(dim, 2 * dim)  # style token → (scale, shift)
         with torch.no_grad():
-            # scale starts at 1; in the paper's layout the identity's shift is live from the first
-            # step (identity offsets reach the stream only through it), in the old one it starts at 0
-            self.modulation.weight[: dim if stream == "performance" else None].zero_()
+            self.modulation.weight[:dim].zero_()
             self.modulation.bias.zero_()
         self.norm = nn.LayerNorm(dim, elementwise_affine=False)
         self.attn = SelfAttention(dim, n_heads)
         self.ffn = FeedForward(dim, ffn_hidden)
 
     def forward(self, h: torch.Tensor, style_tokens: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-        """h: (B, T, D) running tokens; style_tokens: (B, T, D) the other stream (identity tokens for
-        ``performance``, performance tokens for ``identity``); mask: (B, H, T, T) or None."""
-        if self.stream == "performance":
-            content, style = self.expression(h), style_tokens
-        else:
-            content, style = h, self.expression(style_tokens)
-        scale, shift = self.modulation(style).chunk(2, dim=-1)
-        x = self.norm(content) * (1.0 + scale) + shift
+        """h: (B, T, D) performance tokens; style_tokens: (B, T, D) identity tokens; mask: (B, H, T, T) or None."""
+        scale, shift = self.modulation(style_tokens).chunk(2, dim=-1)
+        x = self.norm(self.expression(h)) * (1.0 + scale) + shift
         h = h + self.attn(x, mask)
         return h + self.ffn(h)
 
@@ -198,19 +180,15 @@ class SirenMLP(nn.Module):
 
 # ---- MLPs ----------------------------------------------------------------------------------------
 class ResidualMLP(nn.Module):
-    """Input projection, ``n_layers`` residual blocks ``h + Linear(GeLU(LN(h)))``, output projection.
+    """Input projection, ``n_layers`` residual blocks ``h + Linear(GeLU(LN(h)))``, output projection ``Linear(h)``
+    (no LayerNorm before it: the stream keeps its magnitude, which linear identity and expression
+    offsets need)."""
 
-    ``output_norm``: read out ``Linear(GeLU(LN(h)))`` instead of ``Linear(h)``. The LayerNorm drops
-    the stream's magnitude, so a map that must stay linear in its input (identity and expression
-    offsets are) is then learned slowly and inexactly; off by default (see ``MotionConfig.output_norm``).
-    """
-
-    def __init__(self, n_in: int, hidden: int, n_out: int, n_layers: int, output_norm: bool = False) -> None:
+    def __init__(self, n_in: int, hidden: int, n_out: int, n_layers: int) -> None:
         super().__init__()
         self.inp = nn.Linear(n_in, hidden)
         self.blocks = nn.ModuleList(
             nn.Sequential(nn.LayerNorm(hidden), nn.GELU(), nn.Linear(hidden, hidden)) for _ in range(n_layers))
-        self.norm = nn.LayerNorm(hidden) if output_norm else None
         self.out = nn.Linear(hidden, n_out)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -218,7 +196,7 @@ class ResidualMLP(nn.Module):
         h = self.inp(x)
         for block in self.blocks:
             h = h + block(h)
-        return self.out(h if self.norm is None else F.gelu(self.norm(h)))
+        return self.out(h)
 
 
 def sinusoidal_encoding(t: torch.Tensor, dim: int, max_period: float) -> torch.Tensor:

@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..paths import atomic_path
+from ..io.paths import atomic_path
 from ..rig.model import PART_ID, FaceRig
 
 LOWER_LIP_LANDMARK = 57

@@ -22,12 +22,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ..errors import InputError
-from ..perf.fit import solve_weights
-from ..rig.model import FaceRig
+from ...errors import InputError
+from ...perf.fit import solve_weights
+from ...rig.model import FaceRig
 from .edit import encode_identities, encode_performance
-from .latents import Gaussian
-from .model import MotionBase
+from ..training.latents import Gaussian
+from ..network.model import MotionBase
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,15 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..dataset.layout import DatasetLayout, write_json, write_text
+from ..dataset.layout import DatasetLayout
+from ..io.files import write_json, write_text
 from ..errors import InputError
-from ..paths import check_output_dir
+from ..io.paths import check_output_dir
 from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
 from ..recipe.schema import Recipe
 
 if TYPE_CHECKING:
-    from .pipeline import RunContext
+    from ..run.pipeline import RunContext
 
 
 def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str, Path]:
@@ -37,7 +38,7 @@ def validate(recipe: str, set_values: list[str] | None = None, json: bool = Fals
 def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
         backend: str = "local", ray_address: str | None = None, resume: bool = False, dry_run: bool = False,
         no_progress: bool = False, threads: int | None = None) -> int:
-    from .plan import sequence_timing
+    from ..run.plan import sequence_timing
 
     r, text, base = load_recipe(recipe, set_values)
     if workers < 1:
@@ -56,11 +57,11 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     if done and not resume:
         raise InputError(f"{str(layout.root)!r} already holds {len(done)} sequence(s); pass --resume to finish "
                          "it, or choose another --out")
-    from .pipeline import check_resumable
+    from ..run.pipeline import check_resumable
 
     check_resumable(layout, resolved)
     todo = [i for i in range(r.sequences) if i not in done]
-    from .local import worker_pool
+    from ..run.local import worker_pool
 
     local_workers = workers if backend == "local" and len(todo) > 1 else 1
     recipe_json, base_dir = r.model_dump_json(), str(base.resolve())
@@ -74,11 +75,11 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         todo.sort(key=lambda i: (-frames_of(i), i))
         t0 = time.perf_counter()
         if backend == "ray":
-            from .ray_backend import run_ray
+            from ..run.ray_backend import run_ray
 
             rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not no_progress)
         else:
-            from .local import run_local
+            from ..run.local import run_local
 
             rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not no_progress, threads=threads)
     wall = time.perf_counter() - t0
@@ -110,7 +111,7 @@ def _ray_or_nothing(backend: str, recipe_json: str, base: str, workers: int, add
     """``ray_backend.ray_session`` for the Ray backend, else a context that yields None."""
     if backend != "ray":
         return contextlib.nullcontext()
-    from .ray_backend import ray_session
+    from ..run.ray_backend import ray_session
 
     return ray_session(recipe_json, base, workers, address, threads)
 
@@ -120,7 +121,7 @@ def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, reso
     """Load the run context (bad rig, checkpoint or takes fail here, before anything is written),
     then clear partial sequences and write the recipe, seed and versions. Returns the context."""
     from ..render.variant import choose_variant
-    from .pipeline import RunContext, versions
+    from ..run.pipeline import RunContext, versions
 
     ctx = RunContext.load(r, base)
     removed = layout.remove_partial()
@@ -137,7 +138,7 @@ def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, reso
 
 def _dry_run(r: Recipe, base: Path) -> int:
     """Plan every sequence (sampling only) and print what would be rendered; writes nothing."""
-    from .pipeline import RunContext, plan
+    from ..run.pipeline import RunContext, plan
 
     ctx = RunContext.load(r, base)
     total = 0

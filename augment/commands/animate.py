@@ -13,9 +13,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..sampling.segments import check_overlap, segment_starts
-from . import edit
-from .chain import decode_segments
-from .edit_output import OutputSequence, finish, load_take, open_context, take_identity
+from ..motion.apps import edit
+from ..motion.apps.chain import decode_segments
+from .animate_output import OutputSequence, finish, load_take, open_context, take_identity
 
 _COMMON = ("rig", "checkpoint", "out", "fps", "seed", "mesh_format", "preview", "plot_vertex")
 
@@ -156,7 +156,7 @@ def _read_observation(path: str, rig, fps: float) -> tuple[np.ndarray, np.ndarra
 
 
 def _projection_config(steps: int, prior_weight: float, time_shift: bool):
-    from .edit_project import ProjectionConfig
+    from ..motion.apps.edit_project import ProjectionConfig
 
     if steps < 0 or prior_weight < 0:
         raise InputError(f"--steps and --prior-weight must be >= 0, got {steps}, {prior_weight}")
@@ -170,7 +170,7 @@ def _face_error_mm(rig, a: np.ndarray, b: np.ndarray, frames: np.ndarray) -> flo
 
 def _inpaint_masks(n_frames: int, rig, keyframes_every: int | None, gap: list[str] | None, hide_part: list[str] | None):
     from ..rig.model import PART_ID
-    from .edit_project import gap_mask, keyframe_mask
+    from ..motion.apps.edit_project import gap_mask, keyframe_mask
 
     frame_mask = keyframe_mask(n_frames, keyframes_every) if keyframes_every else np.ones(n_frames, bool)
     for g in gap or []:
@@ -191,7 +191,7 @@ def _take_observation(ctx, take: str, frames: str, mean_face: bool, blend_with: 
                       transition: int, keyframes_every: int | None, gap: list[str] | None,
                       hide_part: list[str] | None) -> dict[str, Any]:
     """Target, masks and ground truth of ``inpaint --take`` (with ``--blend-with``: two takes stacked)."""
-    from .edit_project import blend_target
+    from ..motion.apps.edit_project import blend_target
 
     perf = load_take(take, ctx.rig, ctx.fps, frames)
     ident = take_identity(ctx, mean_face)
@@ -217,7 +217,7 @@ def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: i
             prior_weight: float, time_shift: bool, exact_keys: bool, mean_face: bool, json: bool = False,
             **opts: Any) -> int:
     """Key-frame in-betweening, gap / region completion and blending by projection onto the model."""
-    from .edit_project import linear_fill, project
+    from ..motion.apps.edit_project import linear_fill, project
 
     if (take is None) == (input is None):
         raise InputError("inpaint: give exactly one of --take and --input")
@@ -254,7 +254,7 @@ def inpaint(take: str | None, frames: str, input: str | None, keyframes_every: i
 def denoise(take: str | None, frames: str, input: str | None, noise_mm: float, noise_weights: float, steps: int,
             prior_weight: float, time_shift: bool, mean_face: bool, json: bool = False, **opts: Any) -> int:
     """Project a noisy sequence (``--input``, or a take with added noise) onto the model."""
-    from .edit_project import project
+    from ..motion.apps.edit_project import project
 
     if (take is None) == (input is None):
         raise InputError("denoise: give exactly one of --take and --input")

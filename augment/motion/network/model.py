@@ -10,7 +10,7 @@ longest training window), never a per-sequence normalisation. So:
 - extrapolation = times beyond the trained window: ``t = arange(0, 4 * D, 1 / fps)``.
 
 The performance encoder sees the same times: γ(t) is added to its frame tokens
-(``MotionConfig.encoder_time``), so z_perf can record *when* things happen in the window, which
+so z_perf can record *when* things happen in the window, which
 ALiBi distances alone cannot tell it. Training may place each window at a random start time
 (``TrainConfig.time_shift_max_s``, encoder and decoder shifted alike) so that γ(t) beyond one
 window is seen; it is off by default because, from scratch, it slows learning the timing of motion,
@@ -25,7 +25,7 @@ The learned query token P sits at distance 0 from every frame (zero bias row and
 pools the whole sequence with no preference for its end, and it means the same thing for every
 sequence length and padding.
 
-The output space (rig-span basis or direct offsets) is in ``augment.motion.space``.
+The output space (rig-span basis or direct offsets) is in ``augment.motion.network.space``.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
-from ..rig.model import FaceRig
+from ...rig.model import FaceRig
 from .layers import ResidualMLP, SirenMLP, StyledBlock, TransformerBlock, alibi_bias, alibi_slopes, attention_mask
 from .space import OutputSpace, identity_whitening
 
@@ -80,26 +80,6 @@ class MotionConfig(BaseModel):
     """Shape decoder output and identity encoder input: rig-span basis coefficients or all V×3 offsets."""
     offset_scale: float = Field(100.0, gt=0)
     """Network units per metre of offset (100: centimetres), so coefficients are O(1)."""
-    output_norm: bool = False
-    """LayerNorm before the read-outs of the identity encoder and shape decoder MLPs and at the end
-    of the decoder. Off: the residual stream keeps its magnitude, which linear identity and
-    expression offsets need; on the built-in head, 1,500 steps reach 1.69 mm face / 1.05 mm whole
-    without it vs 2.03 / 1.59 with it (benchmarks/motion_reconstruction.py). On is the layout of
-    checkpoints made before this option existed (their config.json lacks the key)."""
-    decoder_stream: Literal["performance", "identity"] = "performance"
-    """Which tokens run through the styled decoder. ``performance`` (the paper's identity-modulated
-    performance decoder): performance tokens, modulated per layer by the identity tokens.
-    ``identity``: identity tokens modulated by the performance tokens, the layout of checkpoints
-    made before this option existed (their config.json lacks the key); see ``layers.StyledBlock``.
-    Within-window face error after 900 steps: 1.08 mm vs 1.40 mm (still face 1.36 mm;
-    benchmarks/motion_layout.json)."""
-    encoder_time: bool = True
-    """``styled`` only: add γ(t) to the performance encoder's frame tokens. ALiBi gives the encoder
-    only distances between frames and P sits at distance 0 from all of them, so without it z_perf
-    can say what happens in a window but hardly when: after 900 steps the within-window face error
-    is 1.39 mm without it against 1.08 mm with it, where a still face scores 1.36 mm (built-in head,
-    expressions only, benchmarks/motion_layout.json). Off is the layout of checkpoints made before
-    this option existed (their config.json lacks the key)."""
     identity_whiten: bool = True
     """Feed the identity encoder prior-whitened offsets: a fixed linear map (from the rig's identity
     modes) that gives every identity direction unit variance under the rig's prior, and leaves the
@@ -127,7 +107,7 @@ class IdentityEncoder(nn.Module):
 
     def __init__(self, n_coeffs: int, n_identity: int, cfg: MotionConfig) -> None:
         super().__init__()
-        self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers, cfg.output_norm)
+        self.mlp = ResidualMLP(n_coeffs, cfg.mlp_hidden, cfg.dim, cfg.mlp_layers)
         # factors of the map (``space.identity_whitening``: dirs (C, K), gain (K,), floor ()), filled from
         # the rig and saved with the weights; None when off, so checkpoints without it hold no such entry
         on = cfg.identity_whiten
@@ -188,24 +168,20 @@ class TimeEncoder(nn.Module):
 
 
 class StyledDecoder(nn.Module):
-    """Performance tokens z_perf + γ(t) modulated per layer by identity tokens z_id + γ(t) → (B, T, D)
-    (or the reverse, ``MotionConfig.decoder_stream == "identity"``)."""
+    """Performance tokens z_perf + γ(t) modulated per layer by identity tokens z_id + γ(t) → (B, T, D)."""
 
     def __init__(self, cfg: MotionConfig) -> None:
         super().__init__()
         self.n_heads = cfg.n_heads
-        self.stream = cfg.decoder_stream
-        self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden, cfg.decoder_stream)
-                                    for _ in range(cfg.decoder_layers))
-        self.norm = nn.LayerNorm(cfg.dim) if cfg.output_norm else nn.Identity()
+        self.blocks = nn.ModuleList(StyledBlock(cfg.dim, cfg.n_heads, cfg.ffn_hidden) for _ in range(cfg.decoder_layers))
 
     def forward(self, id_tokens: torch.Tensor, perf_tokens: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
         """id_tokens, perf_tokens: (B, T, D); padding: (B, T) bool → (B, T, D)."""
         mask = attention_mask(None, padding, self.n_heads)
-        h, style = (perf_tokens, id_tokens) if self.stream == "performance" else (id_tokens, perf_tokens)
+        h = perf_tokens
         for block in self.blocks:
-            h = block(h, style, mask)
-        return self.norm(h)
+            h = block(h, id_tokens, mask)
+        return h
 
 
 class ShapeDecoder(nn.Module):
@@ -215,7 +191,7 @@ class ShapeDecoder(nn.Module):
 
     def __init__(self, n_coeffs: int, cfg: MotionConfig, n_in: int | None = None) -> None:
         super().__init__()
-        self.mlp = ResidualMLP(n_in or cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers, cfg.output_norm)
+        self.mlp = ResidualMLP(n_in or cfg.dim, cfg.mlp_hidden, n_coeffs, cfg.mlp_layers)
         nn.init.zeros_(self.mlp.out.weight)
         nn.init.zeros_(self.mlp.out.bias)
 
@@ -270,7 +246,7 @@ class MotionBase(nn.Module, abc.ABC):
         z_id = self.encode_identity(neutral_coeffs)
         out_times = times if decode_times is None else decode_times
         # a shifted window is one that starts later: the encoder's γ(t) moves with the decoder's
-        z_perf = self.encode_performance(weights, out_times if self.config.encoder_time else times, padding)
+        z_perf = self.encode_performance(weights, out_times, padding)
         return self.decode_coeffs(z_id, z_perf, out_times, padding), z_perf.new_zeros(())
 
 
@@ -297,8 +273,7 @@ class MotionModel(MotionBase):
     def encode_performance(self, weights, times, padding=None):
         if padding is None:
             padding = torch.zeros(weights.shape[:2], dtype=torch.bool, device=weights.device)
-        gamma = self.time_encoder(times) if self.config.encoder_time else None
-        return self.performance_encoder(weights, times, padding, gamma)
+        return self.performance_encoder(weights, times, padding, self.time_encoder(times))
 
     def decode_coeffs(self, z_id, z_perf, times, padding=None):
         if padding is None:

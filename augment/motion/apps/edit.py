@@ -10,35 +10,18 @@ Projection by optimisation (key-frames, gaps, denoising, blending) lives in ``ed
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable, Literal, Sequence
 
 import numpy as np
 import torch
 
-from .. import portable
-from ..errors import InputError
-from ..rig.model import FaceRig
-from .latents import Gaussian
-from .model import MotionBase
+from ... import portable
+from ...errors import InputError
+from ...rig.model import FaceRig
+from ..training.latents import Gaussian
+from ..network.model import MotionBase
 
 IdentitySource = Literal["prior", "gaussian"]
-
-
-@dataclass(frozen=True, eq=False)
-class MotionClip:
-    """One decoded sequence and the codes it came from."""
-
-    vertices: np.ndarray
-    """(T, V, 3) float32 meshes in metres."""
-    times: np.ndarray
-    """(T,) float32 decode times in seconds."""
-    z_id: np.ndarray
-    """(D,) float32 identity code."""
-    z_perf: np.ndarray
-    """(D,) float32 performance code."""
-    weights: np.ndarray | None = None
-    """(T, E) float32 blend weights of the source take at these times, where one exists."""
 
 
 # ---- times ---------------------------------------------------------------------------------------

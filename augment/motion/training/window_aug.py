@@ -23,8 +23,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
-from ..perf.performance import Performance, random_window
+from ...errors import InputError
+from ...perf.performance import Performance, random_window
 
 _TWINS = (("_L", "_R"), ("Left", "Right"))
 

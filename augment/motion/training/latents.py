@@ -8,9 +8,9 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from .. import portable
-from ..errors import InputError
-from ..perf.performance import Performance
+from ... import portable
+from ...errors import InputError
+from ...perf.performance import Performance
 from .data import sample_batch
 
 

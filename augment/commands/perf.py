@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .performance import Performance, load_performances, save_performances
+from ..perf.performance import Performance, load_performances, save_performances
 
 
 def _rig(spec: str):
@@ -20,7 +20,7 @@ def _rig(spec: str):
 
 def import_csv(csv: list[str], rig: str = "builtin", fps: float = 30.0, out: str = "") -> int:
     """Import Live Link CSVs onto ``rig`` at ``fps`` and write them to one performance file."""
-    from .livelink import import_take
+    from ..perf.livelink import import_take
 
     face_rig = _rig(rig)
     perfs = [import_take(p, face_rig, fps) for p in csv]
@@ -68,7 +68,7 @@ def summarize(perf: Performance) -> dict[str, Any]:
 
 def _load_any(file: str, rig: str | None) -> list[Performance]:
     if file.lower().endswith(".csv"):
-        from .livelink import map_to_rig, read_live_link_csv
+        from ..perf.livelink import map_to_rig, read_live_link_csv
 
         perf = read_live_link_csv(file)
         return [map_to_rig(perf, _rig(rig)) if rig else perf]
@@ -107,8 +107,8 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
     per-actor blend shapes are built from the chosen frames first (frame 0 is the neutral) and
     written to ``--rig-out`` as an actor-basis ``.npz`` when asked.
     """
-    from . import fit as fitlib
-    from .meshseq import read_mesh_sequence
+    from ..perf import fit as fitlib
+    from ..perf.meshseq import read_mesh_sequence
 
     if rig is not None and extremes is not None:
         raise InputError("give either --rig or --extremes, not both")
