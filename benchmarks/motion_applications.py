@@ -53,7 +53,7 @@ from augment.motion.apps.edit_project import (ProjectionConfig, fit_expression_w
 from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 from augment.sampling.segments import segment_starts  # noqa: E402
 
 HELD_OUT = ["facial", "MySlate_3_Jason_Millers_iPhone"]

@@ -40,7 +40,7 @@ from augment.motion.apps.edit_project import gap_mask, keyframe_mask, linear_fil
 from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 
 RIDGE = (1e-6, 1e-4, 1e-2)  # ridge weight per training sample
 SPLINES = {"natural_cubic": lambda t, y: CubicSpline(t, y, axis=0, bc_type="natural"),

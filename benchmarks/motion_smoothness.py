@@ -39,7 +39,7 @@ from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoi
 from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 
 FRAMES = 120
 PIECES = (60, 30)  # shorter windows of the diagnostic, frames

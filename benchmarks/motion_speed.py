@@ -32,7 +32,7 @@ from augment.motion.network.model import MotionConfig, count_parameters  # noqa:
 from augment.motion.network.simple import build_model  # noqa: E402
 from augment.motion.training.train import TrainConfig, draw_batch, prepare_data, reconstruction_loss  # noqa: E402
 from augment.io.paths import atomic_path  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 
 
 # "previous": the layout before the fifth session (the shipped built-in checkpoint's), timed beside the default

@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from augment import portable
-from augment.rig.io import resolve_rig
+from augment.rig.resolve import resolve_rig
 
 
 def _blas_evaluate(rig, a, e):

@@ -54,7 +54,7 @@ def open_context(rig: str, checkpoint: str, out: str, fps: float, seed: int, mes
                  preview: str | None, plot_vertex: str | None) -> Context:
     import torch
 
-    from ..rig.io import resolve_rig
+    from ..rig.resolve import resolve_rig
     from ..motion.training.checkpoint import load_checkpoint, resolve_checkpoint
     from .animate_preview import vertex_index
 

@@ -13,7 +13,7 @@ from ..perf.performance import Performance, load_performances, save_performances
 
 
 def _rig(spec: str):
-    from ..rig.io import resolve_rig
+    from ..rig.resolve import resolve_rig
 
     return resolve_rig(spec)
 

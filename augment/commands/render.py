@@ -85,7 +85,7 @@ def write_frame(out: Path, camera: str, frame: int, arrays: dict[str, np.ndarray
 def render(rig: str, weights: str, scene: str = "studio", frames: str = "0:1", out: str = "", spp: int | None = None,
            size: int | None = None, fps: float = 30.0, randomize: int | None = None, json: bool = False) -> int:
     """Render frames of ``weights`` on ``rig`` under a scene template; returns 0."""
-    from ..rig.io import resolve_rig
+    from ..rig.resolve import resolve_rig
     from ..scene.templates import load_scene
     from ..render.labels import CLASS_NAMES
     from ..render.mitsuba import build_renderer

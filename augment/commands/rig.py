@@ -96,7 +96,7 @@ def _print_table(s: dict[str, Any]) -> None:
 
 def info(rig: str, json: bool = False) -> int:
     """Print a rig's summary (``builtin``, ``ict`` or a native ``.npz``)."""
-    from ..rig.io import resolve_rig
+    from ..rig.resolve import resolve_rig
 
     t0 = time.perf_counter()
     face_rig = resolve_rig(rig)

@@ -45,17 +45,3 @@ def load_rig(path: Path | str) -> FaceRig:
     if fingerprint(rig) != header.get("fingerprint"):
         raise InputError(f"rig file {str(path)!r}: content does not match its fingerprint (corrupt or edited)")
     return rig
-
-
-def resolve_rig(spec: str | Path) -> FaceRig:
-    """A rig from a recipe/CLI value: ``builtin`` (made by code), ``ict`` (the ICT-FaceKit, found by
-    ``rig.ict.resolve_ict_source`` and cached natively) or a path to a native ``.npz``."""
-    if str(spec) == "builtin":
-        from .builtin import builtin_rig
-
-        return builtin_rig()
-    if str(spec) == "ict":
-        from .ict import ict_rig
-
-        return ict_rig()
-    return load_rig(spec)

@@ -52,22 +52,18 @@ class RunContext:
     def load(cls, recipe: Recipe, base: Path) -> "RunContext":
         import torch
 
-        from ..motion.training.checkpoint import load_checkpoint, shipped_checkpoint
-        from ..rig.io import resolve_rig
+        from ..motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+        from ..rig.resolve import resolve_rig
 
         torch.set_num_threads(1)  # one worker per core; torch's own threads would oversubscribe
-        rig = resolve_rig(recipe.rig if recipe.rig in ("builtin", "ict") else str(_rel(base, recipe.rig)))
+        rig = resolve_rig(recipe.rig, base)
         ckpt = None
         if recipe.decoder == "model":
-            folder = _rel(base, recipe.checkpoint) if recipe.checkpoint else shipped_checkpoint(f"{rig.name}_motion")
+            folder = resolve_checkpoint(recipe.checkpoint or rig.name, base)
             ckpt = load_checkpoint(folder, rig)
             check_overlap(recipe.performance.chain_overlap_s, ckpt.window_s, "performance.chain_overlap_s")
         takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
         return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
-
-
-def _rel(base: Path, p: str) -> Path:
-    return Path(p) if Path(p).is_absolute() else base / p
 
 
 def plan(ctx: RunContext, index: int) -> SequencePlan:

@@ -12,7 +12,7 @@ from scipy.ndimage import binary_dilation
 
 from augment.dataset.layout import DatasetLayout
 from augment.io.files import read_image
-from augment.rig.io import resolve_rig
+from augment.rig.resolve import resolve_rig
 
 
 def _project(points: np.ndarray, K: np.ndarray, E: np.ndarray) -> np.ndarray:

@@ -31,7 +31,7 @@ def tiny_checkpoint(perf_dir: Path) -> tuple[Path, object]:
     from augment.motion.training.loop import train_run
     from augment.motion.network.model import MotionConfig
     from augment.motion.training.train import TrainConfig
-    from augment.rig.io import resolve_rig
+    from augment.rig.resolve import resolve_rig
 
     rig = resolve_rig("builtin")
     folder = TEST_CACHE / f"edit_tiny_{rig.fingerprint()}_{training_code_hash()}"

@@ -27,7 +27,7 @@ def test_write_preview_mp4_and_plot(tmp_path, perf_dir):
     import imageio.v2 as imageio
 
     from augment.perf.livelink import import_take
-    from augment.rig.io import resolve_rig
+    from augment.rig.resolve import resolve_rig
 
     rig = resolve_rig("builtin")
     take = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0).window(300, 6)

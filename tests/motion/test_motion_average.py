@@ -15,7 +15,7 @@ from augment.motion.training.checkpoint import load_checkpoint, save_checkpoint
 from augment.motion.network.model import MotionConfig
 from augment.motion.network.simple import build_model
 from augment.motion.training.train import TrainConfig, evaluate_mm, prepare_data
-from augment.rig.io import resolve_rig
+from augment.rig.resolve import resolve_rig
 from augment.rig.torch_rig import RigLayer
 
 TINY = MotionConfig(dim=32, n_heads=4, ffn_hidden=64, mlp_hidden=64, time_hidden=32)

@@ -12,7 +12,7 @@ import torch
 from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint
 from augment.motion.training.data import identity_batches
 from augment.motion.training.train import evaluate_mm, mean_errors_mm, still_face
-from augment.rig.io import resolve_rig
+from augment.rig.resolve import resolve_rig
 from augment.rig.torch_rig import RigLayer
 
 # Measured on windows of the whole held-out take "facial" (never trained on), 8 windows of 120

@@ -130,7 +130,7 @@ def test_cli_rig_info_json(spec, ict, ict_dir, monkeypatch, capsys):
     import json
 
     from augment.cli import main
-    from augment.rig.io import resolve_rig
+    from augment.rig.resolve import resolve_rig
 
     monkeypatch.setenv("AUGMENT_ICT_PATH", str(ict_dir))  # 'ict' → the cache entry the fixture made
     assert main(["rig", "info", spec, "--json"]) == 0

@@ -70,7 +70,7 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
     path.write_text(yaml.safe_dump(recipe))
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     rig = builtin_rig()
-    ckpt = load_checkpoint(shipped_checkpoint("builtin_motion"), rig)
+    ckpt = load_checkpoint(shipped_checkpoint("builtin"), rig)
     layout = DatasetLayout(tmp_path / "o" / "long")
     rows = layout.read_manifest()
     assert sorted(r["performance"]["source"] for r in rows) == ["keyframes", "sample", "take"]

@@ -31,6 +31,7 @@ from ...io.files import write_json
 from ...io.paths import atomic_path
 from ...rig.compat import check_compatible, rig_signature
 from ...rig.model import FaceRig
+from ...rig.resolve import is_named
 from .latents import Gaussian
 from ..network.model import MotionBase, MotionConfig, count_parameters
 from ..network.simple import build_model
@@ -176,20 +177,20 @@ def load_checkpoint(folder: Path | str, rig: FaceRig, device: torch.device | str
     return Checkpoint(model, cfg, meta.get("train", {}), latents, int(meta["step"]), folder)
 
 
-def shipped_checkpoint(name: str = "builtin_motion") -> Path:
-    """Folder of a checkpoint shipped in ``augment/assets`` (e.g. ``builtin_motion``)."""
-    folder = ASSETS / name
+def shipped_checkpoint(rig_name: str) -> Path:
+    """Folder of the checkpoint shipped in ``augment/assets`` for the named rig ``rig_name``."""
+    folder = ASSETS / f"{rig_name}_motion"
     if not (folder / "config.json").is_file():
-        available = sorted(p.name for p in ASSETS.iterdir() if (p / "config.json").is_file()) if ASSETS.is_dir() else []
-        raise InputError(f"no shipped motion checkpoint {name!r} in {str(ASSETS)!r}; available: {available}")
+        available = sorted(p.name.removesuffix("_motion") for p in ASSETS.glob("*_motion") if (p / "config.json").is_file())
+        raise InputError(f"no motion checkpoint is shipped for rig {rig_name!r}; shipped for: {available}")
     return folder
 
 
-def resolve_checkpoint(spec: str | Path) -> Path:
-    """A checkpoint folder from a recipe/CLI value: ``builtin`` or ``ict`` (the one shipped for that
-    rig) or a run folder written by ``augment train``."""
-    if str(spec) in ("builtin", "ict"):
-        return shipped_checkpoint(f"{spec}_motion")
-    folder = Path(spec)
+def resolve_checkpoint(spec: str | Path, base: Path | None = None) -> Path:
+    """A checkpoint folder from a recipe/CLI value: a named rig (``rig.resolve.NAMED``: the checkpoint
+    shipped for it) or a run folder written by ``augment train`` (under ``base`` when relative)."""
+    if is_named(spec):
+        return shipped_checkpoint(str(spec))
+    folder = Path(spec) if base is None or Path(spec).is_absolute() else base / spec
     read_config(folder)  # fails with a clear message when it is not a checkpoint
     return folder

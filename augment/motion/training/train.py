@@ -150,7 +150,7 @@ class TrainConfig(BaseModel):
 
 
 def resolve_training_rig(spec: str) -> FaceRig:
-    from ...rig.io import resolve_rig
+    from ...rig.resolve import resolve_rig
 
     return resolve_rig(spec)
 
