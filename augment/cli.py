@@ -34,7 +34,8 @@ def _json(p: argparse.ArgumentParser) -> None:
 # ---- rig ---------------------------------------------------------------------------------------
 def _add_rig(sub: argparse._SubParsersAction) -> None:
     rig = sub.add_parser("rig", help="import and inspect face rigs").add_subparsers(dest="rig_cmd", required=True)
-    imp = rig.add_parser("import", help="import a face rig into the native format").add_subparsers(dest="import_cmd", required=True)
+    imp = rig.add_parser("import", help="import a face rig into the native format")
+    imp = imp.add_subparsers(dest="import_cmd", required=True)
 
     def ict(p: argparse.ArgumentParser) -> None:
         p.add_argument("source", nargs="?", default=None,
@@ -107,8 +108,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                        help="override one config field, dotted for the network (e.g. model.dim=64); repeatable")
         p.add_argument("--rig", default=None, help="'builtin', 'ict' or a native rig file (.npz)")
         p.add_argument("--performances", nargs="+", default=None, help="Live Link CSV folders and/or performance .npz files")
-        p.add_argument("--kind", dest="model_kind", default=None, choices=["styled", "simple"], help="network: the paper's styled decoder or the Simple baseline")
-        p.add_argument("--output", default=None, choices=["basis", "direct"], help="rig-span basis coefficients or direct V×3 offsets")
+        p.add_argument("--kind", dest="model_kind", default=None, choices=["styled", "simple"],
+                       help="network: the paper's styled decoder or the Simple baseline")
+        p.add_argument("--output", default=None, choices=["basis", "direct"],
+                       help="rig-span basis coefficients or direct V×3 offsets")
         p.add_argument("--init", default=None, metavar="CHECKPOINT",
                        help="fine-tune: start from this checkpoint's weights ('builtin', 'ict' or a run folder)")
         p.add_argument("--steps", type=int, default=None, help="total optimiser steps")

@@ -20,7 +20,8 @@ from decimal import Decimal, getcontext
 
 import numpy as np
 
-__all__ = ["matmul", "lincomb", "sum_axis", "mean_axis", "norm", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "cholesky_psd", "erf", "exact_matmul", "fixed_right_operand"]
+__all__ = ["matmul", "lincomb", "exact_matmul", "fixed_right_operand", "sum_axis", "mean_axis", "norm", "cholesky_psd",
+           "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "erf"]
 
 
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -229,7 +229,8 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, weight_range, seconds=10.
     z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
     real = np.stack([rig.evaluate(ident, w.weights) for w in wins])
     real_w = np.concatenate([t.weights for t in held])
-    pair = lambda x: float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
+    def pair(x):
+        return float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
     names = list(rig.expression_names)
     out = {"samples": n, "seconds": seconds, "n_segments": len(starts), "overlap_s": overlap,
            "real_diversity_mm": pair(real), "real_blinks_per_min": blink_rate(real_w, names, FPS),

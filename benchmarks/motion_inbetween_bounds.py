@@ -93,7 +93,8 @@ def evaluate(rig, wins, idents, train, case: str, mask: np.ndarray) -> dict:
     blink = [names.index("eyeBlink_L"), names.index("eyeBlink_R")]
     coefs = {r: fit_predictor(train, case, r) for r in RIDGE}
     rows: dict[str, list[float]] = {}
-    add = lambda k, v: rows.setdefault(k, []).append(v)
+    def add(k, v):
+        rows.setdefault(k, []).append(v)
     for w, ident in zip(wins, idents):
         truth = rig.evaluate(ident, w.weights)  # (T, V, 3)
         unseen = ~mask

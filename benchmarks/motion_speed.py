@@ -5,7 +5,8 @@
 Decode throughput: frames per second of ``model.decode`` (codes → full meshes, batch 1, no grad)
 for 60-, 120- and 600-frame sequences, styled and Simple, paper-sized networks, rig-span basis
 output (and direct output on the built-in head); the styled network also in the previous layout
-(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run. Training time: ``--train-steps`` real steps of
+(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run.
+Training time: ``--train-steps`` real steps of
 ``augment train``'s loop (batch 16, windows 30–120 frames of the real takes, one validation at
 the end excluded), extrapolated to 1k steps. Checkpoint size: bytes of ``weights.safetensors``.
 Untrained weights give the same timings as trained ones. Writes JSON (default benchmarks/motion_speed.json).

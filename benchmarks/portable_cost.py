@@ -62,7 +62,8 @@ def main() -> None:
     args = ap.parse_args()
     rigs = ["builtin"] + (["ict"] if os.environ.get("AUGMENT_ICT_PATH") else [])
     out = {name: measure(name, args.frames, args.rounds) for name in rigs}
-    print(f"{'rig':8} {'eval BLAS':>11} {'portable':>10} {'ratio':>6} {'labels BLAS':>12} {'portable':>9} {'ratio':>6} {'max diff':>9}")
+    print(f"{'rig':8} {'eval BLAS':>11} {'portable':>10} {'ratio':>6} {'labels BLAS':>12} {'portable':>9} "
+          f"{'ratio':>6} {'max diff':>9}")
     for name, m in out.items():
         print(f"{name:8} {m['rig_blas_ms']:9.2f}ms {m['rig_portable_ms']:8.2f}ms {m['rig_ratio']:6.2f} "
               f"{m['labels_blas_ms']:10.2f}ms {m['labels_portable_ms']:7.2f}ms {m['labels_ratio']:6.2f} {m['max_diff_m']:9.1e}")

@@ -30,7 +30,8 @@ def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
-    sc = dataclasses.replace(sc, spp=spp, denoise=denoise, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
+    cams = tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras)
+    sc = dataclasses.replace(sc, spp=spp, denoise=denoise, cameras=cams)
     renderer = R.build_renderer(rig, sc)
     start = int(np.argmax(take.weights[:, take.names.index("jawOpen")])) - frames
     idx = list(range(max(0, start), max(0, start) + frames + 1))
@@ -59,7 +60,8 @@ def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
         R.take_kernel_history()
     R.enable_kernel_history(False)
     med = lambda x: float(np.median(x))  # noqa: E731
-    return {"size": size, "spp": spp, "denoise": denoise, "frames": len(full), "post_s": med(post), "full_s": med(full), "bare_s": med(bare),
+    return {"size": size, "spp": spp, "denoise": denoise, "frames": len(full), "post_s": med(post), "full_s": med(full),
+            "bare_s": med(bare),
             "ratio": med(full) / med(bare), "bare_with_update_s": med(bare_upd),
             "ratio_to_bare_with_update": med(full) / med(bare_upd), "label_pass_s": med(labels), "upload_s": med(upload),
             "kernels_launched_per_frame": kernels[-1]["launched"],

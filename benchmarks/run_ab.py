@@ -64,7 +64,8 @@ def main() -> None:
         x = rows[-1]
         print(f"round {x['round']}: 1 worker {one:.1f} s | this {this:.1f} s (efficiency {x['this_efficiency']:.3f}) | "
               f"base {other:.1f} s ({x['base_efficiency']:.3f}) | this / base {x['this_over_base']:.3f}", flush=True)
-    res = {"recipe": args.recipe, "workers": args.workers, "backend": args.backend, "ray_address": args.ray_address, "base": str(base), "rounds": rows,
+    res = {"recipe": args.recipe, "workers": args.workers, "backend": args.backend, "ray_address": args.ray_address,
+           "base": str(base), "rounds": rows,
            **{f"median_{k}": median(r[k] for r in rows) for k in ("this_efficiency", "base_efficiency", "this_over_base")}}
     print(f"median: efficiency this {res['median_this_efficiency']:.3f}, base {res['median_base_efficiency']:.3f}; "
           f"this / base {res['median_this_over_base']:.3f}")

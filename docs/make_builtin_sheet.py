@@ -54,7 +54,8 @@ def render(vertices: np.ndarray, triangles: np.ndarray, triangle_parts: np.ndarr
                    "film": {"type": "hdrfilm", "width": size, "height": size, "pixel_format": "rgb"},
                    "sampler": {"type": "independent", "sample_count": spp}},
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [0.35, 0.36, 0.40]}},
-        "key": {"type": "directional", "direction": [-0.45, -0.35, -1.0], "irradiance": {"type": "rgb", "value": [2.4, 2.3, 2.2]}},
+        "key": {"type": "directional", "direction": [-0.45, -0.35, -1.0],
+                "irradiance": {"type": "rgb", "value": [2.4, 2.3, 2.2]}},
         "fill": {"type": "directional", "direction": [0.8, -0.1, -0.4], "irradiance": {"type": "rgb", "value": [0.5, 0.5, 0.6]}},
     }
     normals = vertex_normals(vertices, triangles)

@@ -60,7 +60,8 @@ def rasterize(vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, 
     px[:, 1] = size - px[:, 1]  # image rows grow downwards
     tri = px[triangles]  # (F, 3, 2)
     z = vertices[triangles, 2]  # (F, 3)
-    normal = np.cross(vertices[triangles[:, 1]] - vertices[triangles[:, 0]], vertices[triangles[:, 2]] - vertices[triangles[:, 0]])
+    corner = vertices[triangles[:, 0]]
+    normal = np.cross(vertices[triangles[:, 1]] - corner, vertices[triangles[:, 2]] - corner)
     normal /= np.linalg.norm(normal, axis=1, keepdims=True) + 1e-20
     light = np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0])
     shade = 0.25 + 0.75 * np.clip(normal @ light, 0.0, 1.0)

@@ -59,7 +59,7 @@ def solve_frames(Q: np.ndarray, B: np.ndarray, lo: float = 0.0, hi: float = 1.0,
     todo = np.arange(n)
     steps = 0
     alphas = 0.5 ** np.arange(30)  # (S,) step sizes tried at once
-    for steps in range(1, _MAX_STEPS + 1):
+    for _ in range(_MAX_STEPS):
         xt, bt = x[todo], B[todo]
         grad = xt @ Q - bt
         done = kkt_violation(xt, grad, lo, hi, scale) <= tol
@@ -130,7 +130,7 @@ def solve_sparse(Q: scipy.sparse.spmatrix, b: np.ndarray, x0: np.ndarray, lo: fl
     x = np.clip(x0.astype(np.float64), lo, hi)
     alphas = 0.5 ** np.arange(30)
     steps = 0
-    for steps in range(1, _MAX_STEPS + 1):
+    for _ in range(_MAX_STEPS):
         grad = Q @ x - b
         if kkt_violation(x[None], grad[None], lo, hi, scale)[0] <= tol:
             break

@@ -300,7 +300,8 @@ class FaceRenderer:
         n_pix = len(origins)
         see_all = np.zeros(n_pix + len(lm), bool)
         see_all[n_pix:] = True
-        both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, np.broadcast_to(centre, lm.shape).astype(np.float32)]),
+        lm_origins = np.broadcast_to(centre, lm.shape).astype(np.float32)
+        both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, lm_origins]),
                                          np.concatenate([d_world, lm_dirs]), see_all)
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
                            self.triangle_class, self.triangle_cornea)
@@ -441,7 +442,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     meshes = split_parts(rig)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
-    for i, cam in enumerate(scene.cameras):
+    for cam in scene.cameras:
         sdict[cam.name] = _sensor_dict(cam, scene)
     tints = []
     for i, light in enumerate(scene.lights):

@@ -147,7 +147,8 @@ def _landmarks(mesh: HeadMesh) -> np.ndarray:
                                                       [0.0065, -0.0430], [0.0125, -0.0405]]))
     brow_x = np.array([0.050, 0.041, 0.032, 0.023, 0.014])
     brow_y = EYE_Y + 0.019 + 0.0035 * (1.0 - ((brow_x - 0.032) / 0.03) ** 2)
-    brows = _nearest_front(p, visible, np.concatenate([np.stack([-brow_x, brow_y], 1), np.stack([brow_x[::-1], brow_y[::-1]], 1)]))
+    brow_xy = np.concatenate([np.stack([-brow_x, brow_y], 1), np.stack([brow_x[::-1], brow_y[::-1]], 1)])
+    brows = _nearest_front(p, visible, brow_xy)
 
     chin_front = np.intersect1d(midline, _front_facing(mesh, 0.45))
     chin_front = chin_front[(p[chin_front, 1] < MOUTH_Y) & (p[chin_front, 2] > p[inner[2], 2] - 0.03)]

@@ -117,7 +117,8 @@ def _brows_cheeks_chin(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     # nasolabial fold: a shallow groove from the side of the nose to beyond the mouth corner
     t = np.clip((EYE_Y - 0.048 - y) / 0.030, 0.0, 1.0)
     fold_x = 0.020 + 0.011 * t
-    fold = -0.0016 * gauss(ax, fold_x, 0.0028) * smoothstep(-0.05, -0.045, -y + EYE_Y - 0.046) * smoothstep(MOUTH_Y - 0.018, MOUTH_Y - 0.004, y)
+    fold = (-0.0016 * gauss(ax, fold_x, 0.0028) * smoothstep(-0.05, -0.045, -y + EYE_Y - 0.046)
+            * smoothstep(MOUTH_Y - 0.018, MOUTH_Y - 0.004, y))
     cheekbone = cheekbone + apple + fold
     chin = 0.0060 * np.exp(-((x / 0.014) ** 2 + ((y - MOUTH_Y + 0.036) / 0.011) ** 2))
     socket = -0.015 * np.exp(-(((ax - EYE_CENTRE[0]) / 0.019) ** 2 + ((y - EYE_Y + 0.001) / 0.0135) ** 2))
@@ -209,13 +210,13 @@ def skin_surface(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
     return dirs * r[:, None]
 
 
-def skin_points(grid: SkinGrid, pose: LidPose = LidPose(), neutral: np.ndarray | None = None) -> np.ndarray:
+def skin_points(grid: SkinGrid, pose: LidPose | None = None, neutral: np.ndarray | None = None) -> np.ndarray:
     """(V_skin, 3) skin vertices of ``grid`` with eyelids in ``pose``.
 
     With the ``neutral`` points given, only vertices the eyelid warp moves are re-evaluated."""
     theta, phi, _ = grid_params(grid)
     phi = warp_mouth(grid, theta, phi)
-    warped = warp_lids(grid, theta, phi, pose)
+    warped = warp_lids(grid, theta, phi, LidPose() if pose is None else pose)
     if neutral is None:
         return skin_surface(theta, warped)
     moved = np.flatnonzero(warped != warp_lids(grid, theta, phi, LidPose()))

@@ -91,7 +91,8 @@ def eyeball(centre: np.ndarray, segments: int = 20) -> Piece:
     v = np.concatenate(verts)
     t = np.concatenate(tris)
     t = orient(v, t, (v[t].mean(1)))
-    uv = np.stack([np.arctan2(v[:, 1], v[:, 0]) / (2 * np.pi) + 0.5, np.arccos(np.clip(v[:, 2] / np.linalg.norm(v, axis=1), -1, 1)) / np.pi], 1)
+    polar = np.arccos(np.clip(v[:, 2] / np.linalg.norm(v, axis=1), -1, 1))
+    uv = np.stack([np.arctan2(v[:, 1], v[:, 0]) / (2 * np.pi) + 0.5, polar / np.pi], 1)
     return Piece(v + centre, t, parts, uv[t].astype(np.float32))
 
 

@@ -215,8 +215,10 @@ def identity_fields(f: Fields) -> list[tuple[str, np.ndarray]]:
         ("face_length", np.stack([0 * x, -0.055 * np.clip(ex - y, 0, 0.125) * smoothstep(-0.02, 0.03, z), 0 * x], 1)),
         ("jaw_width", np.stack([0.09 * x * np.exp(-((y + 0.085) / 0.035) ** 2) * smoothstep(-0.06, 0.0, z), 0 * x, 0 * x], 1)),
         ("chin", (_blob(p, (0, MOUTH_Y - 0.040, 0.09), (0.022, 0.018, 0.05)))[:, None] * np.array([0, -0.0020, 0.0045])),
-        ("nose_length", (_blob(p, (0, -0.030, 0.11), (0.011, 0.016, 0.04)) * f.skinlike)[:, None] * np.array([0, -0.0025, 0.0035])),
-        ("nose_width", (0.22 * x * _blob(p, (0, -0.037, 0.1), (0.022, 0.012, 0.05)) * f.skinlike)[:, None] * np.array([1.0, 0, 0])),
+        ("nose_length", (_blob(p, (0, -0.030, 0.11), (0.011, 0.016, 0.04)) * f.skinlike)[:, None]
+         * np.array([0, -0.0025, 0.0035])),
+        ("nose_width", (0.22 * x * _blob(p, (0, -0.037, 0.1), (0.022, 0.012, 0.05)) * f.skinlike)[:, None]
+         * np.array([1.0, 0, 0])),
         ("eye_spacing", eyes),
         ("lip_fullness", lips[:, None] * np.stack([0 * x, 0.14 * (y - MOUTH_Y), 0 * x + 0.0016], 1)),
         ("cheekbones", (cheek * f.not_lids)[:, None] * outward * 0.0035),

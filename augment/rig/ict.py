@@ -306,7 +306,8 @@ def resolve_ict_source(explicit: Path | str | None = None, url: str | None = Non
 
 
 def _cached_source(folder: Path) -> Path | None:
-    if _looks_like_ict(folder) and folder.is_dir() and ((folder / NEUTRAL).is_file() or (folder / "FaceXModel" / INDICES).is_file()):
+    has_data = (folder / NEUTRAL).is_file() or (folder / "FaceXModel" / INDICES).is_file()
+    if _looks_like_ict(folder) and folder.is_dir() and has_data:
         return folder
     if folder.is_dir():
         archives = sorted(p for p in folder.iterdir() if not p.name.startswith(".") and _looks_like_ict(p))

@@ -55,7 +55,8 @@ def read_landmarks(path: Path, n_vertices: int) -> np.ndarray:
         raise InputError(f"landmarks file {str(path)!r}: expected a JSON list of {N_LANDMARKS} vertex indices ({exc})") from exc
     if isinstance(data, dict):
         data = data.get("landmarks")
-    if not isinstance(data, list) or len(data) != N_LANDMARKS or not all(isinstance(i, int) and not isinstance(i, bool) for i in data):
+    ints = isinstance(data, list) and all(isinstance(i, int) and not isinstance(i, bool) for i in data)
+    if not ints or len(data) != N_LANDMARKS:
         raise InputError(f"landmarks file {str(path)!r}: expected a JSON list of {N_LANDMARKS} integers")
     idx = np.asarray(data, dtype=np.int64)
     if idx.min() < 0 or idx.max() >= n_vertices:

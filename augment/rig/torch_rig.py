@@ -26,13 +26,15 @@ class RigLayer(nn.Module):
     def identity_offsets(self, identity_weights: torch.Tensor) -> torch.Tensor:
         """(..., K) → (..., V, 3) identity offsets from the canonical face."""
         if identity_weights.shape[-1] != self.identity_basis.shape[0]:
-            raise InputError(f"identity weights have {identity_weights.shape[-1]} channels, the rig has {self.identity_basis.shape[0]}")
+            raise InputError(f"identity weights have {identity_weights.shape[-1]} channels, "
+                             f"the rig has {self.identity_basis.shape[0]}")
         return (identity_weights @ self.identity_basis).unflatten(-1, (self.n_vertices, 3))
 
     def expression_offsets(self, expression_weights: torch.Tensor) -> torch.Tensor:
         """(..., E) → (..., V, 3) expression offsets."""
         if expression_weights.shape[-1] != self.expression_basis.shape[0]:
-            raise InputError(f"expression weights have {expression_weights.shape[-1]} channels, the rig has {self.expression_basis.shape[0]}")
+            raise InputError(f"expression weights have {expression_weights.shape[-1]} channels, "
+                             f"the rig has {self.expression_basis.shape[0]}")
         return (expression_weights @ self.expression_basis).unflatten(-1, (self.n_vertices, 3))
 
     def forward(self, identity_weights: torch.Tensor | None, expression_weights: torch.Tensor | None) -> torch.Tensor:

@@ -44,7 +44,7 @@ def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.r
     hdri = hdris[int(rng.integers(len(hdris)))] if hdris else None
     if hdri is not None:
         scene = dataclasses.replace(scene, lights=tuple(
-            dataclasses.replace(l, filename=hdri) if l.kind == "envmap" else l for l in scene.lights))
+            dataclasses.replace(light, filename=hdri) if light.kind == "envmap" else light for light in scene.lights))
     scene = dataclasses.replace(
         scene, cameras=tuple(dataclasses.replace(c, width=render.width, height=render.height) for c in scene.cameras),
         spp=render.spp, denoise=scene.denoise if render.denoise is None else render.denoise,
@@ -60,8 +60,8 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
         "template": template, "seed": scene.seed, "exposure_ev": scene.exposure_ev, "shutter": scene.shutter,
         "cameras": [{"name": c.name, "position": list(c.position), "target": list(c.target), "fov_deg": c.fov_deg,
                      "principal_offset": list(c.principal_offset)} for c in scene.cameras],
-        "lights": [{"kind": l.kind, "ev": l.ev, "kelvin": l.kelvin, "rotation_deg": l.rotation_deg,
-                    "filename": l.filename or None} for l in scene.lights],
+        "lights": [{"kind": light.kind, "ev": light.ev, "kelvin": light.kelvin, "rotation_deg": light.rotation_deg,
+                    "filename": light.filename or None} for light in scene.lights],
         "material": {"skin_tone": list(m.skin_tone), "iris_color": list(m.iris_color),
                      "skin_roughness": m.skin_roughness, "skin_specular": m.skin_specular},
         "background": scene.background.kind,

@@ -39,7 +39,8 @@ def test_window_at_speed_reads_the_take_by_linear_interpolation(motion_takes):
         state = rng.bit_generator.state
         win = window_at_speed(take, rng, 30, 120, speed)
         # redraw the same length and start to know where the window was read
-        rng2 = np.random.default_rng(); rng2.bit_generator.state = state
+        rng2 = np.random.default_rng()
+        rng2.bit_generator.state = state
         length = int(rng2.integers(30, 121))
         start = rng2.uniform(0.0, take.n_frames - 1 - (length - 1) * speed)
         src = start + speed * np.arange(length)

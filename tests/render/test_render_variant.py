@@ -76,7 +76,7 @@ def test_the_cuda_probe_is_skipped_only_where_nothing_of_cuda_exists(monkeypatch
     monkeypatch.setattr(variant, "_probe", lambda v, *a, **k: calls.append(v) or v.startswith("llvm"))
     monkeypatch.delenv("AUGMENT_MI_VARIANT", raising=False)
     for possible in (False, True):
-        monkeypatch.setattr(variant, "cuda_possible", lambda: possible)
+        monkeypatch.setattr(variant, "cuda_possible", lambda possible=possible: possible)
         variant.choose_variant.cache_clear()
         calls.clear()
         try:
