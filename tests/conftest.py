@@ -66,3 +66,10 @@ def ict_env(ict_archive: Path) -> dict[str, str]:
     """Environment that points ICT resolution at the shared archive (no download in tests)."""
     os.environ["AUGMENT_ICT_PATH"] = str(ict_archive)
     return {**os.environ, "AUGMENT_ICT_PATH": str(ict_archive)}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests that need the ICT archive carry the ``ict`` marker (``-m "not ict"`` runs without it)."""
+    for item in items:
+        if "ict_archive" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.ict)
