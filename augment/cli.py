@@ -309,7 +309,34 @@ def _add_animate(sub: argparse._SubParsersAction) -> None:
         _cmd(anim, name, f"augment.motion.animate:{name}", help_, add)
 
 
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate]
+def _add_eval(sub: argparse._SubParsersAction) -> None:
+    ev = sub.add_parser("eval", help="measure what a dataset is worth on real photographs"
+                        ).add_subparsers(dest="eval_cmd", required=True)
+
+    def sim2real(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--dataset", action="append", default=None, help="dataset folder to train on (repeatable)")
+        p.add_argument("--real", action="append", required=True,
+                       help="folder of photographs + 300-W .pts to evaluate on (repeatable)")
+        p.add_argument("--real-train", default=None,
+                       help="folder of real photographs to train on (alone), or to fine-tune on after --dataset")
+        p.add_argument("--out", required=True, help="report folder; a stage's checkpoint there is resumed")
+        p.add_argument("--labels", default="landmarks_2d",
+                       help="label array of the dataset's labels.npz to train on (e.g. landmarks_2d)")
+        p.add_argument("--steps", type=int, default=1500, help="optimiser steps of the first training stage")
+        p.add_argument("--finetune-steps", type=int, default=400, help="steps of the real fine-tune after --dataset")
+        p.add_argument("--size", type=int, default=128, help="network input side in pixels (multiple of 32)")
+        p.add_argument("--batch", type=int, default=32, help="samples per step")
+        p.add_argument("--every", type=int, default=1, help="use every N-th frame of each sequence")
+        p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"], help="where to train")
+        p.add_argument("--seed", type=int, default=0, help="seeds weights, batches and augmentations")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+        _json(p)
+
+    _cmd(ev, "sim2real", "augment.eval.commands:sim2real",
+         "train a 68-point landmark network on a dataset, measure it on real photographs", sim2real)
+
+
+_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,94 @@
+"""Training and evaluation samples: synthetic frames of augment datasets and real photographs,
+each turned into a *loose* crop (``augmentations.LOOSE`` times the protocol box of ``crops``)
+kept in memory as uint8, from which every training step draws its augmented inputs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..dataset.layout import DatasetLayout
+from ..dataset.writers import read_image
+from ..errors import InputError
+from .augmentations import LOOSE
+from .crops import BOX_SCALE, crop_face
+from .realfaces import list_faces, load_rgb
+
+MIN_IN_FRAME = 0.8
+"""Synthetic frames with fewer of their 68 landmarks inside the image are left out."""
+
+
+@dataclass
+class Samples:
+    """Loose crops and their landmarks."""
+
+    images: np.ndarray
+    """(N, L, L, 3) uint8."""
+    points: np.ndarray
+    """(N, 68, 2) float32 landmarks in loose-crop pixels (centres at integer + 0.5)."""
+    names: list[str]
+    """Where each sample came from (``seq_000003/cam0/7`` or the photograph's name)."""
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    @staticmethod
+    def concat(parts: Sequence["Samples"]) -> "Samples":
+        return Samples(np.concatenate([p.images for p in parts]), np.concatenate([p.points for p in parts]),
+                       [n for p in parts for n in p.names])
+
+
+def loose_size(size: int) -> int:
+    """Side of the loose crops kept for a network input of ``size``."""
+    return int(round(size * LOOSE))
+
+
+def _loose(image: np.ndarray, points: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    crop, pts, _ = crop_face(image, points, loose_size(size), BOX_SCALE * LOOSE)
+    return (crop * 255.0 + 0.5).astype(np.uint8), pts.astype(np.float32)
+
+
+def _labels_of(path: Path, key: str) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as z:
+        if key not in z.files:
+            have = sorted(k for k in z.files if k.endswith(("landmarks_2d", "_fixed")) or "landmarks_2d" in k)
+            raise InputError(f"{path}: no label array {key!r} (--labels); this dataset has {have}")
+        out = {"points": z[key]}
+        frame_key = key.rsplit(".", 1)[0] + ".landmarks_in_frame"
+        if frame_key in z.files:
+            out["in_frame"] = z[frame_key]
+        return out
+
+
+def load_synthetic(root: Path | str, size: int, labels: str = "landmarks_2d", every: int = 1) -> Samples:
+    """Every ``every``-th frame of every sequence and camera of the dataset at ``root``, with the
+    ``labels`` array of its labels.npz (``cam0.landmarks_2d`` and so on)."""
+    root = Path(root)
+    if not (root / "manifest.jsonl").is_file():
+        raise InputError(f"--dataset {root}: not a dataset folder (no manifest.jsonl)")
+    images, points, names = [], [], []
+    for row in DatasetLayout(root).read_manifest():
+        seq = f"seq_{int(row['id']):06d}"
+        for cam in row["cameras"]:
+            lab = _labels_of(root / seq / "labels.npz", f"{cam}.{labels}")
+            for f in range(0, len(lab["points"]), every):
+                if "in_frame" in lab and lab["in_frame"][f].mean() < MIN_IN_FRAME:
+                    continue
+                rgb, _ = read_image(root / seq / cam / f"rgb_{f:05d}.png")
+                img, pts = _loose(np.asarray(rgb)[..., :3], lab["points"][f], size)
+                images.append(img), points.append(pts), names.append(f"{seq}/{cam}/{f}")
+    if not names:
+        raise InputError(f"--dataset {root}: no frames with {MIN_IN_FRAME:.0%} of the landmarks in the image")
+    return Samples(np.stack(images), np.stack(points), names)
+
+
+def load_real(folder: Path | str, size: int) -> Samples:
+    """Loose crops of every annotated photograph in ``folder`` (300-W format, see ``realfaces``)."""
+    images, points, names = [], [], []
+    for face in list_faces(folder):
+        img, pts = _loose(load_rgb(face.image), face.landmarks, size)
+        images.append(img), points.append(pts), names.append(face.name)
+    return Samples(np.stack(images), np.stack(points), names)
