@@ -66,3 +66,13 @@ def ict_env(ict_archive: Path) -> dict[str, str]:
     """Environment that points ICT resolution at the shared archive (no download in tests)."""
     os.environ["AUGMENT_ICT_PATH"] = str(ict_archive)
     return {**os.environ, "AUGMENT_ICT_PATH": str(ict_archive)}
+
+
+REAL_FACES_DIR = SHARED / "real-faces"
+
+
+@pytest.fixture(scope="session")
+def real_faces() -> Path:
+    """The shared real photographs with 300-W annotations (read-only; research use only: tests and
+    benchmarks, never committed or shipped)."""
+    return _need(REAL_FACES_DIR / "helen_test")

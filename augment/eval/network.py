@@ -3,8 +3,8 @@
 Input (B, 3, S, S) RGB in [0, 1] (S = 128 by default, any multiple of 32); output (B, 68, 2)
 landmarks in input pixels. A stride-2 stem, four stages of two basic residual blocks (3×3 convs,
 batch norm, ReLU; widths 32, 64, 128, 256, each stage halving the resolution), then the S/32 ×
-S/32 × 256 map flattened into a linear layer. ``LandmarkNet()`` at 128 px has 3,389,928 parameters
-(2,832,872 convolutional, 557,056 in the head); ``count_parameters`` gives it for any config.
+S/32 × 256 map flattened into a linear layer. ``LandmarkNet()`` at 128 px has 3,354,856 parameters
+(557,192 of them in the linear head); ``count_parameters`` gives it for any config.
 """
 
 from __future__ import annotations

@@ -49,7 +49,10 @@ def read_pts(path: Path | str) -> np.ndarray:
     if len(lines) != N_POINTS + 2 or lines[0] != "{" or lines[-1] != "}":
         raise InputError(f"{path}: expected '{{', {N_POINTS} 'x y' lines and '}}' after the header")
     try:
-        pts = np.array([[float(v) for v in ln.split()] for ln in lines[1:-1]], dtype=np.float64)
+        rows = [[float(v) for v in ln.split()] for ln in lines[1:-1]]
+        if any(len(r) != 2 for r in rows):
+            raise ValueError
+        pts = np.array(rows, dtype=np.float64)
     except ValueError:
         raise InputError(f"{path}: every point line must be two numbers 'x y'") from None
     if pts.shape != (N_POINTS, 2) or not np.isfinite(pts).all():

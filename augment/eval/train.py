@@ -160,7 +160,7 @@ def train(run: Run) -> LandmarkNet:
     folder = run.out / "checkpoint"
     state = read_state(folder)
     extra = {"samples": len(run.samples), "init": str(run.init) if run.init else None}
-    want = _state(run.cfg, run.net, 0, 0, extra)
+    want = json.loads(json.dumps(_state(run.cfg, run.net, 0, 0, extra)))  # tuples as JSON lists
     if state is not None and (state["train"] != want["train"] or state["network"] != want["network"]):
         raise InputError(f"{folder}: a checkpoint of another configuration is there; choose another --out")
     model = LandmarkNet(run.net)
@@ -201,7 +201,7 @@ def _loop(run: Run, model: LandmarkNet, opt: torch.optim.Optimizer, start: int, 
             done = step + 1
             if done % cfg.checkpoint_every == 0 or done == cfg.steps:
                 save_checkpoint(folder, model, opt, _state(cfg, run.net, done, count_parameters(model), extra))
-            advance(float(loss))
+            advance(losses[-1])
     return losses
 
 
