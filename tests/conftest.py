@@ -68,6 +68,16 @@ def ict_env(ict_archive: Path) -> dict[str, str]:
     return {**os.environ, "AUGMENT_ICT_PATH": str(ict_archive)}
 
 
+REAL_FACES_DIR = SHARED / "real-faces"
+
+
+@pytest.fixture(scope="session")
+def real_faces() -> Path:
+    """The shared real photographs with 300-W annotations (read-only; research use only: tests and
+    benchmarks, never committed or shipped)."""
+    return _need(REAL_FACES_DIR / "helen_test")
+
+
 def pytest_collection_modifyitems(config, items):
     """Tests that need the ICT archive carry the ``ict`` marker (``-m "not ict"`` runs without it)."""
     for item in items:

@@ -163,9 +163,10 @@ def write_text(path: Path | str, text: str) -> Path:
     return Path(path)
 
 
-def write_json(path: Path | str, obj: Any) -> Path:
-    """JSON (sorted keys; numpy values as Python numbers and lists, paths as strings), atomically."""
-    return write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+def write_json(path: Path | str, obj: Any, allow_nan: bool = True) -> Path:
+    """JSON (sorted keys; numpy values as Python numbers and lists, paths as strings), atomically;
+    ``allow_nan=False`` refuses NaN and infinities (strict JSON) with a ValueError."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default, allow_nan=allow_nan) + "\n")
 
 
 def _json_default(obj: Any) -> Any:
