@@ -26,6 +26,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..render.visibility import OCCLUDED_BY_NAMES
+from .. import portable
 from ..io.files import write_exr, write_json, write_npz, write_ply, write_png
 
 DEPTH_PNG_UNIT_M = 1e-4
@@ -49,7 +50,7 @@ def rig_to_world(head_pose: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """
     shift = np.eye(4)
     shift[:3, 3] = -np.asarray(centre, np.float64)
-    return np.asarray(head_pose, np.float64) @ shift
+    return portable.matmul(np.asarray(head_pose, np.float64), shift)
 
 
 class SequenceWriter:

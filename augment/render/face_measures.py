@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import portable as P
+
 from . import labels as L
 
 EYE_LIDS = (((37, 41), (38, 40)), ((43, 47), (44, 46)))
@@ -32,9 +34,9 @@ FOREHEAD_FRACTION = 1.0 / 3.0
 def openness(landmarks_3d: np.ndarray) -> dict[str, np.ndarray]:
     """Eye (2,) and mouth () openness in metres and per IOD, and the IOD (), from (68, 3) points."""
     p = np.asarray(landmarks_3d, np.float64)
-    iod = float(np.linalg.norm(p[OUTER_EYE_CORNERS[0]] - p[OUTER_EYE_CORNERS[1]]))
-    eyes = np.array([np.mean([np.linalg.norm(p[a] - p[b]) for a, b in pairs]) for pairs in EYE_LIDS])
-    mouth = float(np.linalg.norm(p[MOUTH_INNER[0]] - p[MOUTH_INNER[1]]))
+    iod = float(P.norm(p[OUTER_EYE_CORNERS[0]] - p[OUTER_EYE_CORNERS[1]]))
+    eyes = np.array([P.mean_axis(np.array([P.norm(p[a] - p[b]) for a, b in pairs])) for pairs in EYE_LIDS])
+    mouth = float(P.norm(p[MOUTH_INNER[0]] - p[MOUTH_INNER[1]]))
     return {"eye_openness": eyes.astype(np.float32), "eye_openness_iod": (eyes / iod).astype(np.float32),
             "mouth_openness": np.float32(mouth), "mouth_openness_iod": np.float32(mouth / iod),
             "iod": np.float32(iod)}

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable as P
+
 from ..rig.model import PART_ID, FaceRig
 
 CONTOUR = tuple(range(8)) + tuple(range(9, 17))
@@ -60,7 +62,7 @@ class ContourLines:
 def outward_directions(rest_landmarks: np.ndarray) -> np.ndarray:
     """(len(CONTOUR), 3) unit outward directions of the lines: horizontal, away from the face's
     midline (the x of the centroid of the (68, 3) rest landmarks)."""
-    side = np.sign(rest_landmarks[list(CONTOUR), 0] - rest_landmarks[:, 0].mean())
+    side = np.sign(rest_landmarks[list(CONTOUR), 0] - P.mean_axis(rest_landmarks[:, 0]))
     return np.stack([side, np.zeros_like(side), np.zeros_like(side)], 1)
 
 
@@ -106,26 +108,26 @@ def _line(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, land
           outward: np.ndarray, reach: float) -> tuple[list[tuple[int, int, float]], list[int]]:
     """One landmark's line: [(a, b, w)] points and the triangle of each segment, inner end first."""
     plane = np.cross(outward, [0.0, 0.0, 1.0])
-    adjacency, points = _slice_graph(vertices, triangles, (vertices - landmark) @ plane)
+    adjacency, points = _slice_graph(vertices, triangles, P.matmul(vertices - landmark, plane))
     at = {k: (1 - w) * vertices[a] + w * vertices[b] for k, (a, b, w) in points.items()}
-    start = min(at, key=lambda k: float(np.linalg.norm(at[k] - landmark)))
+    start = min(at, key=lambda k: float(P.norm(at[k] - landmark)))
     inner: list[tuple[int, int]] = []
     outer: list[tuple[int, int]] = []
     for way in (_walk(adjacency, start, s) for s in adjacency[start][:2]):
         probe = at[way[min(len(way), 4) - 1][0]] - at[start]  # a few edges along, past mesh jitter
-        if probe @ outward < 0 and not inner:
+        if P.matmul(probe, outward) < 0 and not inner:
             inner = way
         elif not outer:
             outer = way
     nodes, tris = [start], []
     for node, tri in inner:  # inwards until the reach is used up
-        if (at[node] - landmark) @ outward < -reach:
+        if P.matmul(at[node] - landmark, outward) < -reach:
             break
         nodes.insert(0, node)
         tris.insert(0, tri)
-    best, keep = float((at[start] - landmark) @ outward), len(nodes)
+    best, keep = float(P.matmul(at[start] - landmark, outward)), len(nodes)
     for node, tri in outer:  # outwards to the slice's outermost point seen from the front
-        reach_out = float((at[node] - landmark) @ outward)
+        reach_out = float(P.matmul(at[node] - landmark, outward))
         if reach_out < best - TURN_BACK_M or normals[tri, 2] < 0:
             break
         nodes.append(node)
@@ -144,13 +146,13 @@ def contour_lines(rig: FaceRig) -> ContourLines:
     skin = np.flatnonzero((rig.triangle_parts == PART_ID["skin"]) & face[rig.triangles].all(axis=1))
     tris = rig.triangles[skin].astype(np.int64)
     fn = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-20)
+    fn /= np.maximum(P.norm(fn, axis=1)[:, None], 1e-20)
     rest = v[rig.landmarks]
     outward = outward_directions(rest)
-    centre = rest.mean(axis=0)
+    centre = P.mean_axis(rest, axis=0)
     a, b, w, tri, offsets = [], [], [], [], [0]
     for j, lm in enumerate(CONTOUR):
-        reach = INNER_REACH * float((rest[lm] - centre) @ outward[j])
+        reach = INNER_REACH * float(P.matmul(rest[lm] - centre, outward[j]))
         pts, segs = _line(v, tris, fn, rest[lm], outward[j], reach)
         a += [p[0] for p in pts]
         b += [p[1] for p in pts]
@@ -173,7 +175,8 @@ def march(lines: ContourLines, world: np.ndarray, triangles: np.ndarray, landmar
     pts = (1 - lines.w)[:, None] * world[lines.a] + lines.w[:, None] * world[lines.b]
     seg = np.maximum(lines.triangle, 0)
     c0, c1, c2 = (world[triangles[seg, k]] for k in range(3))
-    facing = (np.einsum("ij,ij->i", np.cross(c1 - c0, c2 - c0), camera_centre - c0) > 0) & (lines.triangle >= 0)
+    n, to_camera = np.cross(c1 - c0, c2 - c0), camera_centre - c0
+    facing = (P.sum_axis(n * to_camera, axis=1) > 0) & (lines.triangle >= 0)
     out = world[landmarks[list(CONTOUR)]].copy()
     how = np.zeros(len(CONTOUR), np.int8)
     for j in range(len(CONTOUR)):

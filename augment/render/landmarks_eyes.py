@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable as P
+
 from ..rig.ict_parts import eye_axis, uv_islands
 from ..rig.model import PART_ID, FaceRig
 from . import labels as L
@@ -46,12 +48,12 @@ class EyeRings:
 def _eye_ring(rig: FaceRig, side: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     v = rig.canonical.astype(np.float64)
     tris = np.flatnonzero(rig.triangle_parts == PART_ID["iris"])
-    tris = tris[np.sign(v[rig.triangles[tris]].mean(axis=1)[:, 0]) == side]
+    tris = tris[np.sign(P.mean_axis(v[rig.triangles[tris]], axis=1)[:, 0]) == side]
     island = uv_islands(rig.triangles[tris], rig.triangle_uvs[tris])
     ring = np.unique(rig.triangles[tris[island == np.bincount(island).argmax()]])
     centre, axis, r_in, r_out = eye_axis(v[ring])
     rel = v[ring] - centre
-    radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+    radial = P.norm(rel - P.matmul(rel, axis)[:, None] * axis, axis=1)
     sclera = rig.part_vertices("sclera")
     return ring[radial > r_out - BOUNDARY_M], ring[radial < r_in + BOUNDARY_M], sclera[np.sign(v[sclera, 0]) == side]
 
@@ -64,8 +66,21 @@ def eye_rings(rig: FaceRig) -> EyeRings:
 
 
 def _circle(points: np.ndarray) -> tuple[np.ndarray, float]:
-    centre = points.mean(axis=0)
-    return centre, float(np.linalg.norm(points - centre, axis=1).mean())
+    centre = P.mean_axis(points, axis=0)
+    return centre, float(P.mean_axis(P.norm(points - centre, axis=1)))
+
+
+def _plane_normal(offsets: np.ndarray, iterations: int = 64) -> np.ndarray:
+    """(3,) unit normal of the best-fit plane of (N, 3) centred points: the covariance's least
+    eigenvector, by power iteration on trace·I − C in portable arithmetic (LAPACK's eigenvectors
+    differ in the last bits, and in sign, between machines)."""
+    cov = P.matmul(offsets.T, offsets)
+    shifted = np.trace(cov) * np.eye(3) - cov
+    v = np.array([0.577, 0.578, 0.579])
+    for _ in range(iterations):
+        v = P.matmul(shifted, v)
+        v = v / P.norm(v)
+    return v
 
 
 def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray
@@ -80,12 +95,12 @@ def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray,
             centre, radius = _circle(world[idx])
             uv, _ = L.project(np.vstack([centre, world[idx]]), K, R, t)
             out.setdefault(f"{name}_center_2d", []).append(uv[0])
-            out.setdefault(f"{name}_radius_2d", []).append(np.linalg.norm(uv[1:] - uv[0], axis=1).mean())
+            out.setdefault(f"{name}_radius_2d", []).append(P.mean_axis(P.norm(uv[1:] - uv[0], axis=1)))
             out.setdefault(f"{name}_center_3d_camera", []).append(L.to_camera(centre[None], R, t)[0])
             out.setdefault(f"{name}_radius_3d", []).append(radius)
         limbus = world[rings.limbus[e]]
-        centre = limbus.mean(axis=0)
-        normal = np.linalg.eigh((limbus - centre).T @ (limbus - centre))[1][:, 0]
-        normal *= np.sign(normal @ (centre - world[rings.sclera[e]].mean(axis=0))) or 1.0
-        out.setdefault("gaze_camera", []).append(R @ normal)
+        centre = P.mean_axis(limbus, axis=0)
+        normal = _plane_normal(limbus - centre)
+        normal *= np.sign(P.matmul(normal, centre - P.mean_axis(world[rings.sclera[e]], axis=0))) or 1.0
+        out.setdefault("gaze_camera", []).append(P.matmul(R, normal))
     return {k: np.asarray(v, np.float32) for k, v in out.items()}

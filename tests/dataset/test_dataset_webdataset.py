@@ -17,11 +17,12 @@ from augment.dataset.layout import DatasetLayout
 from augment.dataset.shards import decode_depth_png
 from augment.io.files import read_image
 
+from augment.dataset.sequence import LABEL_KEYS  # noqa: E402
+
 wds = pytest.importorskip("webdataset", reason="the 'webdataset' extra is not installed")
 
 IMAGE_FIELDS = {"rgb.png", "depth.png", "normal.png", "seg.png"}
-NPY_FIELDS = {f"{k}.npy" for k in ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_3d_world",
-                                   "landmarks_3d_camera", "intrinsics", "extrinsics", "face_bbox", "head_pose", "time_s")}
+NPY_FIELDS = {f"{'intrinsics' if k == 'K' else k}.npy" for k in LABEL_KEYS + ("time_s",)}  # every label array
 
 
 def _export(root: Path, out: Path, *args: str) -> list[Path]:
