@@ -45,15 +45,15 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion import edit  # noqa: E402
-from augment.motion.chain import decode_segments  # noqa: E402
-from augment.motion.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
-from augment.motion.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
+from augment.motion.apps import edit  # noqa: E402
+from augment.motion.apps.chain import decode_segments  # noqa: E402
+from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint  # noqa: E402
+from augment.motion.apps.edit_project import (ProjectionConfig, fit_expression_weights, gap_mask,  # noqa: E402
                                          keyframe_mask, linear_fill, project)
-from augment.paths import atomic_path  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 from augment.sampling.segments import segment_starts  # noqa: E402
 
 HELD_OUT = ["facial", "MySlate_3_Jason_Millers_iPhone"]
@@ -229,7 +229,8 @@ def sampling_rows(ck, rig, rng, held, wins, n, lo, hi, weight_range, seconds=10.
     z_perf = edit.sample_performance_codes(ck.latents, rng, n * len(starts), 1.0).reshape(n, len(starts), -1)
     real = np.stack([rig.evaluate(ident, w.weights) for w in wins])
     real_w = np.concatenate([t.weights for t in held])
-    pair = lambda x: float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
+    def pair(x):
+        return float(np.mean([face_mm(rig, x[i], x[j]) for i in range(len(x)) for j in range(i + 1, len(x))]))
     names = list(rig.expression_names)
     out = {"samples": n, "seconds": seconds, "n_segments": len(starts), "overlap_s": overlap,
            "real_diversity_mm": pair(real), "real_blinks_per_min": blink_rate(real_w, names, FPS),

@@ -35,12 +35,12 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from motion_applications import FPS, FRAMES, HELD_OUT, face_mm, windows_of  # noqa: E402
 
-from augment.motion import edit  # noqa: E402
-from augment.motion.edit_project import gap_mask, keyframe_mask, linear_fill  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
+from augment.motion.apps import edit  # noqa: E402
+from augment.motion.apps.edit_project import gap_mask, keyframe_mask, linear_fill  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
 from augment.perf.livelink import load_shared_takes  # noqa: E402
 from augment.perf.performance import split_by_take  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 
 RIDGE = (1e-6, 1e-4, 1e-2)  # ridge weight per training sample
 SPLINES = {"natural_cubic": lambda t, y: CubicSpline(t, y, axis=0, bc_type="natural"),
@@ -93,7 +93,8 @@ def evaluate(rig, wins, idents, train, case: str, mask: np.ndarray) -> dict:
     blink = [names.index("eyeBlink_L"), names.index("eyeBlink_R")]
     coefs = {r: fit_predictor(train, case, r) for r in RIDGE}
     rows: dict[str, list[float]] = {}
-    add = lambda k, v: rows.setdefault(k, []).append(v)
+    def add(k, v):
+        rows.setdefault(k, []).append(v)
     for w, ident in zip(wins, idents):
         truth = rig.evaluate(ident, w.weights)  # (T, V, 3)
         unseen = ~mask

@@ -5,7 +5,8 @@
 Decode throughput: frames per second of ``model.decode`` (codes → full meshes, batch 1, no grad)
 for 60-, 120- and 600-frame sequences, styled and Simple, paper-sized networks, rig-span basis
 output (and direct output on the built-in head); the styled network also in the previous layout
-(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run. Training time: ``--train-steps`` real steps of
+(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run.
+Training time: ``--train-steps`` real steps of
 ``augment train``'s loop (batch 16, windows 30–120 frames of the real takes, one validation at
 the end excluded), extrapolated to 1k steps. Checkpoint size: bytes of ``weights.safetensors``.
 Untrained weights give the same timings as trained ones. Writes JSON (default benchmarks/motion_speed.json).
@@ -27,12 +28,12 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from augment.motion.checkpoint import save_checkpoint  # noqa: E402
-from augment.motion.model import MotionConfig, count_parameters  # noqa: E402
-from augment.motion.simple import build_model  # noqa: E402
-from augment.motion.train import TrainConfig, draw_batch, prepare_data, reconstruction_loss  # noqa: E402
-from augment.paths import atomic_path  # noqa: E402
-from augment.rig.io import resolve_rig  # noqa: E402
+from augment.motion.training.checkpoint import save_checkpoint  # noqa: E402
+from augment.motion.network.model import MotionConfig, count_parameters  # noqa: E402
+from augment.motion.network.simple import build_model  # noqa: E402
+from augment.motion.training.train import TrainConfig, draw_batch, prepare_data, reconstruction_loss  # noqa: E402
+from augment.io.paths import atomic_path  # noqa: E402
+from augment.rig.resolve import resolve_rig  # noqa: E402
 
 
 # "previous": the layout before the fifth session (the shipped built-in checkpoint's), timed beside the default

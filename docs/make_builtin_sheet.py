@@ -54,7 +54,8 @@ def render(vertices: np.ndarray, triangles: np.ndarray, triangle_parts: np.ndarr
                    "film": {"type": "hdrfilm", "width": size, "height": size, "pixel_format": "rgb"},
                    "sampler": {"type": "independent", "sample_count": spp}},
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [0.35, 0.36, 0.40]}},
-        "key": {"type": "directional", "direction": [-0.45, -0.35, -1.0], "irradiance": {"type": "rgb", "value": [2.4, 2.3, 2.2]}},
+        "key": {"type": "directional", "direction": [-0.45, -0.35, -1.0],
+                "irradiance": {"type": "rgb", "value": [2.4, 2.3, 2.2]}},
         "fill": {"type": "directional", "direction": [0.8, -0.1, -0.4], "irradiance": {"type": "rgb", "value": [0.5, 0.5, 0.6]}},
     }
     normals = vertex_normals(vertices, triangles)
@@ -99,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     sheet = contact_sheet(args.size, args.spp)
     from PIL import Image
 
-    from augment.paths import atomic_path
+    from augment.io.paths import atomic_path
 
     # a 256-colour palette keeps the sheet under 1 MB (render noise defeats plain PNG compression)
     img = Image.fromarray((sheet * 255 + 0.5).astype(np.uint8)).quantize(colors=256, dither=Image.Dither.NONE)

@@ -11,8 +11,8 @@ import trimesh
 from scipy.ndimage import binary_dilation
 
 from augment.dataset.layout import DatasetLayout
-from augment.dataset.writers import read_image
-from augment.rig.io import resolve_rig
+from augment.io.files import read_image
+from augment.rig.resolve import resolve_rig
 
 
 def _project(points: np.ndarray, K: np.ndarray, E: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The quick preview raster and the vertex-trajectory plot (augment.motion.preview)."""
+"""The quick preview raster and the vertex-trajectory plot (augment.commands.animate_preview)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.motion.preview import plot_vertex, rasterize, vertex_index, write_preview
+from augment.commands.animate_preview import plot_vertex, rasterize, vertex_index, write_preview
 
 
 def test_rasterize_covers_the_triangle_area_and_keeps_the_nearest():
@@ -27,7 +27,7 @@ def test_write_preview_mp4_and_plot(tmp_path, perf_dir):
     import imageio.v2 as imageio
 
     from augment.perf.livelink import import_take
-    from augment.rig.io import resolve_rig
+    from augment.rig.resolve import resolve_rig
 
     rig = resolve_rig("builtin")
     take = import_take(perf_dir / "livelinkface-alexdjulin" / "facial.csv", rig, 30.0).window(300, 6)
