@@ -41,7 +41,7 @@ def return_freed_memory() -> None:
 
     glibc keeps freed heap memory for reuse, and a worker's sequences (each a new scene, its buffers
     and arrays) leave it fragmented: over 1,000 frames RSS rose 12 % above the first sequence's
-    without this and 3 % with it (``benchmarks/run_memory.py``): retained free memory, not a leak."""
+    without this and 3 % with it (``benchmarks/run/run_memory.py``): retained free memory, not a leak."""
     if not sys.platform.startswith("linux"):
         return
     try:

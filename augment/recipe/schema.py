@@ -165,7 +165,7 @@ class RenderSpec(_Section):
     """Path-tracing samples per pixel for RGB (labels are exact pixel-centre ray casts)."""
     sampler: Literal["multijitter", "independent"] | None = None
     """Pixel sample pattern: multijitter (stratified, ~0.6x the noise of independent at equal spp and
-    time; benchmarks/render_sampler.py) or independent. Unset: the scene template decides (multijitter)."""
+    time; benchmarks/render/render_sampler.py) or independent. Unset: the scene template decides (multijitter)."""
     denoise: bool | None = None
     """Denoise RGB with OIDN (the optional ``pyoidn`` package, installed by scripts/install.sh); labels
     are never denoised. Unset: the scene template decides (the shipped templates denoise)."""

@@ -5,7 +5,7 @@ training window, 4 s by default). Asked for times past that, one code extrapolat
 past its own window is the model's guess. The shipped checkpoints were fine-tuned with windows at
 random start times (γ(t) seen up to 16 s), so a 4× extrapolation stays mostly in range (1.3 % of
 ICT's coordinates leave the range of the training meshes, against 18 % before), but it moves more
-slowly than the window it came from (``benchmarks/motion_applications.py``). A longer sequence is
+slowly than the window it came from (``benchmarks/motion/motion_applications.py``). A longer sequence is
 therefore made of ``S`` segments of
 ``window_s`` seconds, evenly spaced and overlapping by at least ``overlap_s``; each is decoded from
 its own performance code at times local to the segment (``augment.motion.apps.chain``), and consecutive

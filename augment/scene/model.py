@@ -212,7 +212,7 @@ class Scene:
     """Path-tracing samples per pixel for RGB (labels always use exact pixel-centre ray casts)."""
     sampler: str = "multijitter"
     """Pixel sample pattern of the path tracer: multijitter (stratified; less noise at equal spp,
-    see benchmarks/render_sampler.py) or independent (uniform random)."""
+    see benchmarks/render/render_sampler.py) or independent (uniform random)."""
     max_depth: int = 6
     """Path length limit of the path tracer."""
     seed: int = 0

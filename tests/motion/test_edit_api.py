@@ -2,7 +2,7 @@
 
 The checkpoint is small and briefly trained (``edit_support.tiny_checkpoint``): these tests check that
 each operation does what it says (codes kept or changed, times honoured, masks respected, an exact
-solution recovered), not the model's quality, which ``benchmarks/motion_applications.py`` measures.
+solution recovered), not the model's quality, which ``benchmarks/motion/motion_applications.py`` measures.
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ class TrainConfig(BaseModel):
     turns the augmentation off. Off by default for training from scratch: with it at 12 s the model
     had not yet learned the timing of motion after 900 steps (within-window face error 1.37 mm against
     1.08 mm without it; a still face scores 1.36 mm; built-in head, expressions only,
-    benchmarks/motion_layout.json). Switched on to fine-tune a trained model (``init_from``), it keeps
+    benchmarks/motion/motion_layout.json). Switched on to fine-tune a trained model (``init_from``), it keeps
     the accuracy and brings one code's 4× extrapolation into the training range: both shipped
     checkpoints were made that way (their READMEs; BENCHMARKS.md)."""
     mirror_prob: float = Field(0.5, ge=0, le=1)
@@ -81,7 +81,7 @@ class TrainConfig(BaseModel):
     identity_scale: float = Field(1.0, ge=0)
     """Standard deviation of the prior identity weights drawn for training and validation windows
     (1: the rig prior). 0 puts every window on the rig's mean face, so that only expressions are
-    learned and scored: a diagnostic (``benchmarks/motion_reconstruction.py ablation --zero-identity``)."""
+    learned and scored: a diagnostic (``benchmarks/motion/motion_reconstruction.py ablation --zero-identity``)."""
     batch_size: int = Field(16, ge=1)
     """Windows per step, each with its own prior identity."""
     steps: int = Field(2000, ge=1)
@@ -106,7 +106,7 @@ class TrainConfig(BaseModel):
     """Validate and write the last checkpoint every this many steps."""
     val_windows: int = Field(8, ge=1)
     """Held-out windows, spread evenly over the validation takes, so each take weighs the same
-    however long it is (``benchmarks/motion_reconstruction.py eval`` also scores every frame once)."""
+    however long it is (``benchmarks/motion/motion_reconstruction.py eval`` also scores every frame once)."""
     val_identities: int = Field(4, ge=1)
     """Held-out prior identities; the metric covers every window × identity pair."""
     val_frames: int = Field(120, ge=2)

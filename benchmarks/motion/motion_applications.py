@@ -1,10 +1,10 @@
 """Motion applications measured on real held-out takes (issue 4): in-betweening, gaps, denoising,
 extrapolation, sampling. Prints a table and writes JSON.
 
-    python benchmarks/motion_applications.py [--checkpoint builtin] [--rig builtin] [--windows 2] [--steps 150]
+    python benchmarks/motion/motion_applications.py [--checkpoint builtin] [--rig builtin] [--windows 2] [--steps 150]
     # key-frames and gaps alone, on windows of the training takes (where the model reconstructs well)
-    python benchmarks/motion_applications.py --checkpoint ict --rig ict --training-takes --windows 1 --steps 100 \
-        --out benchmarks/motion_inbetween_training_ict.json
+    python benchmarks/motion/motion_applications.py --checkpoint ict --rig ict --training-takes --windows 1 --steps 100 \
+        --out benchmarks/motion/motion_inbetween_training_ict.json
 
 Protocol. Windows of 121 frames (4 s at 30 fps) evenly spread over the held-out takes ``facial`` and
 ``MySlate_3_Jason_Millers_iPhone`` (never trained on), each on its own prior identity; ground truth
@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.apps import edit  # noqa: E402
@@ -336,7 +336,7 @@ def main() -> None:
     p.add_argument("--samples", type=int, default=8, help="sampled sequences")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--out", default=str(REPO / "benchmarks" / "motion_applications.json"))
+    p.add_argument("--out", default=str(REPO / "benchmarks" / "motion" / "motion_applications.json"))
     p.add_argument("--training-takes", action="store_true",
                    help="only reconstruction, key-frames and gaps, on windows of the training takes (--windows per take)")
     args = p.parse_args()

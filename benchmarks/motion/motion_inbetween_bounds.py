@@ -2,7 +2,7 @@
 Baselines that use the same observations as ``motion_applications.py`` (issue 4's goal: ours ≤ 0.7 × linear).
 Prints a table and writes JSON.
 
-    python benchmarks/motion_inbetween_bounds.py [--rig builtin] [--out benchmarks/motion_inbetween_bounds.json]
+    python benchmarks/motion/motion_inbetween_bounds.py [--rig builtin] [--out benchmarks/motion/motion_inbetween_bounds.json]
 
 Same windows, identities and error as ``motion_applications.py`` (121-frame windows of the held-out takes,
 face region, unobserved frames, mm), and the same windows of the training takes for comparison:
@@ -29,9 +29,9 @@ import numpy as np
 from scipy.interpolate import Akima1DInterpolator, CubicSpline, PchipInterpolator
 from scipy.ndimage import gaussian_filter1d
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO / "benchmarks" / "motion"))
 
 from motion_applications import FPS, FRAMES, HELD_OUT, face_mm, windows_of  # noqa: E402
 
@@ -148,7 +148,7 @@ def main() -> None:
     p.add_argument("--performances", default=str(REPO.parent / "shared" / "performances"))
     p.add_argument("--windows", type=int, default=2, help="windows per take, as in motion_applications.py")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=str(REPO / "benchmarks" / "motion_inbetween_bounds.json"))
+    p.add_argument("--out", default=str(REPO / "benchmarks" / "motion" / "motion_inbetween_bounds.json"))
     args = p.parse_args()
     started = time.perf_counter()
     res = run(args)

@@ -1,9 +1,9 @@
 """Cost of portable (fixed-order) arithmetic against BLAS, side by side in one run.
 
-    python benchmarks/portable_cost.py [--frames 120] [--rounds 5] [--json benchmarks/portable_cost.json]
+    python benchmarks/rig/portable_cost.py [--frames 120] [--rounds 5] [--json benchmarks/rig/portable_cost.json]
 
 Rig evaluation of a sequence (identity + expression weights → (T, V, 3) vertices) with
-``portable.lincomb`` against the BLAS product it replaced, and the label math of one frame
+``portable.lincomb`` against the BLAS product, and the label math of one frame
 (projection of every vertex) with ``portable.matmul`` against ``@``. Both rigs when ICT is found
 (``AUGMENT_ICT_PATH``). Medians of interleaved rounds.
 """
@@ -58,7 +58,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--json", default="benchmarks/portable_cost.json")
+    ap.add_argument("--json", default="benchmarks/rig/portable_cost.json")
     args = ap.parse_args()
     rigs = ["builtin"] + (["ict"] if os.environ.get("AUGMENT_ICT_PATH") else [])
     out = {name: measure(name, args.frames, args.rounds) for name in rigs}

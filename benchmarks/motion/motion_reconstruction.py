@@ -1,13 +1,13 @@
 """Reconstruction table (the paper's Table 1 protocol) and the styled-vs-Simple ablation.
 
     # evaluate trained checkpoints on held-out takes × held-out identities
-    python benchmarks/motion_reconstruction.py eval RUN_DIR [RUN_DIR ...] [--windows 16 --identities 8]
+    python benchmarks/motion/motion_reconstruction.py eval RUN_DIR [RUN_DIR ...] [--windows 16 --identities 8]
     # train variants at equal size and steps, then plot their validation curves
-    python benchmarks/motion_reconstruction.py ablation --rig builtin --steps 300 --batch-size 8 \
+    python benchmarks/motion/motion_reconstruction.py ablation --rig builtin --steps 300 --batch-size 8 \
         --variants styled:basis,simple:basis[,styled:direct] --out /tmp/ablation
     # decoder layouts on expressions alone (every window on the mean face)
-    python benchmarks/motion_reconstruction.py ablation --zero-identity --steps 900 --val-every 150 \
-        --variants styled:basis,styled:basis:encoder_time=false,styled:basis:decoder_stream=identity ... --out /tmp/layout
+    python benchmarks/motion/motion_reconstruction.py ablation --zero-identity --steps 900 --val-every 150 \
+        --variants styled:basis,styled:basis:time_shift_max_s=12,simple:basis --out /tmp/layout
 
 Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and the rig's own mesh
 (real take weights on a prior identity), over every frame of ``windows`` 120-frame windows from the
@@ -15,7 +15,7 @@ held-out takes (``facial`` and ``MySlate_3_Jason_Millers_iPhone`` by default) ×
 held-out prior identities; face region (``rig.face_region()``) and whole mesh. The windows are
 spread evenly over the takes, so each held-out take weighs the same however long it is; ``eval``
 also scores every frame of each held-out take once (per take, and over all held-out frames). Writes JSON beside
-the output (``eval``: benchmarks/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
+the output (``eval``: benchmarks/motion/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
 OUT/ablation.png). ``eval`` also decodes 16 prior identities at zero expression weights: the
 identity path alone ("neutral id", whole mesh), beside the size of those identities' offsets.
 """
@@ -32,7 +32,7 @@ import numpy as np
 import torch
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.training.checkpoint import load_checkpoint, read_config  # noqa: E402
@@ -185,7 +185,7 @@ def split_variants(text: str) -> list[str]:
 
 def parse_variant(variant: str, base: TrainConfig) -> tuple[str, TrainConfig]:
     """``kind:output[:key=value ...]`` → (folder name, config); keys are MotionConfig fields, else
-    TrainConfig fields (e.g. ``styled:basis:decoder_stream=identity:time_shift_max_s=12``)."""
+    TrainConfig fields (e.g. ``styled:basis:identity_whiten=true:time_shift_max_s=12``)."""
     kind, output, *pairs = variant.split(":")
     model, train = {"kind": kind, "output": output}, {}
     for pair in pairs:
@@ -240,7 +240,7 @@ def main() -> int:
     ev.add_argument("runs", nargs="+")
     ev.add_argument("--windows", type=int, default=16)
     ev.add_argument("--identities", type=int, default=8)
-    ev.add_argument("--json", default=str(REPO / "benchmarks" / "motion_reconstruction.json"))
+    ev.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_reconstruction.json"))
     ab = sub.add_parser("ablation")
     ab.add_argument("--rig", default="builtin")
     ab.add_argument("--steps", type=int, default=300)

@@ -3,7 +3,7 @@
 ICT with a real Live Link frame under the studio template, one camera. The reference is the mean
 of renders at ``--ref-spp`` with the independent sampler (another seed), so it is unbiased for both.
 
-    python benchmarks/render_sampler.py [--size 128] [--spp 4 16 64] [--ref-spp 1024]
+    python benchmarks/render/render_sampler.py [--size 128] [--spp 4 16 64] [--ref-spp 1024]
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def render(rig, verts, sc, sampler: str, spp: int, seed: int) -> tuple[np.ndarray, float]:
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--spp", type=int, nargs="+", default=[4, 16, 64])
     ap.add_argument("--ref-spp", type=int, default=1024)
-    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "render_sampler.json")
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "render" / "render_sampler.json")
     args = ap.parse_args()
     from augment.io.paths import atomic_path
     from augment.perf.livelink import import_take

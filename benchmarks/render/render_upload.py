@@ -1,6 +1,6 @@
 """Where a frame's vertex upload goes, on ICT: the cost that keeps small renders above 1.10 × bare.
 
-    python benchmarks/render_upload.py [--repeat 7] [--out benchmarks/render_upload.json]
+    python benchmarks/render/render_upload.py [--repeat 7] [--out benchmarks/render/render_upload.json]
 
 Every animated frame must hand Mitsuba new vertices, and Mitsuba then rebuilds its acceleration
 structure. This splits ``FaceRenderer._upload`` into its parts (vertex normals in numpy, the

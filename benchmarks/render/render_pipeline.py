@@ -8,7 +8,7 @@ acceleration structure on every mesh change): the second ratio. Also reports ker
 launched/compiled per frame after the first, the label-pass time, the upload time and the
 post-processing time (compositing, sRGB, and OIDN when ``denoise``), with and without OIDN.
 
-    python benchmarks/render_pipeline.py [--frames 3] [--out benchmarks/render_pipeline.json]
+    python benchmarks/render/render_pipeline.py [--frames 3] [--out benchmarks/render/render_pipeline.json]
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=3, help="timed frames per configuration (after one warm-up)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("render_pipeline.json")))
     ap.add_argument("--ict", default=None, help="ICT-FaceKit folder or archive (default: the rig resolver's)")
-    ap.add_argument("--take", default=str(Path(__file__).resolve().parents[2] / "shared" / "performances"
+    ap.add_argument("--take", default=str(Path(__file__).resolve().parents[3] / "shared" / "performances"
                                           / "livelinkface-alexdjulin" / "apfel.csv"))
     args = ap.parse_args()
     from augment.io.paths import atomic_path

@@ -1,6 +1,6 @@
 """How much of a bare ``mi.render`` is Python-side tracing, and why ``dr.freeze`` cannot remove it here.
 
-    python benchmarks/render_freeze.py [--size 256] [--spp 16]
+    python benchmarks/render/render_freeze.py [--size 256] [--spp 16]
 
 ICT, studio template. Times ``mi.render`` of an unchanged scene plainly and as a frozen function
 (``dr.freeze`` records the kernels once and replays them without tracing), then uploads a new frame's
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 
 def main() -> None:
@@ -36,7 +36,7 @@ def main() -> None:
 
     mi, dr = R.mi, R.dr
     rig = ict_rig(None)
-    take = import_take(Path(__file__).resolve().parents[2] / "shared/performances/livelinkface-alexdjulin/apfel.csv", rig, 30.0)
+    take = import_take(Path(__file__).resolve().parents[3] / "shared/performances/livelinkface-alexdjulin/apfel.csv", rig, 30.0)
     sc = load_scene("studio")
     sc = dataclasses.replace(sc, spp=args.spp, denoise=False,
                              cameras=tuple(dataclasses.replace(c, width=args.size, height=args.size) for c in sc.cameras))

@@ -4,7 +4,7 @@ Row 1: ICT under each template as written; row 2: ICT under a randomized version
 row 3: the built-in head under each template. Columns are templates; frames are taken from the
 real 'apfel' take (speech). Labels overlaid on row 2: visible landmarks green, hidden red.
 
-    python benchmarks/render_contact_sheet.py [--out docs/contact_sheet.png] [--size 192] [--spp 32]
+    python benchmarks/render/render_contact_sheet.py [--out docs/contact_sheet.png] [--size 192] [--spp 32]
 """
 
 from __future__ import annotations
@@ -26,10 +26,10 @@ def _dots(img: np.ndarray, uv: np.ndarray, visible: np.ndarray) -> np.ndarray:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "contact_sheet.png"))
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "docs" / "contact_sheet.png"))
     ap.add_argument("--size", type=int, default=192)
     ap.add_argument("--spp", type=int, default=32)
-    ap.add_argument("--take", default=str(Path(__file__).resolve().parents[2] / "shared" / "performances"
+    ap.add_argument("--take", default=str(Path(__file__).resolve().parents[3] / "shared" / "performances"
                                           / "livelinkface-alexdjulin" / "apfel.csv"))
     args = ap.parse_args()
     from augment.io.files import write_png

@@ -1,12 +1,12 @@
 """Fit error and time per frame on the real ICT rig with weights from a real Live Link take.
 
-    python benchmarks/fit.py [--take PATH] [--frames N] [--noise-mm 0,0.3] [--smooth 0,0.01] [--json OUT]
+    python benchmarks/rig/fit.py [--take PATH] [--frames N] [--noise-mm 0,0.3] [--smooth 0,0.01] [--json OUT]
 
 Meshes are made from ICT (a random identity from the prior, fixed seed) posed with the take's
 weights (mapped onto ICT, resampled to 30 fps); Gaussian noise of the given standard deviation
 per coordinate stands in for scan noise. Each row fits the whole sequence with ``fit_weights``
 (identity known) and reports the geometry error (mean / max per-vertex distance, mm), the weight
-RMSE against the take, and seconds per frame. Writes JSON (default ``benchmarks/fit.json``).
+RMSE against the take, and seconds per frame. Writes JSON (default ``benchmarks/rig/fit.json``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.io.paths import atomic_path  # noqa: E402
@@ -46,7 +46,7 @@ def main() -> int:
     ap.add_argument("--noise-mm", type=_floats, default=[0.0, 0.3], help="comma-separated noise levels (mm)")
     ap.add_argument("--smooth", type=_floats, default=[0.0, 0.01], help="comma-separated smoothing weights")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "fit.json")
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "rig" / "fit.json")
     args = ap.parse_args()
 
     rig = ict_rig(args.ict)

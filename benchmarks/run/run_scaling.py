@@ -1,8 +1,8 @@
 """Dataset throughput: frames per hour of `augment run` with 1 and N workers, locally and through Ray.
 
-    python benchmarks/run_scaling.py [--recipe recipes/quickstart.yaml] [--workers N] [--set KEY=VALUE ...]
+    python benchmarks/run/run_scaling.py [--recipe recipes/quickstart.yaml] [--workers N] [--set KEY=VALUE ...]
                                      [--no-ray] [--configs local1,localN,localall,ray] [--repeat R]
-                                     [--json benchmarks/run_scaling.json]
+                                     [--json benchmarks/run/run_scaling.json]
 
 Each configuration renders the same recipe into a fresh folder (same seed, so the same frames) in
 one run of this script. Wall time counts everything a user waits for: worker start, rig and model
@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 from statistics import median
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.io.paths import atomic_path  # noqa: E402
@@ -124,7 +124,7 @@ def main() -> int:
     ap.add_argument("--configs", default="local1,localN,localall,ray",
                     help="which runs, in this order: local1 (the baseline, always run), localN, localall, ray")
     ap.add_argument("--repeat", type=int, default=1, help="rounds of every configuration, interleaved")
-    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run_scaling.json")
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run" / "run_scaling.json")
     args = ap.parse_args()
     n = args.workers
     configs = chosen_configs(args.configs, n, args.no_ray)

@@ -1,15 +1,15 @@
 """Motion model speed and size: decode throughput, training time per 1k steps, checkpoint sizes.
 
-    python benchmarks/motion_speed.py [--rigs builtin,ict] [--train-steps 50] [--threads 1] [--json OUT]
+    python benchmarks/motion/motion_speed.py [--rigs builtin,ict] [--train-steps 50] [--threads 1] [--json OUT]
 
 Decode throughput: frames per second of ``model.decode`` (codes → full meshes, batch 1, no grad)
 for 60-, 120- and 600-frame sequences, styled and Simple, paper-sized networks, rig-span basis
-output (and direct output on the built-in head); the styled network also in the previous layout
-(``identity_whiten`` and ``shape_identity`` off), so the default layout's cost is a ratio in one run.
+output (and direct output on the built-in head); the styled network also with ``identity_whiten`` and
+``shape_identity`` off (the shipped built-in checkpoint's layout), so the default layout's cost is a ratio in one run.
 Training time: ``--train-steps`` real steps of
 ``augment train``'s loop (batch 16, windows 30–120 frames of the real takes, one validation at
 the end excluded), extrapolated to 1k steps. Checkpoint size: bytes of ``weights.safetensors``.
-Untrained weights give the same timings as trained ones. Writes JSON (default benchmarks/motion_speed.json).
+Untrained weights give the same timings as trained ones. Writes JSON (default benchmarks/motion/motion_speed.json).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.training.checkpoint import save_checkpoint  # noqa: E402
@@ -36,7 +36,7 @@ from augment.io.paths import atomic_path  # noqa: E402
 from augment.rig.resolve import resolve_rig  # noqa: E402
 
 
-# "previous": the layout before the fifth session (the shipped built-in checkpoint's), timed beside the default
+# "previous": identity_whiten and shape_identity off (the shipped built-in checkpoint's layout), timed beside the default
 LAYOUTS = {"default": {}, "previous": {"identity_whiten": False, "shape_identity": False}}
 
 
@@ -106,7 +106,7 @@ def main() -> int:
     ap.add_argument("--rigs", default="builtin,ict")
     ap.add_argument("--train-steps", type=int, default=50)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion_speed.json"))
+    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_speed.json"))
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     rows = [r for spec in args.rigs.split(",") for r in bench_rig(spec.strip(), args.train_steps)]

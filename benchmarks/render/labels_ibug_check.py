@@ -1,6 +1,6 @@
 """How far each rig's frontal 68 points sit from the mean near-frontal 300-W annotation, in IOD.
 
-    PYTHONPATH=. nice -n 10 python3 benchmarks/labels_ibug_check.py [--rigs builtin,ict] [--worst 12]
+    PYTHONPATH=. nice -n 10 python3 benchmarks/render/labels_ibug_check.py [--rigs builtin,ict] [--worst 12]
 
 Real shapes: the near-frontal faces of ../shared/real-faces/helen_train (nose tip within 4 % IOD of
 the outer-eye-corner midline, eyes level within 5 degrees). Every shape, real or rendered, is put in
@@ -21,7 +21,7 @@ import numpy as np
 from augment.render import mitsuba as R
 from augment.scene.model import Camera, Light, Scene
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real-faces" / "helen_train"
+REAL = Path(__file__).resolve().parents[3] / "shared" / "real-faces" / "helen_train"
 GROUPS = {"jaw side 0-3,13-16": [0, 1, 2, 3, 13, 14, 15, 16], "jaw low 4-12": list(range(4, 13)),
           "brows 17-26": list(range(17, 27)), "nose 27-35": list(range(27, 36)), "eyes 36-47": list(range(36, 48)),
           "mouth 48-67": list(range(48, 68))}

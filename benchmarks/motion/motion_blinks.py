@@ -1,7 +1,7 @@
 """Why sampled performances blink less than real ones (issue 4): the same blink count at each stage
 between a real take and a sampled one. Prints a table and writes JSON.
 
-    python benchmarks/motion_blinks.py [--rig builtin] [--checkpoint builtin] [--takes held_out|training]
+    python benchmarks/motion/motion_blinks.py [--rig builtin] [--checkpoint builtin] [--takes held_out|training]
                                        [--every K] [--json OUT]
 
 The held-out takes (``facial``, ``MySlate_3_Jason_Millers_iPhone``; or with ``--takes training`` the
@@ -30,9 +30,9 @@ import numpy as np
 import torch
 from scipy.ndimage import gaussian_filter1d
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO / "benchmarks" / "motion"))
 
 import motion_applications as apps  # noqa: E402
 
@@ -81,7 +81,7 @@ def main() -> int:
     ap.add_argument("--takes", choices=["held_out", "training"], default="held_out")
     ap.add_argument("--every", type=int, default=1, help="keep every K-th window")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion_blinks.json"))
+    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_blinks.json"))
     args = ap.parse_args()
     torch.set_num_threads(1)
     rig = resolve_rig(args.rig)

@@ -1,7 +1,7 @@
 """How far the 2D-convention landmarks move from the fixed-vertex ones, per landmark group and yaw bin.
 
-    PYTHONPATH=. python3 benchmarks/labels_contour_shift.py [--rigs builtin,ict]
-        [--out benchmarks/labels_contour_shift.json]
+    PYTHONPATH=. python3 benchmarks/render/labels_contour_shift.py [--rigs builtin,ict]
+        [--out benchmarks/render/labels_contour_shift.json]
 
 Label-pass renders (no RGB) of the neutral face, 128 px, camera 0.6 m away at yaw 0..75 degrees to
 both sides and pitch -10, 0, +10. The shift |landmarks_2d - landmarks_2d_fixed| is divided by the
@@ -35,7 +35,7 @@ def _rig(name: str):
         return builtin_rig()
     from augment.rig.ict import ict_rig
 
-    return ict_rig(Path(__file__).resolve().parents[2] / "shared" / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz")
+    return ict_rig(Path(__file__).resolve().parents[3] / "shared" / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz")
 
 
 def shifts(rig, yaw: float, pitch: float) -> dict[str, float]:

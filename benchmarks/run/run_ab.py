@@ -2,8 +2,8 @@
 interleaved round by round so that the VM's drift hits both alike. Prints a table and writes JSON.
 
     git worktree add /tmp/base HEAD~1
-    python benchmarks/run_ab.py --base /tmp/base [--recipe recipes/quickstart.yaml] [--workers 2] \
-        [--rounds 3] [--backend local|ray] [--ray-address auto] [--json benchmarks/run_ab.json]
+    python benchmarks/run/run_ab.py --base /tmp/base [--recipe recipes/quickstart.yaml] [--workers 2] \
+        [--rounds 3] [--backend local|ray] [--ray-address auto] [--json benchmarks/run/run_ab.json]
 
 Each round runs: this tree with one local worker on one thread (the single-worker baseline), this tree
 with ``--workers`` workers of one thread on ``--backend``, and the base tree the same. Efficiency = one worker's wall /
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from statistics import median
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.io.paths import atomic_path  # noqa: E402
@@ -51,7 +51,7 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--backend", choices=("local", "ray"), default="local", help="backend of the multi-worker runs")
     p.add_argument("--ray-address", default=None, help="with --backend ray: join this running instance")
-    p.add_argument("--json", default=str(REPO / "benchmarks" / "run_ab.json"))
+    p.add_argument("--json", default=str(REPO / "benchmarks" / "run" / "run_ab.json"))
     args = p.parse_args()
     base = Path(args.base).resolve()
     rows = []

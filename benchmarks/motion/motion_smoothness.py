@@ -1,6 +1,6 @@
 """How fast decoded motion moves, against real motion and real motion low-passed (issue 4).
 
-    python benchmarks/motion_smoothness.py [--rig builtin] [--checkpoint builtin ...] [--json OUT]
+    python benchmarks/motion/motion_smoothness.py [--rig builtin] [--checkpoint builtin ...] [--json OUT]
 
 Windows of 120 frames, 8 spread over each held-out take (``facial``, ``MySlate_3_Jason_Millers_iPhone``),
 each on its own prior identity. Speed is the mean frame-to-frame distance of the face vertices in
@@ -14,7 +14,7 @@ Two diagnostics of where the slowness comes from:
   many numbers keeps of the motion when it is spent linearly;
 - shorter windows: each 120-frame window cut into 60- and 30-frame pieces, each encoded and decoded
   alone; real speed measured on the same pieces. If the code's size were the limit, these would move faster.
-Writes JSON (default benchmarks/motion_smoothness.json).
+Writes JSON (default benchmarks/motion/motion_smoothness.json).
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ import numpy as np
 import torch
 from scipy.ndimage import gaussian_filter1d
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO / "benchmarks" / "motion"))
 
 import motion_applications as apps  # noqa: E402
 from motion_reconstruction import window_pca  # noqa: E402
@@ -86,7 +86,7 @@ def main() -> int:
     ap.add_argument("--rig", default="builtin")
     ap.add_argument("--checkpoint", nargs="+", default=["builtin"])
     ap.add_argument("--performances", default=str(REPO.parent / "shared" / "performances"))
-    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion_smoothness.json"))
+    ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_smoothness.json"))
     args = ap.parse_args()
     torch.set_num_threads(1)
     rig = resolve_rig(args.rig)

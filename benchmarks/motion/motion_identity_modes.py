@@ -1,6 +1,6 @@
 """Which identity modes a motion checkpoint reproduces: the identity path, mode by mode.
 
-    python benchmarks/motion_identity_modes.py CHECKPOINT [CHECKPOINT ...] [--identities 1500] [--json OUT]
+    python benchmarks/motion/motion_identity_modes.py CHECKPOINT [CHECKPOINT ...] [--identities 1500] [--json OUT]
 
 For prior identities (rig weights ~ N(0, I)), each decoded at zero expression weights (30 frames,
 averaged), in network-independent millimetres (RMS over vertices of the whole mesh):
@@ -11,7 +11,7 @@ averaged), in network-independent millimetres (RMS over vertices of the whole me
 - ``mode_rel_error``: per identity mode, sorted by the mode's size, the RMS of the decoded neutral's
   error in that mode's weight (1.0 = the mode is not reproduced at all);
 - ``error_share_by_rank``: share of the squared error in the 10 / 30 / 60 largest modes.
-Writes JSON (default benchmarks/motion_identity_modes.json).
+Writes JSON (default benchmarks/motion/motion_identity_modes.json).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.motion.training.checkpoint import load_checkpoint, read_config  # noqa: E402
@@ -83,7 +83,7 @@ def main() -> None:
     p.add_argument("--identities", type=int, default=1500)
     p.add_argument("--seed", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--json", default=str(REPO / "benchmarks" / "motion_identity_modes.json"))
+    p.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_identity_modes.json"))
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     rows = [identity_modes(Path(c), args.identities, args.seed) for c in args.checkpoints]

@@ -1,10 +1,10 @@
 """Rig import and native I/O timings on the real ICT Face Model Light.
 
-    python benchmarks/rig_import.py [--archive PATH] [--folder PATH] [--repeat N] [--json OUT]
+    python benchmarks/rig/rig_import.py [--archive PATH] [--folder PATH] [--repeat N] [--json OUT]
 
 Prints a table (best and median of N runs): import from the .tar.xz, import from the unpacked
 folder, native save (compressed .npz), native load (with fingerprint check), and the ``ict_rig``
-cache hit. Writes the figures as JSON (default ``benchmarks/rig_import.json``).
+cache hit. Writes the figures as JSON (default ``benchmarks/rig/rig_import.json``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.rig.ict import ict_rig, import_ict  # noqa: E402
@@ -47,7 +47,8 @@ def main() -> int:
     ap.add_argument("--archive", type=Path, default=DEFAULT_ARCHIVE, help="ICT-FaceKit-FaceXModel.tar.xz")
     ap.add_argument("--folder", type=Path, default=DEFAULT_FOLDER, help="an unpacked FaceXModel folder")
     ap.add_argument("--repeat", type=int, default=3, help="runs per step (best and median are reported)")
-    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "rig_import.json", help="where to write the figures")
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "rig" / "rig_import.json",
+                    help="where to write the figures")
     args = ap.parse_args()
     for p in (args.archive, args.folder):
         if not p.exists():

@@ -1,6 +1,6 @@
 """Memory over a long run: resident set size while one process renders 1,000 frames.
 
-    python benchmarks/run_memory.py [--recipe recipes/regression.yaml] [--frames 1000] [--json benchmarks/run_memory.json]
+    python benchmarks/run/run_memory.py [--recipe recipes/regression.yaml] [--frames 1000] [--json benchmarks/run/run_memory.json]
 
 Renders sequences of the recipe one after another in this process (one Mitsuba scene per sequence,
 as a worker does) until ``--frames`` frames are done, sampling RSS after every sequence. Growth is
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import psutil
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.dataset.layout import DatasetLayout  # noqa: E402
@@ -37,7 +37,7 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=1000)
     ap.add_argument("--set", dest="overrides", action="append",
                     default=["timing.duration_s=2.0", "timing.fps=25", "sequences=100000"])
-    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run_memory.json")
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "run" / "run_memory.json")
     args = ap.parse_args()
     recipe = validate(Recipe, apply_overrides(read_yaml(args.recipe), args.overrides), str(args.recipe))
     proc = psutil.Process()
