@@ -4,7 +4,7 @@ NME, failure rate and AUC on HELEN test and AFW separately. Prints a table and w
 aggregate metrics only) into the run folder, outside the repository's committed files: the real
 photographs are licensed for research only.
 
-    python benchmarks/sim2real.py [--sequences 130] [--steps 1500] [--finetune-steps 400] [--size 128] \
+    python benchmarks/eval/sim2real.py [--sequences 130] [--steps 1500] [--finetune-steps 400] [--size 128] \
         [--batch 32] [--device auto] [--no-render] [--out runs/sim2real]
 
 Rows and their budgets:
@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.cli import main  # noqa: E402
