@@ -1,0 +1,188 @@
+"""Realism gate: does a face detector trained only on real photographs find the rendered faces?
+
+Renders a fixed frame set (every scene template, both rigs, head yaw up to 60 degrees, randomised
+scenes and identities from fixed seeds) with the augment package, writes the PNGs, then runs
+MediaPipe face detection (0.10.14, its bundled BlazeFace short- and full-range models) in a separate
+virtual environment and reports the detection rate per rig, template and |yaw| bin (0-30, 30-60).
+A frame counts as detected when a detection with score >= 0.5 has its centre inside the rendered
+face's landmark box (so a "face" found in the background does not count).
+
+    python3 -m venv V && V/bin/pip install mediapipe==0.10.14 "numpy<2" opencv-python-headless
+    PYTHONPATH=. python3 benchmarks/render/realism.py --label before --venv V
+    python3 benchmarks/render/realism.py --table      # the ablation table of every saved label
+
+Defaults: 160 px, 8 spp (denoised where the template denoises), 2 sequences x 8 yaws per rig and
+template (7 templates x 2 rigs x 16 = 224 frames; 112 without ICT). ICT is used when
+``$AUGMENT_ICT_PATH`` or ../shared/ict-facekit is found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+SHARED = Path(os.environ.get("AUGMENT_SHARED", REPO.parent / "shared"))
+YAWS = (0.0, 8.0, 16.0, 24.0, 34.0, 42.0, 50.0, 58.0)  # |yaw|; the sign alternates per frame and sequence
+BINS = ((0.0, 30.0), (30.0, 60.0))
+SEQUENCES = 2
+
+
+def _rigs() -> dict:
+    from augment.rig.builtin import builtin_rig
+    from augment.rig.ict import ict_rig
+
+    rigs = {"builtin": builtin_rig()}
+    ict = os.environ.get("AUGMENT_ICT_PATH") or (SHARED / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz")
+    if Path(ict).exists():
+        rigs["ict"] = ict_rig(str(ict))
+    return rigs
+
+
+def _expressions(rig, n: int) -> np.ndarray:
+    """(n, E) real Live Link frames spread over the 'apfel' take (neutral weights without the data)."""
+    take = SHARED / "performances" / "livelinkface-alexdjulin" / "apfel.csv"
+    if not take.exists():
+        return np.zeros((n, rig.n_expressions), np.float32)
+    from augment.perf.livelink import import_take
+
+    w = import_take(take, rig, 30.0).weights
+    return w[np.linspace(0, len(w) - 1, n).astype(int)]
+
+
+def _sequence_scene(template: str, rng: np.random.Generator, size: int, spp: int):
+    """The template with its cameras turned to yaw 0 (the head turns instead), randomised, resized."""
+    from augment.scene.model import Camera
+    from augment.scene.randomize import SceneRanges, randomize_scene
+    from augment.scene.templates import load_scene
+
+    sc = load_scene(template)
+    cam = sc.cameras[0]
+    d = np.subtract(cam.position, cam.target)
+    dist = float(np.linalg.norm(d))
+    pitch = float(np.degrees(np.arcsin(d[1] / dist)))
+    front = dataclasses.replace(cam, position=Camera.orbit(dist, 0.0, pitch, cam.target).position)
+    sc = dataclasses.replace(sc, cameras=(front,))
+    sc = randomize_scene(sc, rng, SceneRanges(yaw_deg=(0.0, 0.0)))
+    cams = tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras)
+    return dataclasses.replace(sc, cameras=cams, spp=spp)
+
+
+def render_set(out: Path, size: int, spp: int) -> list[dict]:
+    """Render every frame of the set into ``out``; returns one record per frame."""
+    from augment.dataset.writers import write_png
+    from augment.render import mitsuba as R
+    from augment.render.labels import euler_to_matrix
+    from augment.scene.templates import template_names
+
+    records = []
+    for rig_name, rig in _rigs().items():
+        expr = _expressions(rig, len(YAWS) * SEQUENCES)
+        for t_i, template in enumerate(template_names()):
+            for s in range(SEQUENCES):
+                rng = np.random.default_rng([23, t_i, s, len(rig_name)])
+                scene = _sequence_scene(template, rng, size, spp)
+                ident = rng.normal(0, 0.8, rig.n_identity).astype(np.float32)
+                rest = rig.evaluate(ident, None)
+                renderer = R.build_renderer(rig, scene, rest_vertices=rest, rng=np.random.default_rng([23, t_i, s, 1]))
+                for k, yaw in enumerate(YAWS):
+                    signed = yaw * (1 if (k + s) % 2 == 0 else -1)
+                    pose = np.eye(4)
+                    pose[:3, :3] = euler_to_matrix(signed, 0.0, 0.0)
+                    t0 = time.perf_counter()
+                    view = renderer.render_frame(rig.evaluate(ident, expr[s * len(YAWS) + k]), pose, frame_index=k)[scene.cameras[0].name]
+                    name = f"{rig_name}_{template}_s{s}_y{signed:+03.0f}.png"
+                    write_png(out / name, view["rgb8"])
+                    records.append({"file": name, "rig": rig_name, "template": template, "sequence": s, "yaw": signed,
+                                    "face_box": [float(x) for x in view["face_bbox"]],
+                                    "seconds": time.perf_counter() - t0})
+                R.release_caches()
+            print(f"{rig_name} {template}: {len(records)} frames so far", flush=True)
+    return records
+
+
+def rates(records: list[dict]) -> dict:
+    """Detection rate per rig, template and yaw bin, and per rig and yaw bin over all templates."""
+    out: dict = {}
+    for model in ("short", "full"):
+        table: dict = {}
+        for r in records:
+            b = next(f"{lo:.0f}-{hi:.0f}" for lo, hi in BINS if abs(r["yaw"]) <= hi)
+            for key in (f"{r['rig']}/{r['template']}/{b}", f"{r['rig']}/all/{b}"):
+                hit, n = table.get(key, (0, 0))
+                table[key] = (hit + int(r["detected"][model]), n + 1)
+        out[model] = {k: {"rate": h / n, "frames": n} for k, (h, n) in sorted(table.items())}
+    return out
+
+
+def print_rates(result: dict) -> None:
+    rt = result["rates"]["short"]
+    rigs = sorted({k.split("/")[0] for k in rt})
+    templates = sorted({k.split("/")[1] for k in rt} - {"all"}) + ["all"]
+    print(f"label {result['label']}: MediaPipe short-range detection rate, |yaw| 0-30 / 30-60 "
+          f"({result['frames']} frames, {result['size']} px, {result['spp']} spp)")
+    print(f"{'template':<10} " + " ".join(f"{rig + ' 0-30':>13} {rig + ' 30-60':>13}" for rig in rigs))
+    for t in templates:
+        cells = []
+        for rig in rigs:
+            for b in ("0-30", "30-60"):
+                v = rt.get(f"{rig}/{t}/{b}")
+                cells.append(f"{'-' if v is None else format(100 * v['rate'], '.0f') + '%':>13}")
+        print(f"{t:<10} " + " ".join(cells))
+
+
+def ablation_table() -> None:
+    """One row per saved label (file order by time), short-range rates over all templates."""
+    files = sorted(HERE.glob("realism_*.json"), key=lambda p: json.loads(p.read_text())["created"])
+    print(f"{'label':<22} {'builtin 0-30':>12} {'builtin 30-60':>13} {'ict 0-30':>9} {'ict 30-60':>10}")
+    for f in files:
+        res = json.loads(f.read_text())
+        rt = res["rates"]["short"]
+        cells = [rt.get(f"{rig}/all/{b}") for rig in ("builtin", "ict") for b in ("0-30", "30-60")]
+        print(f"{res['label']:<22} " + " ".join(f"{'-' if c is None else format(100 * c['rate'], '.1f') + '%':>12}" for c in cells))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--label", default="current", help="row name; results go to benchmarks/render/realism_<label>.json")
+    ap.add_argument("--venv", default=str(Path.home() / ".cache" / "augment-bench" / "venv"),
+                    help="virtual environment with mediapipe==0.10.14")
+    ap.add_argument("--frames-dir", default="/tmp/augment-realism", help="where the PNGs go (<dir>/<label>/)")
+    ap.add_argument("--size", type=int, default=160)
+    ap.add_argument("--spp", type=int, default=8)
+    ap.add_argument("--table", action="store_true", help="print the ablation table of the saved labels and exit")
+    args = ap.parse_args()
+    if args.table:
+        ablation_table()
+        return
+    frames = Path(args.frames_dir) / args.label
+    frames.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    records = render_set(frames, args.size, args.spp)
+    render_s = time.perf_counter() - t0
+    (frames / "frames.json").write_text(json.dumps(records))
+    py = Path(args.venv) / "bin" / "python"
+    subprocess.run([str(py), str(HERE / "realism_detect.py"), str(frames / "frames.json")], check=True)
+    records = json.loads((frames / "frames.json").read_text())
+    result = {"label": args.label, "created": time.time(), "size": args.size, "spp": args.spp, "frames": len(records),
+              "render_s": render_s, "rates": rates(records),
+              "missed": [r["file"] for r in records if not r["detected"]["short"]]}
+    from augment.paths import atomic_path
+
+    with atomic_path(HERE / f"realism_{args.label}.json") as tmp:
+        tmp.write_text(json.dumps(result, indent=1))
+    print_rates(result)
+    print(f"render {render_s:.0f} s; PNGs in {frames}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
