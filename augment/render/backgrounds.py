@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import os
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..scene.assets.panoramas import hdri_dirs
 from ..scene.model import Background
 from .labels import srgb8_to_linear
 
-
-def hdri_dirs() -> list[Path]:
-    """Where bare envmap names are looked up: ``$AUGMENT_HDRI_DIR``, then ``<repo>/../shared/hdri``."""
-    out = []
-    if os.environ.get("AUGMENT_HDRI_DIR"):
-        out.append(Path(os.environ["AUGMENT_HDRI_DIR"]))
-    out.append(Path(__file__).resolve().parents[3] / "shared" / "hdri")
-    return out
+__all__ = ["hdri_dirs", "resolve_image", "read_image", "background_image", "composite", "panorama_crop"]
 
 
 def resolve_image(name: str, what: str) -> Path:
@@ -69,6 +63,53 @@ def resize_nearest(img: np.ndarray, width: int, height: int) -> np.ndarray:
     return img[ys][:, xs]
 
 
+@lru_cache(maxsize=2)
+def _panorama(path: str) -> np.ndarray:
+    img = read_image(Path(path), "background panorama")
+    img.setflags(write=False)  # cached: shared by every caller
+    return img
+
+
+def _blur(img: np.ndarray, sigma: float) -> np.ndarray:
+    """Separable Gaussian blur of (H, W, 3) with standard deviation ``sigma`` pixels (edges clamped)."""
+    if sigma < 0.3:
+        return img
+    r = int(np.ceil(3 * sigma))
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    k /= k.sum()
+    for axis in (0, 1):
+        pad = [(0, 0)] * 3
+        pad[axis] = (r, r)
+        p = np.pad(img, pad, mode="edge")
+        n = img.shape[axis]
+        img = sum(w * np.take(p, np.arange(i, i + n), axis=axis) for i, w in enumerate(k))
+    return img
+
+
+def panorama_crop(pano: np.ndarray, bg: Background, width: int, height: int) -> np.ndarray:
+    """(height, width, 3) pinhole view into an equirectangular (H, W, 3) panorama along ``bg``'s yaw and
+    pitch with its field of view, bilinear, defocused by ``photo_blur`` and scaled to ``photo_level``."""
+    f = 0.5 * width / np.tan(np.radians(bg.photo_fov_deg) / 2)
+    x = (np.arange(width) + 0.5 - width / 2) / f
+    y = (height / 2 - np.arange(height) - 0.5) / f
+    d = np.stack(np.broadcast_arrays(x[None, :], y[:, None], np.ones((1, 1))), -1)
+    p, yw = np.radians(bg.photo_pitch_deg), np.radians(bg.photo_yaw_deg)
+    d = d @ np.array([[1, 0, 0], [0, np.cos(p), np.sin(p)], [0, -np.sin(p), np.cos(p)]])  # pitch about x
+    d = d @ np.array([[np.cos(yw), 0, -np.sin(yw)], [0, 1, 0], [np.sin(yw), 0, np.cos(yw)]])  # then yaw about y
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    h, w = pano.shape[:2]
+    u = (np.arctan2(d[..., 0], d[..., 2]) / (2 * np.pi) + 0.5) * w - 0.5
+    v = np.arccos(np.clip(d[..., 1], -1, 1)) / np.pi * h - 0.5
+    u0, v0 = np.floor(u).astype(int), np.clip(np.floor(v).astype(int), 0, h - 2)
+    fu, fv = (u - u0)[..., None], np.clip(v - v0, 0, 1)[..., None]
+    u0, u1 = u0 % w, (u0 + 1) % w
+    img = ((pano[v0, u0] * (1 - fu) + pano[v0, u1] * fu) * (1 - fv)
+           + (pano[v0 + 1, u0] * (1 - fu) + pano[v0 + 1, u1] * fu) * fv)
+    img = _blur(img, bg.photo_blur * 0.012 * width)
+    lum = float((img @ np.array([0.2126, 0.7152, 0.0722])).mean())
+    return (img * (bg.photo_level / max(lum, 1e-6))).astype(np.float32)
+
+
 def background_image(bg: Background, width: int, height: int, rng: np.random.Generator) -> np.ndarray | None:
     """(H, W, 3) float32 linear background, or None for ``env`` (the renderer shows the envmap itself)."""
     c1, c2 = np.asarray(bg.color, np.float32), np.asarray(bg.color2, np.float32)
@@ -90,6 +131,8 @@ def background_image(bg: Background, width: int, height: int, rng: np.random.Gen
             n += 0.5**octave * np.sin(pts @ k.T * 0.5 + ph).mean(-1)
         t = np.clip(0.5 + n, 0, 1)[..., None]
         return (c1 * (1 - t) + c2 * t).astype(np.float32)
+    if bg.kind == "photo":
+        return panorama_crop(_panorama(str(resolve_image(bg.image, "background panorama"))), bg, width, height)
     img = read_image(resolve_image(bg.image, "background image"), "background image")
     return resize_nearest(img, width, height).astype(np.float32)
 

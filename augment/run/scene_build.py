@@ -65,5 +65,9 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
         "material": {"skin_tone": list(m.skin_tone), "iris_color": list(m.iris_color),
                      "skin_roughness": m.skin_roughness, "skin_specular": m.skin_specular},
         "background": scene.background.kind,
+        **({"background_photo": {"image": scene.background.image, "yaw_deg": scene.background.photo_yaw_deg,
+                                 "pitch_deg": scene.background.photo_pitch_deg, "fov_deg": scene.background.photo_fov_deg,
+                                 "level": scene.background.photo_level, "blur": scene.background.photo_blur}}
+           if scene.background.kind == "photo" else {}),
         "sampler": scene.sampler, "spp_rendered": pattern_spp(scene.sampler, scene.spp),
     }

@@ -21,7 +21,7 @@ RGB = tuple[float, float, float]
 
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
 SAMPLERS = ("multijitter", "independent")
-BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
+BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env", "photo")
 
 
 def pattern_spp(sampler: str, spp: int) -> int:
@@ -179,7 +179,8 @@ class Background:
     """What is seen where no geometry is hit (composited behind the path-traced alpha)."""
 
     kind: str = "color"
-    """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment map)."""
+    """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment
+    map), photo (a pinhole crop of the equirectangular panorama ``image``)."""
     color: RGB = (0.18, 0.18, 0.18)
     """Colour, gradient top colour, or noise mean (linear RGB)."""
     color2: RGB = (0.05, 0.05, 0.05)
@@ -188,12 +189,27 @@ class Background:
     """Image file for kind=image (any format OpenImageIO reads; 8-bit files are taken as sRGB)."""
     noise_scale: float = 8.0
     """Number of noise cells across the image for kind=noise."""
+    photo_yaw_deg: float = 0.0
+    """kind=photo: view direction into the panorama ``image``, degrees about +y (0 = its centre column)."""
+    photo_pitch_deg: float = 0.0
+    """kind=photo: view elevation in degrees (positive looks up)."""
+    photo_fov_deg: float = 60.0
+    """kind=photo: horizontal field of view of the crop in degrees."""
+    photo_level: float = 0.18
+    """kind=photo: the crop is scaled to this mean linear luminance (before the camera exposure)."""
+    photo_blur: float = 0.0
+    """kind=photo: defocus of the backdrop, 0 (sharp) to 1 (a Gaussian of 1.2 % of the image width)."""
 
     def __post_init__(self) -> None:
         if self.kind not in BACKGROUND_KINDS:
             raise InputError(f"background kind {self.kind!r}: expected one of {BACKGROUND_KINDS}")
-        if self.kind == "image" and not self.image:
-            raise InputError("background kind 'image' needs an image path")
+        if self.kind in ("image", "photo") and not self.image:
+            raise InputError(f"background kind {self.kind!r} needs an image path")
+        if not (1.0 <= self.photo_fov_deg <= 150.0):
+            raise InputError(f"background photo_fov_deg must be in [1, 150], got {self.photo_fov_deg}")
+        if self.photo_level <= 0 or not (0.0 <= self.photo_blur <= 1.0):
+            raise InputError(f"background photo_level must be > 0 and photo_blur in [0, 1], got "
+                             f"{self.photo_level}, {self.photo_blur}")
 
 
 @dataclass(frozen=True)

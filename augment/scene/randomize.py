@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import portable
 from ..errors import InputError
+from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Scene
 
 # Linear albedos of skin from light to dark (roughly Fitzpatrick I–VI; melanin lowers red least).
@@ -51,6 +52,13 @@ class SceneRanges:
     """Rotate environment maps and the sun uniformly about +y."""
     exposure_jitter: float = 0.3
     """Standard deviation of the camera exposure EV."""
+    photo_background: float = 1.0
+    """Probability that a template's noise background becomes a crop of a real HDR panorama (0 keeps
+    the noise; without panoramas the noise stays)."""
+    photo_fov_deg: tuple[float, float] = (35.0, 80.0)
+    """Horizontal field of view of a panorama crop, uniform."""
+    photo_level: tuple[float, float] = (0.03, 0.3)
+    """Mean linear luminance of a panorama crop, log-uniform."""
 
 
 def _rotate_y(p: tuple[float, float, float], deg: float) -> tuple[float, float, float]:
@@ -103,8 +111,14 @@ def sample_material(mat: Material, rng: np.random.Generator) -> Material:
         cheek_strength=float(rng.uniform(0.05, 0.35)), pupil_fraction=float(rng.uniform(0.3, 0.5)))
 
 
-def sample_background(bg: Background, rng: np.random.Generator) -> Background:
-    """Keep the kind; new colours for colour/gradient/noise backgrounds."""
+def sample_background(bg: Background, rng: np.random.Generator, r: SceneRanges | None = None) -> Background:
+    """New colours for colour/gradient/noise backgrounds; a noise background becomes a random crop of
+    a real panorama with probability ``r.photo_background`` (``scene.assets.panoramas``)."""
+    r = SceneRanges() if r is None else r
+    if bg.kind == "noise" and float(rng.uniform()) < r.photo_background:
+        photo = sample_photo_background(bg, rng, r.photo_fov_deg, r.photo_level)
+        if photo is not None:
+            return photo
     if bg.kind not in ("color", "gradient", "noise"):
         return bg
     def colour() -> tuple[float, ...]:  # mostly muted, like real walls and backdrops
@@ -125,6 +139,6 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
         cameras=tuple(sample_camera(c, rng, r) for c in template.cameras),
         lights=tuple(sample_light(lt, rng, r) for lt in template.lights),
         material=sample_material(template.material, rng),
-        background=sample_background(template.background, rng),
+        background=sample_background(template.background, rng, r),
         exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)),
         seed=int(rng.integers(0, 2**31 - 1)))
