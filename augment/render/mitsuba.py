@@ -18,6 +18,8 @@ import numpy as np
 from .. import portable
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
+from ..scene.assets.appearance import Appearance, head_appearance
+from ..scene.assets.skin import SkinMaps
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_labels, landmark_targets,
@@ -25,7 +27,7 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_label
 from .backgrounds import background_image, env_mean_radiance, read_image, resolve_image
 from .denoise import set_denoise_threads
 from .landmarks_eyes import eye_labels, eye_rings
-from .materials import LUMA as _LUMA, lash_mask, vertex_appearance, vertex_normals, white_balance_gains
+from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
 
@@ -34,6 +36,7 @@ log = logging.getLogger(__name__)
 
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
+BUMP_SCALE = 0.0015  # bumpmap scale at pore_depth 1 (height in [-1, 1] over a 1024-texel UV tile)
 
 
 def _floats(a: np.ndarray) -> "mi.Float":
@@ -66,12 +69,34 @@ def _opaque(value):
     return value
 
 
-def _bsdf(part: str, scene: Scene, rough_eye: float) -> dict:
+def _map(data: np.ndarray, maps: SkinMaps, raw: bool) -> dict:
+    """A bitmap texture of an (H, W[, C]) atlas array; ``to_uv`` maps the atlas's UV tiles onto [0, 1]^2."""
+    img = np.ascontiguousarray(data if data.ndim == 3 else data[..., None], dtype=np.float32)
+    to_uv = mi.ScalarTransform4f().scale([1.0 / maps.tiles[0], 1.0 / maps.tiles[1], 1.0]) @ \
+        mi.ScalarTransform4f().translate([-maps.origin[0], -maps.origin[1], 0.0])
+    return {"type": "bitmap", "bitmap": mi.Bitmap(img), "raw": raw, "filter_type": "bilinear",
+            "wrap_mode": "clamp", "to_uv": to_uv}
+
+
+def _skin_bsdf(part: str, scene: Scene, maps: SkinMaps | None) -> dict:
+    """Principled skin: per-vertex colour and roughness, or the UV maps (with a pore bump) where given."""
     mat = scene.material
+    if maps is None or part not in maps.parts:
+        return {"type": "principled", "base_color": {"type": "mesh_attribute", "name": "vertex_color"},
+                "roughness": {"type": "mesh_attribute", "name": "vertex_roughness"},
+                "specular": mat.skin_specular, "sheen": 0.1}
+    bsdf = {"type": "principled", "base_color": _map(maps.albedo, maps, raw=False),
+            "roughness": _map(maps.roughness, maps, raw=True), "specular": mat.skin_specular, "sheen": 0.1}
+    if maps.bump_scale <= 0:
+        return bsdf
+    return {"type": "bumpmap", "arbitrary": _map(maps.height, maps, raw=True), "scale": BUMP_SCALE * maps.bump_scale,
+            "bsdf": bsdf}
+
+
+def _bsdf(part: str, scene: Scene, rough_eye: float, maps: SkinMaps | None = None) -> dict:
     color = {"type": "mesh_attribute", "name": "vertex_color"}
     if part in ("skin", "lips", "other"):
-        return {"type": "principled", "base_color": color, "roughness": {"type": "mesh_attribute", "name": "vertex_roughness"},
-                "specular": mat.skin_specular, "sheen": 0.1}
+        return _skin_bsdf(part, scene, maps)
     if part == "sclera":
         wet = {"type": "principled", "base_color": color, "roughness": rough_eye, "specular": 0.6}
         return {"type": "blendbsdf", "weight": {"type": "mesh_attribute", "name": "vertex_cornea"},
@@ -423,12 +448,13 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
 
 
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
-                   rng: np.random.Generator | None = None) -> FaceRenderer:
+                   rng: np.random.Generator | None = None, appearance: Appearance | None = None) -> FaceRenderer:
     """Build the Mitsuba scene for one sequence.
 
     rest_vertices: (V, 3) rig-space rest face (identity applied; default the canonical face) used for
-    the face anchor and the per-vertex materials. rng: drives material noise and procedural
-    backgrounds (default: ``numpy.random.default_rng(scene.seed)``).
+    the face anchor. appearance: the head's colours and skin maps (``scene.assets.appearance``); by
+    default drawn there from ``rng``, which also drives procedural noise backgrounds (default:
+    ``numpy.random.default_rng(scene.seed)``).
     """
     if mi.variant().startswith("scalar"):
         raise AugmentError("the label pass casts rays in bulk and needs llvm_ad_rgb or cuda_ad_rgb, not scalar_rgb; "
@@ -436,7 +462,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
     anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
-    color, cornea, roughness = vertex_appearance(rig, rest, scene.material, rng)
+    look = head_appearance(rig, rest, scene.material, rng) if appearance is None else appearance
+    color, cornea, roughness = look.vertex_color, look.vertex_cornea, look.vertex_roughness
     meshes = split_parts(rig)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
@@ -454,7 +481,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     normals = vertex_normals(rest_world, rig.triangles)
     for m in meshes:
         props = mi.Properties()
-        props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness))
+        props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness, look.skin))
         mesh = mi.Mesh(m.key, len(m.source), len(m.faces), props=props, has_vertex_normals=True,
                        has_vertex_texcoords=True)
         mp = mi.traverse(mesh)

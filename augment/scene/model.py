@@ -161,6 +161,16 @@ class Material:
     """Albedo of the mouth interior (dark)."""
     eyelash_color: RGB = (0.02, 0.015, 0.012)
     """Albedo of the eyelashes."""
+    freckles: float = 0.0
+    """Freckle density on the nose and cheeks (0 = none, 1 = dense), painted into the skin maps."""
+    moles: float = 1.0
+    """Mean number of moles on the skin (Poisson)."""
+    oiliness: float = 0.4
+    """How much shinier (lower roughness) the T-zone (forehead, nose) is than the rest (0–1)."""
+    pore_depth: float = 0.4
+    """Strength of the pore bump map (0 = smooth skin)."""
+    sclera_veins: float = 0.3
+    """Redness of the sclera's veins towards the eye corners (0–1)."""
 
     def __post_init__(self) -> None:
         for name in ("skin_tone", "lip_tint", "cheek_tint", "brow_color", "sclera_color", "iris_color", "teeth_color",
@@ -169,9 +179,11 @@ class Material:
             if len(value) != 3 or not all(0.0 <= c <= 1.0 for c in value):
                 raise InputError(f"material {name} must be 3 values in [0, 1], got {value}")
         for name in ("skin_roughness", "skin_specular", "cheek_strength", "brow_density", "mottling", "iris_variation",
-                     "pupil_fraction", "eye_roughness"):
+                     "pupil_fraction", "eye_roughness", "freckles", "oiliness", "pore_depth", "sclera_veins"):
             if not (0.0 <= getattr(self, name) <= 1.0):
                 raise InputError(f"material {name} must be in [0, 1], got {getattr(self, name)}")
+        if not (0.0 <= self.moles <= 50.0):
+            raise InputError(f"material moles must be in [0, 50], got {self.moles}")
 
 
 @dataclass(frozen=True)

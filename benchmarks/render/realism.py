@@ -5,7 +5,9 @@ scenes and identities from fixed seeds) with the augment package, writes the PNG
 MediaPipe face detection (0.10.14, its bundled BlazeFace short- and full-range models) in a separate
 virtual environment and reports the detection rate per rig, template and |yaw| bin (0-30, 30-60).
 A frame counts as detected when a detection with score >= 0.5 has its centre inside the rendered
-face's landmark box (so a "face" found in the background does not count).
+face's landmark box (so a "face" found in the background does not count). Both models are
+reported; the full-range one is the stricter (it misses most built-in heads past 30 degrees today).
+``--detect-only`` reruns detection on frames already rendered under the label.
 
     python3 -m venv V && V/bin/pip install mediapipe==0.10.14 "numpy<2" opencv-python-headless
     PYTHONPATH=. python3 benchmarks/render/realism.py --label before --venv V
@@ -118,17 +120,17 @@ def rates(records: list[dict]) -> dict:
         for r in records:
             b = next(f"{lo:.0f}-{hi:.0f}" for lo, hi in BINS if abs(r["yaw"]) <= hi)
             for key in (f"{r['rig']}/{r['template']}/{b}", f"{r['rig']}/all/{b}"):
-                hit, n = table.get(key, (0, 0))
-                table[key] = (hit + int(r["detected"][model]), n + 1)
-        out[model] = {k: {"rate": h / n, "frames": n} for k, (h, n) in sorted(table.items())}
+                hit, n, score = table.get(key, (0, 0, 0.0))
+                table[key] = (hit + int(r["detected"][model]), n + 1, score + r["scores"][model])
+        out[model] = {k: {"rate": h / n, "frames": n, "mean_score": sc / n} for k, (h, n, sc) in sorted(table.items())}
     return out
 
 
-def print_rates(result: dict) -> None:
-    rt = result["rates"]["short"]
+def print_rates(result: dict, model: str) -> None:
+    rt = result["rates"][model]
     rigs = sorted({k.split("/")[0] for k in rt})
     templates = sorted({k.split("/")[1] for k in rt} - {"all"}) + ["all"]
-    print(f"label {result['label']}: MediaPipe short-range detection rate, |yaw| 0-30 / 30-60 "
+    print(f"label {result['label']}: MediaPipe {model}-range detection rate, |yaw| 0-30 / 30-60 "
           f"({result['frames']} frames, {result['size']} px, {result['spp']} spp)")
     print(f"{'template':<10} " + " ".join(f"{rig + ' 0-30':>13} {rig + ' 30-60':>13}" for rig in rigs))
     for t in templates:
@@ -141,14 +143,16 @@ def print_rates(result: dict) -> None:
 
 
 def ablation_table() -> None:
-    """One row per saved label (file order by time), short-range rates over all templates."""
+    """One row per saved label and detector model (by creation time): rate (mean score) over all templates."""
     files = sorted(HERE.glob("realism_*.json"), key=lambda p: json.loads(p.read_text())["created"])
-    print(f"{'label':<22} {'builtin 0-30':>12} {'builtin 30-60':>13} {'ict 0-30':>9} {'ict 30-60':>10}")
+    print(f"{'label':<24} {'model':<6} " + " ".join(f"{c:>16}" for c in ("builtin 0-30", "builtin 30-60", "ict 0-30", "ict 30-60")))
     for f in files:
         res = json.loads(f.read_text())
-        rt = res["rates"]["short"]
-        cells = [rt.get(f"{rig}/all/{b}") for rig in ("builtin", "ict") for b in ("0-30", "30-60")]
-        print(f"{res['label']:<22} " + " ".join(f"{'-' if c is None else format(100 * c['rate'], '.1f') + '%':>12}" for c in cells))
+        for model in ("full", "short"):
+            rt = res["rates"][model]
+            cells = [rt.get(f"{rig}/all/{b}") for rig in ("builtin", "ict") for b in ("0-30", "30-60")]
+            text = ["-" if c is None else f"{100 * c['rate']:.1f}% ({c['mean_score']:.2f})" for c in cells]
+            print(f"{res['label']:<24} {model:<6} " + " ".join(f"{t:>16}" for t in text))
 
 
 def main() -> None:
@@ -160,6 +164,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=160)
     ap.add_argument("--spp", type=int, default=8)
     ap.add_argument("--table", action="store_true", help="print the ablation table of the saved labels and exit")
+    ap.add_argument("--detect-only", action="store_true", help="detect on the label's rendered frames again")
     args = ap.parse_args()
     if args.table:
         ablation_table()
@@ -167,9 +172,13 @@ def main() -> None:
     frames = Path(args.frames_dir) / args.label
     frames.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    records = render_set(frames, args.size, args.spp)
-    render_s = time.perf_counter() - t0
-    (frames / "frames.json").write_text(json.dumps(records))
+    saved = HERE / f"realism_{args.label}.json"
+    if args.detect_only:
+        render_s = json.loads(saved.read_text())["render_s"] if saved.exists() else None
+    else:
+        records = render_set(frames, args.size, args.spp)
+        render_s = time.perf_counter() - t0
+        (frames / "frames.json").write_text(json.dumps(records))
     py = Path(args.venv) / "bin" / "python"
     subprocess.run([str(py), str(HERE / "realism_detect.py"), str(frames / "frames.json")], check=True)
     records = json.loads((frames / "frames.json").read_text())
@@ -178,10 +187,11 @@ def main() -> None:
               "missed": [r["file"] for r in records if not r["detected"]["short"]]}
     from augment.paths import atomic_path
 
-    with atomic_path(HERE / f"realism_{args.label}.json") as tmp:
+    with atomic_path(saved) as tmp:
         tmp.write_text(json.dumps(result, indent=1))
-    print_rates(result)
-    print(f"render {render_s:.0f} s; PNGs in {frames}")
+    for model in ("full", "short"):
+        print_rates(result, model)
+    print(f"render {render_s} s; PNGs in {frames}")
 
 
 if __name__ == "__main__":

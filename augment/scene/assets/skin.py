@@ -1,0 +1,141 @@
+"""Per-identity skin maps in UV space: albedo from melanin and haemoglobin layers, roughness, pores.
+
+``skin_maps`` rasterises the rig's skin and lip triangles into a UV atlas, evaluates face regions at
+each texel's rest position (so every rig gets the same regions whatever its layout) and returns
+plain arrays; render/mitsuba.py turns them into bitmap textures.
+
+Albedo = tone * exp(-(dm * MELANIN + dh * HAEMOGLOBIN)) per channel, where ``tone`` is the drawn
+mean skin albedo, dm a melanin excess (mottling, darker around the eyes, freckles, moles) and dh a
+blood excess (cheeks, nose, ears, lips). The absorption colours are relative linear-RGB optical
+densities: eumelanin falls with wavelength (~lambda^-3), oxy-haemoglobin absorbs green and blue.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...rig.model import PART_ID, FaceRig
+from ..model import Material
+from .regions import brow_weight, gaussian_blobs, interocular, lip_weight, smoothstep, value_noise
+from .uvraster import dilate, rasterize_uv
+
+MELANIN = np.array([0.6, 1.0, 1.8], np.float32)
+HAEMOGLOBIN = np.array([0.12, 1.0, 0.85], np.float32)
+SKIN_TEXELS = 1024  # texels per UV tile side
+TEXTURED_PARTS = ("skin", "lips")
+
+
+@dataclass(frozen=True)
+class SkinMaps:
+    """UV-space skin textures of one identity; rows run along +v from ``origin[1]``."""
+
+    albedo: np.ndarray
+    """(H, W, 3) float32 linear albedo."""
+    roughness: np.ndarray
+    """(H, W) float32 principled roughness."""
+    height: np.ndarray
+    """(H, W) float32 bump height in [-1, 1] (pores; 0 is the surface)."""
+    origin: tuple[int, int]
+    """(u0, v0) UV corner of the atlas."""
+    tiles: tuple[int, int]
+    """(tiles_u, tiles_v): the atlas spans [u0, u0 + tiles_u) x [v0, v0 + tiles_v)."""
+    parts: tuple[str, ...] = TEXTURED_PARTS
+    """Rig parts whose UVs index these maps."""
+    bump_scale: float = 0.0
+    """Strength of the bump map (0 turns it off)."""
+
+
+def _melanin(p: np.ndarray, lm: np.ndarray, mat: Material, rng: np.random.Generator) -> np.ndarray:
+    """(N,) melanin excess at texel positions ``p``: mottling, periorbital darkening, freckles, moles."""
+    iod = interocular(lm)
+    dm = 2.5 * mat.mottling * value_noise(p, rng, 0.03)
+    under_eyes = np.stack([lm[36:42].mean(0), lm[42:48].mean(0)]) + np.array([0.0, -0.004, 0.0])
+    dm += 0.25 * gaussian_blobs(p, under_eyes, 0.22 * iod)
+    cheeks_nose = np.stack([lm[30], (lm[1] + lm[31]) / 2, (lm[15] + lm[35]) / 2])
+    region = np.clip(gaussian_blobs(p, cheeks_nose, 0.55 * iod), 0, 1)
+    spots = value_noise(p, rng, 0.0035, octaves=1, waves=8)
+    dm += mat.freckles * 0.9 * region * smoothstep(0.35, 0.55, spots)
+    n_moles = int(rng.poisson(mat.moles))
+    centres = p[rng.integers(len(p), size=n_moles)] if len(p) and n_moles else np.zeros((0, 3))
+    radii = rng.uniform(0.0008, 0.002, size=n_moles)
+    for c, r in zip(centres, radii):
+        dm += 1.6 * smoothstep(r, 0.6 * r, np.linalg.norm(p - c, axis=1))
+    return dm.astype(np.float32)
+
+
+def _haemoglobin(p: np.ndarray, lm: np.ndarray, mat: Material, rng: np.random.Generator) -> np.ndarray:
+    """(N,) blood excess: cheeks (``cheek_strength``), nose tip, ears (the head's sides), low noise."""
+    iod = interocular(lm)
+    front = p[:, 2] > lm[:, 2].min() - 0.02
+    cheeks = np.stack([(lm[j] + lm[n] + lm[e].mean(0)) / 3.0 for j, n, e in ((1, 31, slice(36, 42)),
+                                                                              (15, 35, slice(42, 48)))])
+    dh = 2.2 * mat.cheek_strength * gaussian_blobs(p, cheeks, 0.33 * iod) * front
+    dh += 0.35 * gaussian_blobs(p, lm[30:31], 0.18 * iod)
+    half = float(np.abs(lm[[0, 16], 0]).max())
+    ears = np.array([[s * 1.12 * half, lm[0, 1] + 0.01, lm[0, 2] - 0.035] for s in (1.0, -1.0)], np.float32)
+    dh += 0.3 * gaussian_blobs(p, ears, 0.018)
+    dh += 0.15 * value_noise(p, rng, 0.012, octaves=2)
+    return dh.astype(np.float32)
+
+
+def _pores(p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(N,) height in [-1, 1]: pits about 0.5 mm apart on a fine grain."""
+    pits = smoothstep(0.3, 0.7, value_noise(p, rng, 0.0012, octaves=1, waves=8))
+    grain = value_noise(p, rng, 0.0005, octaves=1, waves=6)
+    return np.clip(0.3 * grain - pits, -1.0, 1.0).astype(np.float32)
+
+
+def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Generator,
+              texels: int = SKIN_TEXELS) -> SkinMaps:
+    """The identity's skin maps. rest: (V, 3) rest vertices (m); texels: per UV tile side."""
+    tris = np.flatnonzero(np.isin(rig.triangle_parts, [PART_ID[p] for p in TEXTURED_PARTS]))
+    atlas = rasterize_uv(rig.triangle_uvs[tris], texels)
+    m = atlas.covered
+    p = atlas.interpolate(rest[rig.triangles[tris]].astype(np.float32)).astype(np.float32)
+    lm = rest[rig.landmarks].astype(np.float32)
+    part = rig.triangle_parts[tris][atlas.triangle[m]]
+    tone = np.asarray(mat.skin_tone, np.float32)
+    dens = _melanin(p, lm, mat, rng)[:, None] * MELANIN + _haemoglobin(p, lm, mat, rng)[:, None] * HAEMOGLOBIN
+    albedo = tone * np.exp(-(dens - np.median(dens, axis=0)))  # the median texel keeps the drawn tone
+    has_lips = bool((part == PART_ID["lips"]).any())
+    # the lip contour's smooth weight rounds off a coarse lips part's triangle edges
+    lips = np.maximum((part == PART_ID["lips"]).astype(np.float32), lip_weight(p, lm)) if has_lips else lip_weight(p, lm)
+    lip_col = np.asarray(mat.lip_tint, np.float32) * (1 + mat.mottling * 2 * value_noise(p, rng, 0.004))[:, None]
+    albedo = albedo * (1 - lips[:, None]) + lip_col * lips[:, None]
+    brow, along = brow_weight(p, lm)
+    strands = 0.5 + 0.5 * value_noise(p * np.array([1.0, 4.0, 1.0], np.float32), rng, 0.0016, octaves=2)
+    brow = np.clip(mat.brow_density * brow * smoothstep(0.25, 0.6, strands + 0.25 * (1 - along)), 0, 1)
+    albedo = albedo * (1 - brow[:, None]) + np.asarray(mat.brow_color, np.float32) * brow[:, None]
+    tzone = gaussian_blobs(p, np.stack([lm[27], (lm[19] + lm[24]) / 2 + [0, 0.02, 0], lm[30]]), 0.35 * interocular(lm))
+    rough = mat.skin_roughness * (1 - 0.35 * mat.oiliness * np.clip(tzone, 0, 1))
+    rough = np.where(lips > 0.5, 0.3, rough) * (1 - brow) + 0.95 * brow
+    height = _pores(p, rng) * (1 - brow) * (1 - lips)
+    h, w = m.shape
+    maps = []
+    for values in (np.clip(albedo, 0.0, 1.0), np.clip(rough, 0.05, 1.0)[:, None], height[:, None]):
+        img = np.zeros((h, w, values.shape[1]), np.float32)
+        img[m] = values
+        maps.append(dilate(img, m))
+    return SkinMaps(maps[0], maps[1][..., 0], maps[2][..., 0], atlas.origin, atlas.tiles,
+                    bump_scale=float(mat.pore_depth))
+
+
+FITZPATRICK_ITA = (55.0, 41.0, 28.0, 10.0, -30.0)  # ITA degrees bounding types I | II | ... | VI
+
+
+def ita_degrees(albedo: np.ndarray) -> np.ndarray:
+    """(N,) individual typology angle atan((L* - 50) / b*) in degrees of (N, 3) linear-sRGB albedos (D65)."""
+    rgb = np.atleast_2d(np.asarray(albedo, np.float64))
+    xyz = rgb @ np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]).T
+    xyz /= np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > (6 / 29) ** 3, np.cbrt(xyz), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
+    lightness, b = 116 * f[:, 1] - 16, 200 * (f[:, 1] - f[:, 2])
+    return np.degrees(np.arctan2(lightness - 50, b))
+
+
+def fitzpatrick_type(albedo: np.ndarray) -> np.ndarray:
+    """(N,) Fitzpatrick type 1-6 from the ITA of (N, 3) linear albedos (Chardon et al. 1991 bands)."""
+    ita = ita_degrees(albedo)
+    return 1 + np.sum(ita[:, None] < np.asarray(FITZPATRICK_ITA)[None, :], axis=1)
