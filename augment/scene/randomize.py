@@ -108,7 +108,9 @@ def sample_material(mat: Material, rng: np.random.Generator) -> Material:
         mat, skin_tone=tuple(tone), lip_tint=tuple(lip), cheek_tint=tuple(cheek), iris_color=tuple(iris),
         brow_color=tuple(brow), brow_density=float(rng.uniform(0.5, 0.95)),
         skin_roughness=float(rng.uniform(0.35, 0.6)), skin_specular=float(rng.uniform(0.2, 0.5)),
-        cheek_strength=float(rng.uniform(0.05, 0.35)), pupil_fraction=float(rng.uniform(0.3, 0.5)))
+        cheek_strength=float(rng.uniform(0.05, 0.35)), pupil_fraction=float(rng.uniform(0.3, 0.5)),
+        freckles=float(rng.uniform(0, 1) ** 3), moles=float(rng.uniform(0, 4)), oiliness=float(rng.uniform(0.1, 0.8)),
+        pore_depth=float(rng.uniform(0.2, 0.7)), sclera_veins=float(rng.uniform(0.0, 0.6)))
 
 
 def sample_background(bg: Background, rng: np.random.Generator, r: SceneRanges | None = None) -> Background:

@@ -52,7 +52,7 @@ def _melanin(p: np.ndarray, lm: np.ndarray, mat: Material, rng: np.random.Genera
     iod = interocular(lm)
     dm = 2.5 * mat.mottling * value_noise(p, rng, 0.03)
     under_eyes = np.stack([lm[36:42].mean(0), lm[42:48].mean(0)]) + np.array([0.0, -0.004, 0.0])
-    dm += 0.25 * gaussian_blobs(p, under_eyes, 0.22 * iod)
+    dm += 0.12 * gaussian_blobs(p, under_eyes, 0.2 * iod)
     cheeks_nose = np.stack([lm[30], (lm[1] + lm[31]) / 2, (lm[15] + lm[35]) / 2])
     region = np.clip(gaussian_blobs(p, cheeks_nose, 0.55 * iod), 0, 1)
     spots = value_noise(p, rng, 0.0035, octaves=1, waves=8)
