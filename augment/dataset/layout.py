@@ -12,7 +12,7 @@ datasets_out/<name>/
   seq_000000/          one folder per sequence, complete or absent
     meta.json          id, seed, length, identity/performance source, scene parameters
     checksums.sha256   sha256 of the sequence's files
-    ...                frames, labels, geometry written by dataset.writers
+    ...                frames, labels, geometry written by io.files
 ```
 A sequence is written into a hidden ``.tmp-seq_XXXXXX-*`` folder and renamed into place only when
 complete, so an interrupted run never leaves a partial sequence visible; ``--resume`` deletes the

@@ -21,7 +21,7 @@ RGB = tuple[float, float, float]
 
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
 SAMPLERS = ("multijitter", "independent")
-BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env")
+BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env", "photo")
 
 
 def pattern_spp(sampler: str, spp: int) -> int:
@@ -161,6 +161,16 @@ class Material:
     """Albedo of the mouth interior (dark)."""
     eyelash_color: RGB = (0.02, 0.015, 0.012)
     """Albedo of the eyelashes."""
+    freckles: float = 0.0
+    """Freckle density on the nose and cheeks (0 = none, 1 = dense), painted into the skin maps."""
+    moles: float = 1.0
+    """Mean number of moles on the skin (Poisson)."""
+    oiliness: float = 0.4
+    """How much shinier (lower roughness) the T-zone (forehead, nose) is than the rest (0–1)."""
+    pore_depth: float = 0.4
+    """Strength of the pore bump map (0 = smooth skin)."""
+    sclera_veins: float = 0.3
+    """Redness of the sclera's veins towards the eye corners (0–1)."""
 
     def __post_init__(self) -> None:
         for name in ("skin_tone", "lip_tint", "cheek_tint", "brow_color", "sclera_color", "iris_color", "teeth_color",
@@ -169,9 +179,11 @@ class Material:
             if len(value) != 3 or not all(0.0 <= c <= 1.0 for c in value):
                 raise InputError(f"material {name} must be 3 values in [0, 1], got {value}")
         for name in ("skin_roughness", "skin_specular", "cheek_strength", "brow_density", "mottling", "iris_variation",
-                     "pupil_fraction", "eye_roughness"):
+                     "pupil_fraction", "eye_roughness", "freckles", "oiliness", "pore_depth", "sclera_veins"):
             if not (0.0 <= getattr(self, name) <= 1.0):
                 raise InputError(f"material {name} must be in [0, 1], got {getattr(self, name)}")
+        if not (0.0 <= self.moles <= 50.0):
+            raise InputError(f"material moles must be in [0, 50], got {self.moles}")
 
 
 @dataclass(frozen=True)
@@ -179,7 +191,8 @@ class Background:
     """What is seen where no geometry is hit (composited behind the path-traced alpha)."""
 
     kind: str = "color"
-    """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment map)."""
+    """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment
+    map), photo (a pinhole crop of the equirectangular panorama ``image``)."""
     color: RGB = (0.18, 0.18, 0.18)
     """Colour, gradient top colour, or noise mean (linear RGB)."""
     color2: RGB = (0.05, 0.05, 0.05)
@@ -188,12 +201,27 @@ class Background:
     """Image file for kind=image (any format OpenImageIO reads; 8-bit files are taken as sRGB)."""
     noise_scale: float = 8.0
     """Number of noise cells across the image for kind=noise."""
+    photo_yaw_deg: float = 0.0
+    """kind=photo: view direction into the panorama ``image``, degrees about +y (0 = its centre column)."""
+    photo_pitch_deg: float = 0.0
+    """kind=photo: view elevation in degrees (positive looks up)."""
+    photo_fov_deg: float = 60.0
+    """kind=photo: horizontal field of view of the crop in degrees."""
+    photo_level: float = 0.18
+    """kind=photo: the crop is scaled to this mean linear luminance (before the camera exposure)."""
+    photo_blur: float = 0.0
+    """kind=photo: defocus of the backdrop, 0 (sharp) to 1 (a Gaussian of 1.2 % of the image width)."""
 
     def __post_init__(self) -> None:
         if self.kind not in BACKGROUND_KINDS:
             raise InputError(f"background kind {self.kind!r}: expected one of {BACKGROUND_KINDS}")
-        if self.kind == "image" and not self.image:
-            raise InputError("background kind 'image' needs an image path")
+        if self.kind in ("image", "photo") and not self.image:
+            raise InputError(f"background kind {self.kind!r} needs an image path")
+        if not (1.0 <= self.photo_fov_deg <= 150.0):
+            raise InputError(f"background photo_fov_deg must be in [1, 150], got {self.photo_fov_deg}")
+        if self.photo_level <= 0 or not (0.0 <= self.photo_blur <= 1.0):
+            raise InputError(f"background photo_level must be > 0 and photo_blur in [0, 1], got "
+                             f"{self.photo_level}, {self.photo_blur}")
 
 
 @dataclass(frozen=True)
