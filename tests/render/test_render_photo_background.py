@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 
 from augment.render import mitsuba as R
-from augment.render.backgrounds import panorama_crop, read_image, resolve_image
+from augment.io.files import read_linear_rgb
+from augment.render.backgrounds import panorama_crop, resolve_image
 from augment.scene.assets.panoramas import panorama_names
 from augment.scene.randomize import SceneRanges, randomize_scene
 from augment.scene.templates import load_scene
@@ -34,7 +35,7 @@ def test_render_shows_the_panorama_crop_behind_the_head(hdri_dir, render_builtin
     view = R.build_renderer(render_builtin, sc).render_frame(render_builtin.canonical)["cam0"]
     bg = view["alpha"] < 1e-6
     assert 0.2 < bg.mean() < 0.9
-    pano = read_image(resolve_image(sc.background.image, "panorama"), "panorama")
+    pano = read_linear_rgb(resolve_image(sc.background.image, "panorama"), "panorama")
     crop = panorama_crop(pano, sc.background, 48, 48)
     np.testing.assert_allclose(view["rgb"][bg], crop[bg], rtol=1e-5, atol=1e-6)
     lum = crop @ np.array([0.2126, 0.7152, 0.0722])
