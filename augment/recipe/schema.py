@@ -64,6 +64,12 @@ class PerformanceSpec(_Section):
     """Sequences longer than the motion model's training window are decoded as overlapping windows
     of that length, each from its own code, cross-faded over this many seconds (at most a third of
     the window; see ``augment.motion.apps.chain``). Shorter sequences are one window."""
+    blinks: bool = True
+    """Give generated motion (``sample``, ``interpolate``, ``keyframes``, chained segments) real blinks:
+    a renewal process of the real takes' inter-blink intervals with their blink shapes
+    (``augment.sampling.blinks``), applied along the rig's eyeBlink_L/R shapes in place of the
+    model's own eyelid blinks (``augment.run.blink_layer``). ``take`` keeps the model's reconstruction.
+    The rig must have eyeBlink_L and eyeBlink_R shapes."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..rig.model import FaceRig
+from .blink_layer import apply_blinks
 from .plan import SequencePlan
 
 
@@ -63,6 +64,8 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
         codes = [segment_codes(model, w.weights, plan.times, starts, checkpoint.window_s) for w in perf.windows]
         z_perf = codes[0] if len(codes) == 1 else (1 - perf.alpha) * codes[0] + perf.alpha * codes[1]
     vertices = decode_segments(model, z_id, z_perf, plan.times, starts, checkpoint.window_s, perf.segment_overlap_s)
+    if perf.blinks is not None:
+        vertices = apply_blinks(rig, vertices, rest, plan.times, perf.blinks)
     return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
                            z_perf=np.asarray(z_perf, np.float32),
                            weights=None if weights is None else np.asarray(weights, np.float32))

@@ -24,6 +24,7 @@ from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
+from .blink_layer import check_eyelids
 from .plan import SequencePlan, load_takes, plan_sequence
 from .scene_build import build_scene, resolve_hdris
 
@@ -62,6 +63,8 @@ class RunContext:
             folder = resolve_checkpoint(recipe.checkpoint or rig.name, base)
             ckpt = load_checkpoint(folder, rig)
             check_overlap(recipe.performance.chain_overlap_s, ckpt.window_s, "performance.chain_overlap_s")
+            if recipe.performance.blinks:
+                check_eyelids(rig)
         takes = load_takes(recipe, rig, base) if recipe.performance.takes else []
         return cls(recipe, rig, ckpt, takes, resolve_hdris(recipe.scene.hdri, base), base)
 

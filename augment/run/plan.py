@@ -7,7 +7,8 @@ sequence, so re-planning the same (recipe, index) gives the same sequence anywhe
 from __future__ import annotations
 
 import glob
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -17,9 +18,14 @@ from ..errors import InputError
 from ..perf.performance import Performance, load_performances
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
+from ..sampling.blinks import BlinkTrack, load_blink_statistics, sample_blinks
 from ..sampling.head_pose import HeadPoseProcess
 from ..sampling.segments import segment_starts
 from ..sampling.seeds import sequence_rng, sequence_seed
+from .blink_layer import blink_summary
+
+GENERATED = ("sample", "interpolate", "keyframes")
+"""Sources whose motion the model makes up (and so gets ``performance.blinks``); ``take`` reconstructs a real one."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +51,8 @@ class PerformanceChoice:
     """``keyframes``: spacing of the observed key-frames."""
     projection_steps: int = 0
     """``keyframes``: optimiser steps of the projection."""
+    blinks: BlinkTrack | None = None
+    """Blinks drawn for generated motion (``performance.blinks``), applied after decoding; None keeps the decoded eyelids."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +89,8 @@ class SequencePlan:
             "performance": {"source": perf.source, "takes": [w.source for w in perf.windows],
                             "window_starts_s": list(perf.window_starts), "alpha": perf.alpha,
                             "keyframe_every": perf.keyframe_every or None,
-                            "segment_starts_s": list(perf.segment_starts)},
+                            "segment_starts_s": list(perf.segment_starts),
+                            "blinks": blink_summary(perf.blinks, self.times)},
             "scene": self.scene_params,
         }
 
@@ -174,12 +183,19 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
         perf = PerformanceChoice("interpolate", windows=(w0, w1), window_starts=(s0, s1),
                                  alpha=float(rng_p.uniform(0.0, 1.0)), **chain)
 
+    if recipe.performance.blinks and window_s is not None and source in GENERATED:
+        perf = replace(perf, blinks=sample_blinks(_blink_statistics(), sequence_rng(seed, index, "blinks"), times))
     hp = recipe.head_pose
     rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,
                                  hp.timescale_s).sample(sequence_rng(seed, index, "head_pose"), times)
     pose = np.tile(np.eye(4), (n, 1, 1))
     pose[:, :3, :3], pose[:, :3, 3] = rot, trans
     return SequencePlan(index, sequence_seed(seed, index), fps, times, ident, z_id, perf, pose)
+
+
+@lru_cache(maxsize=1)
+def _blink_statistics() -> Any:
+    return load_blink_statistics()
 
 
 def _gaussian(latents: dict[str, Any] | None, name: str) -> Any:

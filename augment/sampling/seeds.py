@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 # Independent random streams inside one sequence. Appending new names keeps old streams unchanged.
-STREAMS: tuple[str, ...] = ("identity", "performance", "timing", "head_pose", "scene", "camera", "render", "materials")
+STREAMS: tuple[str, ...] = ("identity", "performance", "timing", "head_pose", "scene", "camera", "render", "materials",
+                          "blinks")
 
 
 def sequence_rng(root_seed: int, index: int, stream: str) -> np.random.Generator:
