@@ -71,6 +71,9 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     rig = builtin_rig()
     ckpt = load_checkpoint(shipped_checkpoint("builtin"), rig)
+    lids = np.zeros(rig.n_vertices, bool)
+    for name in ("eyeBlink_L", "eyeBlink_R"):
+        lids |= np.abs(rig.expression_basis[rig.expression_names.index(name)]).max(-1) > 0
     layout = DatasetLayout(tmp_path / "o" / "long")
     rows = layout.read_manifest()
     assert sorted(r["performance"]["source"] for r in rows) == ["keyframes", "sample", "take"]
@@ -80,7 +83,8 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
             assert g["z_perf"].shape == (2, 128) and g["segment_start_s"].tolist() == [0.0, 0.75]
             again = decode_segments(ckpt.model, g["z_id"], g["z_perf"], g["times"], g["segment_start_s"],
                                     ckpt.window_s, 1.0)
-            np.testing.assert_allclose(g["vertices"], again, atol=1e-6)
+            # the codes remake every vertex but the eyelids, which performance.blinks closes on its own
+            np.testing.assert_allclose(g["vertices"][:, ~lids], again[:, ~lids], atol=1e-6)
             if row["performance"]["source"] != "sample":  # the take (seen at key-frames only for keyframes)
                 take = rig.evaluate(g["identity_weights"][None], g["weights"])
                 err_mm = np.linalg.norm(g["vertices"] - take, axis=-1)[:, rig.face_region()].mean() * 1e3
