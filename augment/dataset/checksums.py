@@ -10,24 +10,15 @@ lists) and is written last, atomically. Both use the ``sha256sum`` format (``<he
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 from ..errors import InputError
-from ..io.files import write_text
+from ..io.files import sha256_file, write_text
 from .layout import SEQ_PREFIX, DatasetLayout
 
 MANIFEST = "checksums.sha256"
 RUN_FILES = ("recipe.yaml", "resolved.yaml", "seed.txt", "versions.json", "manifest.jsonl", "README.md")
 """Top-level files a run writes (those present are listed)."""
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _lines(entries: list[tuple[str, str]]) -> str:

@@ -15,7 +15,6 @@ the signature: another rig, or geometry beyond ``rig.compat.GEOMETRY_TOL_M``, ra
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from ...errors import InputError, RigMismatchError
-from ...io.files import write_json
+from ...io.files import sha256_file, write_json
 from ...io.paths import atomic_path
 from ...rig.compat import check_compatible, rig_signature
 from ...rig.model import FaceRig
@@ -73,17 +72,9 @@ class Checkpoint:
         return float(self.config.time_scale_s)
 
 
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def file_hashes(folder: Path) -> dict[str, str]:
     """sha256 of each of the checkpoint's files that exists (``HASHED``)."""
-    return {name: file_sha256(folder / name) for name in HASHED if (folder / name).is_file()}
+    return {name: sha256_file(folder / name) for name in HASHED if (folder / name).is_file()}
 
 
 def verify_files(folder: Path, meta: dict[str, Any]) -> None:
@@ -92,7 +83,7 @@ def verify_files(folder: Path, meta: dict[str, Any]) -> None:
         path = folder / name
         if not path.is_file():
             raise InputError(f"motion checkpoint {str(folder)!r}: {name} is missing")
-        if file_sha256(path) != want:
+        if sha256_file(path) != want:
             raise InputError(f"motion checkpoint {str(folder)!r}: {name} does not match its sha256 in config.json "
                              f"(corrupt or edited)")
 
