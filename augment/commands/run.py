@@ -20,10 +20,18 @@ if TYPE_CHECKING:
 
 
 def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str, Path]:
-    """(validated recipe, the recipe text as given, folder its relative paths refer to)."""
+    """(validated recipe, the recipe text as given, folder its relative paths refer to), after the
+    pre-flight of every input it names (``run.preflight``): nothing is written before this passes."""
+    from ..run.preflight import preflight
+
     path = Path(recipe)
     data = apply_overrides(read_yaml(path), set_values or [])
-    return validate_model(Recipe, data, str(path)), path.read_text(), path.resolve().parent
+    r, base = validate_model(Recipe, data, str(path)), path.resolve().parent
+    try:
+        preflight(r, base)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+    return r, path.read_text(), base
 
 
 def validate(recipe: str, set_values: list[str] | None = None, json: bool = False) -> int:

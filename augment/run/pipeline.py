@@ -145,8 +145,9 @@ def versions() -> dict[str, Any]:
 
 
 def check_resumable(layout: DatasetLayout, resolved_yaml: str) -> None:
-    """``--resume`` only continues a dataset made from the same resolved recipe."""
+    """``--resume`` only continues a dataset made from the same resolved recipe. A folder with no
+    committed sequence holds nothing to keep, so any recipe may start there."""
     old = layout.root / "resolved.yaml"
-    if old.is_file() and old.read_text() != resolved_yaml:
+    if old.is_file() and layout.committed() and old.read_text() != resolved_yaml:
         raise InputError(f"{str(layout.root)!r} was made from a different recipe (resolved.yaml differs); "
                          "use another --out or a new recipe name")

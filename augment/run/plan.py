@@ -91,19 +91,28 @@ def load_takes(recipe: Recipe, rig: FaceRig, base: Path) -> list[Performance]:
     from ..perf.livelink import import_take, map_to_rig
 
     takes: list[Performance] = []
-    for pattern in recipe.performance.takes:
+    for p in take_paths(recipe.performance.takes, base):
+        if p.endswith(".csv"):
+            takes.append(import_take(p, rig, fps=60.0))
+        else:
+            takes.extend(map_to_rig(t, rig) if t.names != rig.expression_names else t for t in load_performances(p))
+    return takes
+
+
+def take_paths(patterns: Sequence[str], base: Path) -> list[str]:
+    """The files ``performance.takes`` names (globs expanded, relative to ``base``); InputError for a
+    pattern that matches nothing and for a file that is neither .csv nor .npz."""
+    out: list[str] = []
+    for pattern in patterns:
         full = pattern if Path(pattern).is_absolute() else str(base / pattern)
         paths = sorted(glob.glob(full)) or ([full] if Path(full).exists() else [])
         if not paths:
             raise InputError(f"performance.takes: {pattern!r} matches no file (looked in {str(base)!r})")
         for p in paths:
-            if p.endswith(".csv"):
-                takes.append(import_take(p, rig, fps=60.0))
-            elif p.endswith(".npz"):
-                takes.extend(map_to_rig(t, rig) if t.names != rig.expression_names else t for t in load_performances(p))
-            else:
-                raise InputError(f"performance.takes: {p!r} is neither a Live Link .csv nor a performance .npz")
-    return takes
+            if not p.endswith((".csv", ".npz")) or not Path(p).is_file():
+                raise InputError(f"performance.takes: {p!r} is neither a Live Link .csv nor a performance .npz file")
+        out.extend(paths)
+    return out
 
 
 def _window(takes: Sequence[Performance], rng: np.random.Generator, times: np.ndarray, fps: float,

@@ -4,12 +4,15 @@ a message naming the field, and nothing written — never a traceback."""
 from __future__ import annotations
 
 import copy
+import csv
+from pathlib import Path
 
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from augment.cli import main
+from augment.perf.livelink import LIVE_LINK_SHAPES
 
 VALID = {
     "name": "fuzz", "seed": 3, "sequences": 2, "rig": "builtin", "decoder": "rig",
@@ -65,11 +68,22 @@ def mutations(draw):
     return path, data
 
 
+def _write_take(folder: Path) -> None:
+    """A one-second Live Link Face CSV at 60 fps in ``folder/takes`` (validate checks that the takes exist)."""
+    (folder / "takes").mkdir()
+    header = ["Timecode", "BlendShapeCount", *LIVE_LINK_SHAPES, "HeadYaw", "HeadPitch", "HeadRoll",
+              "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll"]
+    rows = [[f"10:00:00:{f:02d}.000", "61", *([f"{f / 60:.3f}"] * 52), *(["0.0"] * 9)] for f in range(60)]
+    with open(folder / "takes" / "a.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows([header, *rows])
+
+
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=mutations())
 def test_mutated_recipes_never_crash(tmp_path_factory, capsys, case):
     path, data = case
     tmp = tmp_path_factory.mktemp("fuzz")
+    _write_take(tmp)
     recipe = tmp / "recipe.yaml"
     recipe.write_text(yaml.safe_dump(data, allow_unicode=True))
     capsys.readouterr()
