@@ -353,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()  # here, so that a reader that went away (``| head``) is reported like any error
         return code
     except AugmentError as exc:
-        print(f"augment: error: {exc}", file=sys.stderr)
+        print(f"augment: error: {_capped(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
@@ -367,6 +367,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("augment: interrupted", file=sys.stderr)
         return 130
+
+
+MESSAGE_LIMIT = 4000
+"""Characters of an error message printed (values in messages are cut already; this bounds the rest)."""
+
+
+def _capped(text: str) -> str:
+    return text if len(text) <= MESSAGE_LIMIT else f"{text[:MESSAGE_LIMIT]}... ({len(text) - MESSAGE_LIMIT:,} more characters)"
 
 
 def entry() -> None:

@@ -16,3 +16,13 @@ class InputError(AugmentError):
 
 class RigMismatchError(AugmentError):
     """Data made for one rig (a checkpoint, a performance) used with another."""
+
+
+QUOTE_LIMIT = 80
+"""Characters of a value quoted in an error message (a pasted blob must not become the message)."""
+
+
+def quoted(value: object, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)``, cut to ``limit`` characters with a note of the full length."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 3]}... ({len(text):,} characters)"

@@ -25,7 +25,7 @@ def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str,
     from ..run.preflight import preflight
 
     path = Path(recipe)
-    data = apply_overrides(read_yaml(path), set_values or [])
+    data = apply_overrides(read_yaml(path, "recipe"), set_values or [])
     r, base = validate_model(Recipe, data, str(path)), path.resolve().parent
     try:
         preflight(r, base)

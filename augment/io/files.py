@@ -183,15 +183,17 @@ def read_json(path: Path | str) -> Any:
 
 
 def read_yaml(path: Path | str, what: str = "file") -> dict[str, Any]:
-    """A YAML mapping from ``path`` (``yaml.safe_load``); errors name the kind of file (``what``), the
-    file and the line."""
+    """A YAML mapping from ``path`` (``yaml.SafeLoader``, strict: ``io.strict_yaml``); errors name the
+    kind of file (``what``), the file and the line."""
     import yaml
+
+    from .strict_yaml import load
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{what} {str(path)!r} does not exist or is not a file")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load(path.read_text(), f"{what} {str(path)!r}")
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""

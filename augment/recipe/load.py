@@ -7,8 +7,9 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from ..errors import InputError
+from ..errors import QUOTE_LIMIT, InputError, quoted
 from ..io.files import read_yaml  # noqa: F401  (recipes are read with it)
+from ..io.strict_yaml import load as load_yaml
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -37,7 +38,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
         if not sep or not key.strip():
             raise InputError(f"--set {item!r}: expected KEY=VALUE, e.g. render.spp=16")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = load_yaml(raw, f"--set {item!r}") if raw.strip() else ""
         except yaml.YAMLError:
             value = raw
         set_dotted(out, key, value, f"--set {item!r}:")
@@ -56,22 +57,18 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     lines = [f"{source}: {exc.error_count()} invalid field(s)"]
     for err in exc.errors():
         loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)) or "(top level)"
-        msg = err["msg"]
+        loc = loc if len(loc) <= QUOTE_LIMIT else f"{loc[:QUOTE_LIMIT - 3]}... ({len(loc):,} characters)"
+        msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             msg = "unknown key (not part of the schema)"
         got = err.get("input")
-        shown = "" if err["type"] in ("extra_forbidden", "missing") else f" (got {_short(got)})"
+        shown = "" if err["type"] in ("extra_forbidden", "missing") else f" (got {quoted(got)})"
         lines.append(f"  {loc}: {msg}{shown}")
     return "\n".join(lines)
 
 
 # Tag names pydantic inserts into error locations of discriminated unions; hidden from users.
 _UNION_TAGS = {"uniform", "normal", "truncnormal", "loguniform", "choice", "constant"}
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def dump_yaml(model: BaseModel) -> str:

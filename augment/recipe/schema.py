@@ -16,6 +16,8 @@ from ..sampling.distributions import Distribution, as_distribution
 from ..sampling.head_pose import DEFAULT_ROTATION_STD_DEG, DEFAULT_TIMESCALE_S, DEFAULT_TRANSLATION_STD_M
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+MAX_SEQUENCES = 1_000_000
+"""Sequences in one dataset: folders are seq_000000 to seq_999999 (six digits, so that they sort in order)."""
 
 
 class _Section(BaseModel):
@@ -191,8 +193,8 @@ class Recipe(_Section):
     """Dataset name: the folder under the output directory (letters, digits, ``_ . -``)."""
     seed: int = Field(0, ge=0, le=2**63 - 1)
     """Root seed; sequence i uses generators derived from (seed, i) only."""
-    sequences: int = Field(4, ge=1, le=1_000_000)
-    """Number of sequences."""
+    sequences: int = Field(4, ge=1, le=MAX_SEQUENCES)
+    """Number of sequences (1 to 1,000,000: sequence folders are numbered with six digits)."""
     rig: str = "builtin"
     """``builtin``, ``ict`` (the cached ICT import) or a native rig file (.npz)."""
     decoder: Literal["model", "rig"] = "model"
@@ -233,6 +235,23 @@ class Recipe(_Section):
             if self.checkpoint is not None:
                 raise ValueError("decoder 'rig' uses no checkpoint; remove 'checkpoint'")
         return self
+
+    @field_validator("sequences", mode="before")
+    @classmethod
+    def _sequence_count(cls, v: Any) -> Any:
+        """Whole numbers written as 1e6 or 1000.0 are counts too; past MAX_SEQUENCES the message says why."""
+        if isinstance(v, str):  # YAML 1.1 reads 1e12 (no dot) as a string
+            try:
+                v = float(v)
+            except ValueError:
+                return v  # pydantic's integer error
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)
+        if isinstance(v, int) and not isinstance(v, bool) and v > MAX_SEQUENCES:
+            raise ValueError(f"at most {MAX_SEQUENCES:,} sequences in one dataset, got {v:,} (sequence folders "
+                             "are numbered with six digits); make a larger set as several datasets, each with "
+                             "its own name and seed")
+        return v
 
     @field_validator("name")
     @classmethod

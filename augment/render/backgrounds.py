@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..scene.model import Background
 from ..io.files import read_linear_rgb
 
@@ -30,7 +30,7 @@ def resolve_image(name: str, what: str) -> Path:
         for cand in (d / name, d / f"{name}.hdr", d / f"{name}_1k.hdr"):
             if cand.is_file():
                 return cand
-    raise InputError(f"{what} {name!r}: file not found (looked in the working folder and {[str(d) for d in hdri_dirs()]})")
+    raise InputError(f"{what} {quoted(name)}: file not found (looked in the working folder and {[str(d) for d in hdri_dirs()]})")
 
 
 def env_mean_radiance(env: np.ndarray) -> float:

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import AugmentError, InputError
+from ..errors import AugmentError, InputError, quoted
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from .plan import take_paths
@@ -28,7 +28,7 @@ def preflight(recipe: Recipe, base: Path) -> None:
     from ..render.backgrounds import resolve_image
     from ..scene.templates import load_scene
 
-    with _field(f"rig {recipe.rig!r}"):
+    with _field(f"rig {quoted(recipe.rig)}"):
         rig = _check_rig(recipe.rig, base)
     if recipe.decoder == "model":
         _check_checkpoint(recipe, base, rig)
@@ -40,7 +40,7 @@ def preflight(recipe: Recipe, base: Path) -> None:
             if not recipe.scene.hdri:  # else scene.hdri replaces the template's envmaps
                 for light in scene.lights:
                     if light.kind == "envmap":
-                        resolve_image(light.filename, f"scene.template {str(name)!r}: envmap")
+                        resolve_image(light.filename, f"scene.template {quoted(str(name))}: envmap")
     with _field("scene.hdri"):
         for hdri in resolve_hdris(recipe.scene.hdri, base):
             resolve_image(hdri, "scene.hdri")
@@ -62,7 +62,7 @@ def _field(field: str) -> Iterator[None]:
         text = str(exc)
         raise InputError(text if text.startswith(field) else f"{field}: {text}") from None
     except OSError as exc:
-        raise InputError(f"{field}: cannot read {str(exc.filename)!r}: {exc.strerror}") from None
+        raise InputError(f"{field}: cannot read {quoted(str(exc.filename))}: {exc.strerror}") from None
 
 
 def _check_rig(spec: str, base: Path) -> FaceRig | None:
@@ -75,7 +75,7 @@ def _check_rig(spec: str, base: Path) -> FaceRig | None:
     path = Path(spec) if Path(spec).is_absolute() else base / spec
     if not path.is_file():
         raise InputError(f"neither a named rig ({', '.join(sorted(NAMED))}) nor a rig file "
-                         f"(no file {str(path)!r})")
+                         f"(no file {quoted(str(path))})")
     return load_rig(path)
 
 
@@ -86,16 +86,16 @@ def _check_checkpoint(recipe: Recipe, base: Path, rig: FaceRig | None) -> None:
     from ..rig.compat import check_compatible
 
     spec = recipe.checkpoint or (rig.name if rig is not None else recipe.rig)
-    field = "checkpoint" if recipe.checkpoint else f"checkpoint (the one shipped for rig {spec!r})"
+    field = "checkpoint" if recipe.checkpoint else f"checkpoint (the one shipped for rig {quoted(spec)})"
     with _field(field):
         folder = resolve_checkpoint(spec, base)
         meta = read_config(folder)
         verify_files(folder, meta)
         if rig is not None:
-            check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {str(folder)!r}")
+            check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {quoted(str(folder))}")
     need = {"z_perf": "sample" in _values(recipe.performance.source), "z_id": recipe.identity.source == "gaussian"}
     for name, needed in need.items():
         if needed and name not in (meta.get("latents") or []):
-            raise InputError(f"{field}: {spec!r} has no fitted {name} Gaussian, which "
+            raise InputError(f"{field}: {quoted(spec)} has no fitted {name} Gaussian, which "
                              f"{'performance.source sample' if name == 'z_perf' else 'identity.source gaussian'} "
                              "draws from; use a checkpoint trained with latents")

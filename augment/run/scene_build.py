@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..recipe.schema import RenderSpec, SceneSpec
 from ..scene.model import Scene, pattern_spp
 from ..scene.randomize import SceneRanges, randomize_scene
@@ -26,7 +26,7 @@ def resolve_hdris(patterns: list[str], base: Path) -> list[str]:
         full = pat if Path(pat).is_absolute() else str(base / pat)
         found = sorted(glob.glob(full))
         if not found:
-            raise InputError(f"scene.hdri: {pat!r} matches no file (looked in {str(base)!r})")
+            raise InputError(f"scene.hdri: {quoted(pat)} matches no file (looked in {quoted(str(base))})")
         out.extend(found)
     return out
 

@@ -52,6 +52,26 @@ class SceneRanges:
     exposure_jitter: float = 0.3
     """Standard deviation of the camera exposure EV."""
 
+    def __post_init__(self) -> None:
+        for name, (low, high) in RANGE_LIMITS.items():
+            value = getattr(self, name)
+            pair = value if isinstance(value, tuple) else (value,)
+            if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pair):
+                raise InputError(f"{name}: expected finite numbers, got {list(pair)}")
+            if isinstance(value, tuple) and value[0] > value[1]:
+                raise InputError(f"{name}: [low, high] is reversed, got {list(value)} (write [{value[1]:g}, {value[0]:g}])")
+            if any(v < low or v > high for v in pair):
+                raise InputError(f"{name}: must lie in [{low:g}, {high:g}], got {list(pair) if len(pair) > 1 else pair[0]}")
+
+
+RANGE_LIMITS: dict[str, tuple[float, float]] = {
+    "yaw_deg": (-180.0, 180.0), "pitch_deg": (-90.0, 90.0), "distance_scale": (0.1, 10.0), "fov_scale": (0.1, 5.0),
+    "principal_jitter_px": (0.0, 100.0), "target_jitter_m": (0.0, 0.5), "ev_jitter": (0.0, 5.0),
+    "kelvin": (1000.0, 40000.0), "light_orbit_deg": (0.0, 180.0), "exposure_jitter": (0.0, 5.0),
+}
+"""Bounds of each ``SceneRanges`` field (both ends of a [low, high] pair): wider than any sensible
+scene, narrow enough that a typo (an extra zero, a sign) is an error rather than a dataset of it."""
+
 
 def _rotate_y(p: tuple[float, float, float], deg: float) -> tuple[float, float, float]:
     a = math.radians(deg)

@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, quoted
 from ..io.files import read_yaml
 from .model import Background, Camera, Light, Material, Scene
 
@@ -37,29 +37,29 @@ def _convert(value: Any, default: Any, where: str) -> Any:
     """Coerce a YAML value to the type of the field default (tuples of floats, floats, ints, str, bool)."""
     if isinstance(default, bool):
         if not isinstance(value, bool):
-            raise InputError(f"{where}: expected true/false, got {value!r}")
+            raise InputError(f"{where}: expected true/false, got {quoted(value)}")
         return value
     if isinstance(default, int) and not isinstance(default, bool):
         if not isinstance(value, int) or isinstance(value, bool):
-            raise InputError(f"{where}: expected an integer, got {value!r}")
+            raise InputError(f"{where}: expected an integer, got {quoted(value)}")
         return value
     if isinstance(default, float):
         if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise InputError(f"{where}: expected a number, got {value!r}")
+            raise InputError(f"{where}: expected a number, got {quoted(value)}")
         return float(value)
     if isinstance(default, tuple) or default is None:
         if value is None:
             return None
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, (int, float)) for v in value):
-            raise InputError(f"{where}: expected a list of numbers, got {value!r}")
+            raise InputError(f"{where}: expected a list of numbers, got {quoted(value)}")
         if isinstance(default, tuple) and len(value) != len(default):
             raise InputError(f"{where}: expected {len(default)} numbers, got {len(value)}")
         return tuple(float(v) for v in value)
     if isinstance(default, str):
         if not isinstance(value, str):
-            raise InputError(f"{where}: expected a string, got {value!r}")
+            raise InputError(f"{where}: expected a string, got {quoted(value)}")
         return value
-    raise InputError(f"{where}: unsupported value {value!r}")
+    raise InputError(f"{where}: unsupported value {quoted(value)}")
 
 
 def build(cls: type, data: Any, where: str, extra: tuple[str, ...] = ()) -> Any:
@@ -69,7 +69,7 @@ def build(cls: type, data: Any, where: str, extra: tuple[str, ...] = ()) -> Any:
     fields = _fields(cls)
     unknown = [k for k in data if k not in fields and k not in extra]
     if unknown:
-        raise InputError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(fields) + list(extra)}")
+        raise InputError(f"{where}: unknown key(s) {quoted(unknown)}; allowed: {sorted(fields) + list(extra)}")
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         if key in extra:
@@ -101,7 +101,7 @@ def scene_from_dict(data: Any, where: str) -> Scene:
     allowed = set(_fields(Scene))
     unknown = [k for k in data if k not in allowed]
     if unknown:
-        raise InputError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+        raise InputError(f"{where}: unknown key(s) {quoted(unknown)}; allowed: {sorted(allowed)}")
     kw: dict[str, Any] = {}
     if "cameras" in data:
         if not isinstance(data["cameras"], list):
@@ -126,7 +126,7 @@ def load_scene(spec: str | Path) -> Scene:
     if not path.suffix:
         path = scenes_dir() / f"{spec}.yaml"
         if not path.is_file():
-            raise InputError(f"scene template {str(spec)!r} not found; available: {template_names()}")
+            raise InputError(f"scene template {quoted(str(spec))} not found; available: {template_names()}")
     data = read_yaml(path, "scene file")
     scene = scene_from_dict(data, str(path))
     if "name" not in data:

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ...errors import InputError
+from ...errors import InputError, quoted
 from ...rig.resolve import is_named
 
 FORMAT = "augment-motion"
@@ -36,9 +36,9 @@ def verify_files(folder: Path, meta: dict[str, Any]) -> None:
     for name, want in meta["sha256"].items():
         path = folder / name
         if not path.is_file():
-            raise InputError(f"motion checkpoint {str(folder)!r}: {name} is missing")
+            raise InputError(f"motion checkpoint {quoted(str(folder))}: {name} is missing")
         if file_sha256(path) != want:
-            raise InputError(f"motion checkpoint {str(folder)!r}: {name} does not match its sha256 in config.json "
+            raise InputError(f"motion checkpoint {quoted(str(folder))}: {name} does not match its sha256 in config.json "
                              f"(corrupt or edited)")
 
 
@@ -46,13 +46,13 @@ def read_config(folder: Path | str) -> dict[str, Any]:
     """The checkpoint's config.json, validated for format and version."""
     path = Path(folder) / "config.json"
     if not path.is_file():
-        raise InputError(f"motion checkpoint {str(folder)!r}: no config.json (not a checkpoint folder)")
+        raise InputError(f"motion checkpoint {quoted(str(folder))}: no config.json (not a checkpoint folder)")
     try:
         meta = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise InputError(f"motion checkpoint {str(path)!r}: not JSON ({exc})") from exc
+        raise InputError(f"motion checkpoint {quoted(str(path))}: not JSON ({exc})") from exc
     if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
-        raise InputError(f"motion checkpoint {str(path)!r}: expected {FORMAT} version {FORMAT_VERSION}, "
+        raise InputError(f"motion checkpoint {quoted(str(path))}: expected {FORMAT} version {FORMAT_VERSION}, "
                          f"got {meta.get('format')!r} version {meta.get('version')!r}")
     return meta
 
@@ -62,7 +62,7 @@ def shipped_checkpoint(rig_name: str) -> Path:
     folder = ASSETS / f"{rig_name}_motion"
     if not (folder / "config.json").is_file():
         available = sorted(p.name.removesuffix("_motion") for p in ASSETS.glob("*_motion") if (p / "config.json").is_file())
-        raise InputError(f"no motion checkpoint is shipped for rig {rig_name!r}; shipped for: {available}")
+        raise InputError(f"no motion checkpoint is shipped for rig {quoted(rig_name)}; shipped for: {available}")
     return folder
 
 
