@@ -49,3 +49,46 @@ def return_freed_memory() -> None:
     except (OSError, AttributeError):  # not glibc (e.g. musl)
         return
     trim(0)
+
+
+PR_SET_PDEATHSIG = 1
+"""``prctl`` option (linux/prctl.h): the signal this process gets when its parent ends."""
+PARENT_POLL_S = 0.5
+"""How often the portable watchdog looks at the parent pid."""
+
+
+def die_with_parent(parent_pid: int) -> str:
+    """End this process when process ``parent_pid`` (its parent) ends, even by SIGKILL, so that a
+    worker of a killed run does not go on rendering and committing. Returns the mechanism used.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, then a check of ``getppid()`` for a parent that
+    died before the call. The signal follows the parent *thread* that started this process, so
+    workers are started from the main thread (``run.local.worker_pool``). Elsewhere (macOS), or if
+    prctl fails: a daemon thread that exits the process once its parent pid changes (the orphan is
+    re-parented), checked every ``PARENT_POLL_S``."""
+    import signal
+
+    if os.getppid() != parent_pid:
+        os._exit(1)  # the parent is gone already
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            ok = libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            ok = False
+        if ok:
+            if os.getppid() != parent_pid:  # it died between the check above and prctl
+                os._exit(1)
+            return "prctl"
+    import threading
+
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="augment-parent-watchdog", daemon=True).start()
+    return "watchdog"
+
+
+def _watch_parent(parent_pid: int) -> None:
+    import time
+
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)

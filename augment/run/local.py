@@ -28,11 +28,12 @@ _CTX: Any = None
 _LAYOUT: DatasetLayout | None = None
 
 
-def _init_worker(recipe_json: str, base: str, root: str, threads: int, env: dict[str, str]) -> None:
+def _init_worker(recipe_json: str, base: str, root: str, threads: int, env: dict[str, str], parent: int) -> None:
     global _CTX, _LAYOUT
-    from ..process import exit_without_teardown_at_exit
+    from ..process import die_with_parent, exit_without_teardown_at_exit
 
-    exit_without_teardown_at_exit()  # first, so that it runs after the hooks torch and drjit register
+    die_with_parent(parent)  # a `kill -9` of the run must not leave this worker rendering on its own
+    exit_without_teardown_at_exit()  # first of the atexit hooks, so that it runs after those torch and drjit register
     os.environ.update(env)  # the parent's Mitsuba variant choice, before anything imports drjit
     from ..render.mitsuba import set_render_threads
     from .pipeline import RunContext
@@ -82,8 +83,10 @@ def worker_pool(recipe: Recipe, base: Path, layout: DatasetLayout, workers: int,
 
     if threads is None:
         threads = max(1, (os.cpu_count() or 1) // workers)  # each process its share of the cores
-    init = (recipe.model_dump_json(), str(base), str(layout.root), threads, child_env())
+    init = (recipe.model_dump_json(), str(base), str(layout.root), threads, child_env(), os.getpid())
     before = set(mp.active_children())
+    # Every worker is started here, by the submits below, on this (the main) thread: the parent-death
+    # signal of a worker follows the thread that started it (process.die_with_parent).
     pool = ProcessPoolExecutor(max_workers=workers - 1, mp_context=mp.get_context("spawn"), initializer=_init_worker,
                                initargs=init)
     try:

@@ -204,6 +204,42 @@ def test_a_killed_worker_is_a_clear_error_and_resume_completes(reference_run, tm
         _same_sequence(root / f"seq_{i:06d}", DatasetLayout(out / "rigrun").sequence_dir(i))
 
 
+def test_sigkill_of_the_main_process_takes_its_workers_and_resume_completes(tmp_path, perf_dir):
+    """`kill -9` of `augment run --workers 2` (the process, not its group): no spawned worker
+    outlives it (re-parented, it would go on rendering and committing), and --resume finishes."""
+    import psutil
+
+    recipe = _recipe(tmp_path, perf_dir)
+    out = tmp_path / "main_killed"
+    cmd = [sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None and not _spawned_workers(proc.pid):
+        time.sleep(0.02)
+    workers = [psutil.Process(pid) for pid in (_spawned_workers(proc.pid) if proc.poll() is None else [])]
+    assert workers, "the run ended before a worker was spawned"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    try:
+        _, alive = psutil.wait_procs(workers, timeout=20)
+        alive = [w for w in alive if w.status() != psutil.STATUS_ZOMBIE]
+        assert not alive, f"workers {[w.pid for w in alive]} outlived the killed run (parent now {alive[0].ppid()})"
+    finally:  # an orphan must not outlive the test either
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert main(["run", str(recipe), "--out", str(out), "--resume", "--no-progress"]) == 0
+    assert DatasetLayout(out / "rigrun").committed() == [0, 1, 2]
+    assert main(["verify", str(out / "rigrun")]) == 0
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 @pytest.mark.parametrize("change, field", [
     ({"render": {"width": 0}}, "render.width"),
     ({"bogus": True}, "bogus"),
