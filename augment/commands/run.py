@@ -57,6 +57,10 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         raise InputError(f"--backend must be local or ray, got {backend!r}")
     if ray_address and backend != "ray":
         raise InputError("--ray-address needs --backend ray")
+    if backend == "ray" and not ray_address and (threads or 1) > workers:
+        raise InputError(f"--backend ray --workers {workers} --threads {threads}: each task asks for {threads} CPUs, "
+                         f"and the local Ray instance has {workers} (--workers), so no task could ever start; "
+                         f"use --workers {threads} or more, or --threads {workers} or fewer")
     layout = DatasetLayout(check_output_dir(out) / r.name)
     resolved = dump_yaml(r)
     if dry_run:

@@ -20,6 +20,8 @@ from ..errors import AugmentError
 
 MAX_RETRIES = 3
 """Ray re-runs a task this many times after its worker process dies."""
+FEASIBLE_CHECK_S = 5.0
+"""While waiting for tasks, how often the driver checks that some node can still take one."""
 
 _CONTEXTS: dict[tuple[str, str], Any] = {}
 
@@ -98,6 +100,7 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
         kwargs: dict[str, Any] = {"address": address} if address else {"address": "local", "num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
     try:
+        check_feasible(ray.nodes(), threads)
         here = not address or _only_this_machine(ray)
         # workers on this machine can skip the variant probes; a cluster's nodes choose their own
         env = child_env() if here else None
@@ -110,6 +113,18 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
     finally:
         if started:
             ray.shutdown()
+
+
+def check_feasible(nodes: list[dict[str, Any]], threads: int) -> None:
+    """AugmentError unless some live node (``ray.nodes()``) has ``threads`` CPUs for one task; Ray
+    itself would queue such a task as infeasible and wait for ever, without a word."""
+    alive = [n for n in nodes if n.get("Alive")]
+    cpus = [float(n.get("Resources", {}).get("CPU", 0.0)) for n in alive]
+    if not cpus or max(cpus) < threads:
+        largest = f"{max(cpus):g}" if cpus else "none"
+        raise AugmentError(f"no Ray node can take a task: each asks for {threads} CPU(s) (--threads {threads}), and "
+                           f"the largest of the {len(alive)} live node(s) has {largest} CPU(s) "
+                           f"(cluster total {sum(cpus):g}); lower --threads or add a node with {threads} CPUs")
 
 
 def _only_this_machine(ray: Any) -> bool:
@@ -131,7 +146,15 @@ def run_ray(session: RaySession, recipe_json: str, base: str, layout: DatasetLay
     rows: list[dict[str, Any]] = []
     with progress_bar(sum(frames_of(i) for i in indices), show_progress) as advance:
         while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=FEASIBLE_CHECK_S)
+            if not done:  # nodes may have left since the start: fail rather than wait for ever
+                try:
+                    check_feasible(ray.nodes(), session.threads)
+                except AugmentError:
+                    for ref in pending:
+                        ray.cancel(ref)
+                    raise
+                continue
             i = pending.pop(done[0])
             try:
                 rows.append(ray.get(done[0]))

@@ -140,3 +140,45 @@ def test_ray_joins_a_running_instance_and_equals_local(tmp_path, perf_dir):
         assert layout.committed() == local.committed() == [0, 1]
         for i in range(2):
             _same_sequence(local.sequence_dir(i), layout.sequence_dir(i))
+
+
+def test_an_infeasible_local_request_is_refused_before_ray_starts(tmp_path, perf_dir):
+    """`--workers 1 --threads 2` would start a 1-CPU instance and queue 2-CPU tasks for ever; it is
+    refused at once, naming both figures, with nothing written (a subprocess: a hang fails the test)."""
+    recipe = _recipe(tmp_path, perf_dir)
+    out = tmp_path / "o"
+    proc = subprocess.run([sys.executable, "-m", "augment.cli", "run", str(recipe), "--out", str(out), "--backend",
+                           "ray", "--workers", "1", "--threads", "2", "--no-progress"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "2 CPUs" in proc.stderr and "has 1 (--workers)" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_feasibility_names_the_request_and_the_largest_node():
+    from augment.errors import AugmentError
+    from augment.run.ray_backend import check_feasible
+
+    nodes = [{"Alive": True, "Resources": {"CPU": 4.0}}, {"Alive": True, "Resources": {"CPU": 2.0}},
+             {"Alive": False, "Resources": {"CPU": 64.0}}]
+    check_feasible(nodes, 4)
+    with pytest.raises(AugmentError, match=r"asks for 8 CPU\(s\).*largest of the 2 live node\(s\) has 4 CPU\(s\) "
+                                           r"\(cluster total 6\)"):
+        check_feasible(nodes, 8)
+    with pytest.raises(AugmentError, match="has none"):
+        check_feasible([], 1)
+
+
+def test_a_cluster_where_no_node_fits_a_task_fails_at_once(tmp_path):
+    """Joining a running instance (here a 1-CPU one) with 2-CPU tasks: an error naming the resources
+    as the session opens, not tasks waiting in Ray's infeasible queue."""
+    from augment.errors import AugmentError
+    from augment.run.ray_backend import ray_session
+
+    ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        with pytest.raises(AugmentError, match=r"asks for 2 CPU\(s\).*has 1 CPU\(s\)"):
+            with ray_session("{}", str(tmp_path), 1, "auto", threads=2):
+                pass
+    finally:
+        ray.shutdown()
