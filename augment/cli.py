@@ -159,8 +159,15 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--backend", choices=["local", "ray"], default="local",
                        help="local process pool, or Ray tasks (needs the 'ray' extra)")
         p.add_argument("--ray-address", default=None, help="address of a running Ray cluster (default: start a local one)")
-        p.add_argument("--resume", action="store_true", help="keep committed sequences and render the rest")
-        p.add_argument("--dry-run", action="store_true", help="plan every sequence and print it; write nothing")
+        p.add_argument("--resume", action="store_true",
+                       help="keep committed sequences and render the rest; with a larger --set sequences=N, grow "
+                            "the dataset (the first sequences stay as they are)")
+        p.add_argument("--overwrite", action="store_true",
+                       help="replace a dataset already in OUT/<recipe name>, of any recipe (removed once the inputs "
+                            "are checked, before the first sequence)")
+        p.add_argument("--dry-run", action="store_true",
+                       help="print the plan: the first 20 sequences in full, the length and motion source of every one "
+                            "counted; write nothing")
         p.add_argument("--threads", type=int, default=None,
                        help="render threads per worker (default: local, the cores / workers; ray, 1 per task)")
         p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")

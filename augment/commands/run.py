@@ -45,33 +45,16 @@ def validate(recipe: str, set_values: list[str] | None = None, json: bool = Fals
 
 def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
         backend: str = "local", ray_address: str | None = None, resume: bool = False, dry_run: bool = False,
-        no_progress: bool = False, threads: int | None = None) -> int:
+        no_progress: bool = False, threads: int | None = None, overwrite: bool = False) -> int:
     from ..run.plan import sequence_timing
 
     r, text, base = load_recipe(recipe, set_values)
-    if workers < 1:
-        raise InputError(f"--workers must be >= 1, got {workers}")
-    if threads is not None and threads < 1:
-        raise InputError(f"--threads must be >= 1, got {threads}")
-    if backend not in ("local", "ray"):
-        raise InputError(f"--backend must be local or ray, got {backend!r}")
-    if ray_address and backend != "ray":
-        raise InputError("--ray-address needs --backend ray")
-    if backend == "ray" and not ray_address and (threads or 1) > workers:
-        raise InputError(f"--backend ray --workers {workers} --threads {threads}: each task asks for {threads} CPUs, "
-                         f"and the local Ray instance has {workers} (--workers), so no task could ever start; "
-                         f"use --workers {threads} or more, or --threads {workers} or fewer")
+    _check_options(workers, threads, backend, ray_address, resume, overwrite)
     layout = DatasetLayout(check_output_dir(out) / r.name)
     resolved = dump_yaml(r)
     if dry_run:
         return _dry_run(r, base)
-    done = set(layout.committed())
-    if done and not resume:
-        raise InputError(f"{str(layout.root)!r} already holds {len(done)} sequence(s); pass --resume to finish "
-                         "it, or choose another --out")
-    from ..run.pipeline import check_resumable
-
-    check_resumable(layout, resolved)
+    done = _kept_sequences(layout, resolved, resume, overwrite)
     todo = [i for i in range(r.sequences) if i not in done]
     from ..run.local import worker_pool
 
@@ -80,7 +63,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     # The workers (local or Ray) start loading now, alongside this process's own check of the inputs.
     with worker_pool(r, base, layout, local_workers, threads) as pool, \
             _ray_or_nothing(backend, recipe_json, base_dir, workers, ray_address, threads or 1) as session:
-        ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads)
+        ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads, overwrite)
         frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
         # Longest first: the workers then finish close together instead of one waiting out a long
         # last sequence. Any order gives the same dataset, since sequence i depends only on (seed, i).
@@ -102,6 +85,41 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     print(f"{r.name}: {n_rows} sequence(s) in {layout.root}; rendered {frames} frame(s) in {wall:.1f} s "
           f"({rate:.0f} frames/hour, {workers} worker(s), {backend} backend)")
     return 0
+
+
+def _check_options(workers: int, threads: int | None, backend: str, ray_address: str | None, resume: bool,
+                   overwrite: bool) -> None:
+    if workers < 1:
+        raise InputError(f"--workers must be >= 1, got {workers}")
+    if threads is not None and threads < 1:
+        raise InputError(f"--threads must be >= 1, got {threads}")
+    if backend not in ("local", "ray"):
+        raise InputError(f"--backend must be local or ray, got {backend!r}")
+    if ray_address and backend != "ray":
+        raise InputError("--ray-address needs --backend ray")
+    if backend == "ray" and not ray_address and (threads or 1) > workers:
+        raise InputError(f"--backend ray --workers {workers} --threads {threads}: each task asks for {threads} CPUs, "
+                         f"and the local Ray instance has {workers} (--workers), so no task could ever start; "
+                         f"use --workers {threads} or more, or --threads {workers} or fewer")
+    if resume and overwrite:
+        raise InputError("--resume keeps a dataset and --overwrite replaces it: pass one of them")
+
+
+def _kept_sequences(layout: DatasetLayout, resolved: str, resume: bool, overwrite: bool) -> set[int]:
+    """The committed sequences this run keeps: none with --overwrite (the old dataset is replaced once
+    the inputs are loaded, in ``_start_dataset``), those of the same recipe with --resume."""
+    from ..run.pipeline import check_replaceable, check_resumable
+
+    if overwrite:
+        check_replaceable(layout)
+        return set()
+    done = set(layout.committed())
+    if done and not resume:
+        raise InputError(f"{str(layout.root)!r} already holds {len(done)} sequence(s); pass --resume to finish "
+                         "it (or to grow it: --resume --set sequences=N), --overwrite to replace it, or choose "
+                         "another --out")
+    check_resumable(layout, resolved)
+    return done
 
 
 def _finish_dataset(r: Recipe, layout: DatasetLayout) -> None:
@@ -129,13 +147,17 @@ def _ray_or_nothing(backend: str, recipe_json: str, base: str, workers: int, add
 
 
 def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, resolved: str, resume: bool,
-                   n_todo: int, workers: int, threads: int | None) -> "RunContext":
+                   n_todo: int, workers: int, threads: int | None, overwrite: bool = False) -> "RunContext":
     """Load the run context (bad rig, checkpoint or takes fail here, before anything is written),
-    then clear partial sequences and write the recipe, seed and versions. Returns the context."""
+    then remove the dataset it replaces (--overwrite), clear partial sequences and write the recipe,
+    seed and versions. Returns the context."""
     from ..render.variant import choose_variant
-    from ..run.pipeline import RunContext, versions
+    from ..run.pipeline import RunContext, remove_dataset, versions
 
     ctx = RunContext.load(r, base)
+    if overwrite and layout.root.exists():
+        n_old = remove_dataset(layout)
+        print(f"{r.name}: replaced the dataset in {layout.root} ({n_old} sequence(s)) (--overwrite)")
     removed = layout.remove_partial()
     layout.root.mkdir(parents=True, exist_ok=True)
     write_text(layout.root / "recipe.yaml", text)
@@ -148,16 +170,38 @@ def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, reso
     return ctx
 
 
+DRY_RUN_IN_FULL = 20
+"""Sequences ``--dry-run`` plans in full (identity, motion, head pose) and prints one by one."""
+
+
 def _dry_run(r: Recipe, base: Path) -> int:
-    """Plan every sequence (sampling only) and print what would be rendered; writes nothing."""
+    """Print what would be rendered; writes nothing. The first ``DRY_RUN_IN_FULL`` sequences are
+    planned in full; every sequence's length and motion source (the first draws of its own
+    generators, microseconds each) are counted, and a take source is checked against the longest
+    sequence, which is what a full plan of every sequence would refuse."""
+    from collections import Counter
+
     from ..run.pipeline import RunContext, plan
+    from ..run.plan import motion_source, sequence_timing
 
     ctx = RunContext.load(r, base)
-    total = 0
-    for i in range(r.sequences):
+    for i in range(min(r.sequences, DRY_RUN_IN_FULL)):
         s = plan(ctx, i).summary()
-        total += s["n_frames"]
         print(f"seq {i:6d}: {s['n_frames']:4d} frames @ {s['fps']:g} fps, performance {s['performance']['source']}"
               + (f" ({', '.join(s['performance']['takes'])})" if s["performance"]["takes"] else ""))
-    print(f"{r.name}: {r.sequences} sequence(s), {total} frame(s) per camera; nothing written (--dry-run)")
+    total, longest, sources = 0, 0.0, Counter()
+    for i in range(r.sequences):
+        times = sequence_timing(r, i)[1]
+        total, longest = total + times.shape[0], max(longest, float(times[-1]))
+        sources[motion_source(r, i)] += 1
+    if ctx.takes and set(sources) - {"sample"}:
+        have = max(t.duration for t in ctx.takes)
+        if have < longest:
+            raise InputError(f"performance.takes: no take lasts {longest:.2f} s, the longest sequence (longest take "
+                             f"{have:.2f} s); shorten timing.duration_s")
+    if r.sequences > DRY_RUN_IN_FULL:
+        print(f"... and {r.sequences - DRY_RUN_IN_FULL} more (length and source counted below)")
+    mix = ", ".join(f"{n} {k}" for k, n in sorted(sources.items()))
+    print(f"{r.name}: {r.sequences} sequence(s) ({mix}), {total} frame(s) per camera, longest {longest:.2f} s; "
+          "nothing written (--dry-run)")
     return 0

@@ -145,9 +145,46 @@ def versions() -> dict[str, Any]:
 
 
 def check_resumable(layout: DatasetLayout, resolved_yaml: str) -> None:
-    """``--resume`` only continues a dataset made from the same resolved recipe. A folder with no
-    committed sequence holds nothing to keep, so any recipe may start there."""
-    old = layout.root / "resolved.yaml"
-    if old.is_file() and layout.committed() and old.read_text() != resolved_yaml:
-        raise InputError(f"{str(layout.root)!r} was made from a different recipe (resolved.yaml differs); "
-                         "use another --out or a new recipe name")
+    """``--resume`` only continues a dataset made from the same resolved recipe, or grows one whose
+    recipe differs only in a larger ``sequences`` (sequence i depends on (seed, i) alone, so the
+    first N are the same either way). A folder with no committed sequence holds nothing to keep, so
+    any recipe may start there."""
+    import yaml
+
+    old_file = layout.root / "resolved.yaml"
+    done = layout.committed()
+    if not old_file.is_file() or not done or old_file.read_text() == resolved_yaml:
+        return
+    old, new = yaml.safe_load(old_file.read_text()), yaml.safe_load(resolved_yaml)
+    rest = lambda d: {k: v for k, v in d.items() if k != "sequences"}  # noqa: E731
+    if isinstance(old, dict) and rest(old) == rest(new):
+        if new["sequences"] >= max(old.get("sequences", 0), max(done) + 1):
+            return
+        raise InputError(f"{str(layout.root)!r} holds {old.get('sequences')} sequence(s) of this recipe; "
+                         f"sequences may grow, not shrink (got {new['sequences']}); use --overwrite to start again")
+    raise InputError(f"{str(layout.root)!r} was made from a different recipe (resolved.yaml differs in more than "
+                     "sequences); use --overwrite to replace it, another --out, or a new recipe name")
+
+
+def check_replaceable(layout: DatasetLayout) -> None:
+    """``--overwrite`` removes only a dataset (a folder with resolved.yaml or committed sequences), or
+    an empty folder; anything else at that path is refused."""
+    root = layout.root
+    if root.exists() and not root.is_dir():
+        raise InputError(f"--overwrite: {str(root)!r} is a file, not a dataset; not removed")
+    if root.is_dir() and any(root.iterdir()) and not ((root / "resolved.yaml").is_file() or layout.committed()):
+        raise InputError(f"--overwrite: {str(root)!r} is not a dataset (no resolved.yaml, no sequence); not removed")
+
+
+def remove_dataset(layout: DatasetLayout) -> int:
+    """Remove the dataset at ``layout.root`` (checked by ``check_replaceable``): first renamed to a
+    hidden sibling, so that the name never shows half a dataset, then deleted. Returns how many
+    sequences it held."""
+    import shutil
+
+    check_replaceable(layout)
+    n = len(layout.committed())
+    trash = layout.root.with_name(f".{layout.root.name}.replaced-{os.getpid()}")
+    os.replace(layout.root, trash)
+    shutil.rmtree(trash)
+    return n

@@ -145,6 +145,12 @@ def sequence_timing(recipe: Recipe, index: int) -> tuple[float, np.ndarray]:
     return fps, np.arange(n, dtype=np.float64) / fps
 
 
+def motion_source(recipe: Recipe, index: int) -> str:
+    """Sequence ``index``'s ``performance.source`` (sample, take, interpolate, keyframes): the first draw
+    of its performance stream, as ``plan_sequence`` makes it, without the rest of the plan."""
+    return str(recipe.performance.source.sample(sequence_rng(recipe.seed, index, "performance")))
+
+
 def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Performance],
                   latents: dict[str, Any] | None, window_s: float | None = None) -> SequencePlan:
     """Sample sequence ``index`` of ``recipe``: timing, identity, performance, head pose.
@@ -167,7 +173,7 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
         z_id = _gaussian(latents, "z_id").sample(rng_i, 1, recipe.identity.temperature)[0]
 
     rng_p = sequence_rng(seed, index, "performance")
-    source = str(recipe.performance.source.sample(rng_p))
+    source = str(recipe.performance.source.sample(rng_p))  # the first draw: motion_source repeats it
     if source == "sample":
         # one code per segment; the first is the draw a one-segment sequence has always had
         perf = PerformanceChoice("sample", z_perf=_gaussian(latents, "z_perf").sample(

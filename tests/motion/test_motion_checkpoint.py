@@ -85,3 +85,22 @@ def test_gaussian_fit_and_temperature():
     np.testing.assert_array_equal(s, g.sample(np.random.default_rng(1), 20000, temperature=0.5))
 
 
+
+
+def test_gaussian_factor_is_computed_once_and_samples_are_unchanged(monkeypatch):
+    """Planning draws codes per sequence: the covariance's Cholesky factor is computed once per
+    Gaussian, and the codes are those of a factor computed afresh."""
+    from augment import portable
+    from augment.motion.training.latents import Gaussian
+
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((200, 16))
+    g = Gaussian.fit(a @ rng.standard_normal((16, 16)))
+    fresh = Gaussian(g.mean, g.cov)
+    calls = []
+    real = portable.cholesky_psd
+    monkeypatch.setattr(portable, "cholesky_psd", lambda cov: calls.append(1) or real(cov))
+    draws = [g.sample(np.random.default_rng(i), 2, 0.7) for i in range(50)]
+    assert len(calls) == 1
+    expect = fresh.mean + 0.7 * portable.matmul(np.random.default_rng(49).standard_normal((2, 16)), real(fresh.cov).T)
+    assert np.array_equal(draws[49], expect.astype(np.float32))

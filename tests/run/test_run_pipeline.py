@@ -307,3 +307,79 @@ def test_bad_checkpoint_with_workers_fails_before_writing_and_leaves_no_workers(
     assert str(bad) in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
     assert mp.active_children() == []
+
+
+def _stats(folder: Path) -> dict[str, tuple[int, int, bytes]]:
+    """(inode, mtime ns, bytes) of every file under ``folder``: the same means not rewritten."""
+    return {str(p.relative_to(folder)): (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_resume_with_more_sequences_grows_the_dataset(reference_run, tmp_path, perf_dir, capsys):
+    """--resume --set sequences=3 on a 2-sequence dataset renders only sequence 2; sequences 0 and 1
+    are not touched (same inode, mtime and bytes) and all three equal a 3-sequence run's."""
+    recipe, root = reference_run
+    out = tmp_path / "grow"
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress", "--set", "sequences=2"]) == 0
+    layout = DatasetLayout(out / "rigrun")
+    before = {i: _stats(layout.sequence_dir(i)) for i in (0, 1)}
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress", "--set", "sequences=3", "--resume"]) == 0
+    assert layout.committed() == [0, 1, 2] and len(layout.read_manifest()) == 3
+    for i in (0, 1):
+        assert _stats(layout.sequence_dir(i)) == before[i], f"sequence {i} was rewritten"
+    for i in range(3):
+        _same_sequence(root / f"seq_{i:06d}", layout.sequence_dir(i))
+    assert "sequences: 3" in (layout.root / "resolved.yaml").read_text()
+    assert main(["verify", str(layout.root)]) == 0
+    capsys.readouterr()
+    # shrinking, or any other change, is still another recipe
+    for change, expect in (("sequences=2", "grow, not shrink"), ("seed=8", "different recipe")):
+        assert main(["run", str(recipe), "--out", str(out), "--no-progress", "--set", change, "--resume"]) == 2
+        assert expect in capsys.readouterr().err
+    assert layout.committed() == [0, 1, 2]
+
+
+def test_overwrite_replaces_a_dataset_of_another_recipe(tmp_path, perf_dir, capsys):
+    recipe = _recipe(tmp_path, perf_dir, sequences=2)
+    out = tmp_path / "ow"
+    layout = DatasetLayout(out / "rigrun")
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress"]) == 0
+    other = ["--set", "seed=8", "--set", "sequences=1"]
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress", *other]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress", "--overwrite", "--resume", *other]) == 2
+    assert main(["run", str(recipe), "--out", str(out), "--no-progress", "--overwrite", *other]) == 0
+    assert "replaced the dataset" in capsys.readouterr().out
+    assert layout.committed() == [0] and "seed: 8" in (layout.root / "resolved.yaml").read_text()
+    assert main(["verify", str(layout.root)]) == 0
+    assert [p.name for p in out.iterdir()] == ["rigrun"], "the replaced dataset was left beside it"
+    # a folder that is not a dataset is never removed
+    stranger = tmp_path / "s" / "rigrun"
+    stranger.mkdir(parents=True)
+    (stranger / "notes.txt").write_text("mine")
+    assert main(["run", str(recipe), "--out", str(tmp_path / "s"), "--no-progress", "--overwrite"]) == 2
+    assert "not a dataset" in capsys.readouterr().err and (stranger / "notes.txt").read_text() == "mine"
+
+
+def test_dry_run_plans_few_sequences_in_full_and_counts_all(tmp_path, perf_dir, capsys, monkeypatch):
+    """--dry-run of 300 sequences plans 20 in full; its frame total and source counts equal those of
+    full plans of all 300."""
+    import collections
+
+    import augment.run.pipeline as pipeline
+    from augment.commands.run import load_recipe
+
+    recipe = _recipe(tmp_path, perf_dir, sequences=300)
+    calls = []
+    real_plan = pipeline.plan
+    monkeypatch.setattr(pipeline, "plan", lambda ctx, i: calls.append(i) or real_plan(ctx, i))
+    capsys.readouterr()
+    assert main(["run", str(recipe), "--out", str(tmp_path / "o"), "--dry-run"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert calls == list(range(20)) and not (tmp_path / "o").exists()
+    r, _, base = load_recipe(str(recipe), [])
+    ctx = pipeline.RunContext.load(r, base)
+    plans = [real_plan(ctx, i) for i in range(300)]
+    sources = collections.Counter(p.performance.source for p in plans)
+    mix = ", ".join(f"{n} {k}" for k, n in sorted(sources.items()))
+    assert f"300 sequence(s) ({mix}), {sum(p.n_frames for p in plans)} frame(s) per camera" in last, last

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -35,9 +36,14 @@ class Gaussian:
         """(n, D) float32 codes ``mean + temperature * L eps`` with ``L L^T = cov`` (``portable.cholesky_psd``:
         unique, computed in a fixed order, so the codes are the same on every machine; a rank-deficient
         covariance is fine)."""
-        factor = portable.cholesky_psd(self.cov)
         eps = rng.standard_normal((n, self.mean.shape[0]))
-        return (self.mean + temperature * portable.matmul(eps, factor.T)).astype(np.float32)
+        return (self.mean + temperature * portable.matmul(eps, self.factor.T)).astype(np.float32)
+
+    @functools.cached_property
+    def factor(self) -> np.ndarray:
+        """(D, D) ``portable.cholesky_psd(cov)``, computed once (it dominated planning: 23 ms of a
+        sequence's 28 ms with a 64-dimensional code)."""
+        return portable.cholesky_psd(self.cov)
 
     def to_tensors(self, prefix: str) -> dict[str, torch.Tensor]:
         return {f"{prefix}.mean": torch.from_numpy(self.mean.copy()), f"{prefix}.cov": torch.from_numpy(self.cov.copy())}
