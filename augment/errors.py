@@ -26,3 +26,12 @@ def quoted(value: object, limit: int = QUOTE_LIMIT) -> str:
     """``repr(value)``, cut to ``limit`` characters with a note of the full length."""
     text = repr(value)
     return text if len(text) <= limit else f"{text[:limit - 3]}... ({len(text):,} characters)"
+
+
+PATH_LIMIT = 1024
+"""Characters of a file path quoted in an error message: every real path, and a bound on a pasted blob."""
+
+
+def quoted_path(path: object) -> str:
+    """``repr(str(path))``, cut like ``quoted`` but only past ``PATH_LIMIT`` characters."""
+    return quoted(str(path), PATH_LIMIT)

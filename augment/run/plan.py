@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import InputError, quoted
+from ..errors import InputError, quoted, quoted_path
 from ..perf.performance import Performance, load_performances
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
@@ -107,7 +107,7 @@ def take_paths(patterns: Sequence[str], base: Path) -> list[str]:
         full = pattern if Path(pattern).is_absolute() else str(base / pattern)
         paths = sorted(glob.glob(full)) or ([full] if Path(full).exists() else [])
         if not paths:
-            raise InputError(f"performance.takes: {quoted(pattern)} matches no file (looked in {quoted(str(base))})")
+            raise InputError(f"performance.takes: {quoted(pattern)} matches no file (looked in {quoted_path(base)})")
         for p in paths:
             if not p.endswith((".csv", ".npz")) or not Path(p).is_file():
                 raise InputError(f"performance.takes: {quoted(p)} is neither a Live Link .csv nor a performance .npz file")

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 from typing import Any, Iterator
 
-from ..errors import AugmentError, InputError, quoted
+from ..errors import AugmentError, InputError, quoted, quoted_path
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from .plan import take_paths
@@ -40,7 +40,7 @@ def preflight(recipe: Recipe, base: Path) -> None:
             if not recipe.scene.hdri:  # else scene.hdri replaces the template's envmaps
                 for light in scene.lights:
                     if light.kind == "envmap":
-                        resolve_image(light.filename, f"scene.template {quoted(str(name))}: envmap")
+                        resolve_image(light.filename, f"scene.template {quoted_path(name)}: envmap")
     with _field("scene.hdri"):
         for hdri in resolve_hdris(recipe.scene.hdri, base):
             resolve_image(hdri, "scene.hdri")
@@ -62,7 +62,7 @@ def _field(field: str) -> Iterator[None]:
         text = str(exc)
         raise InputError(text if text.startswith(field) else f"{field}: {text}") from None
     except OSError as exc:
-        raise InputError(f"{field}: cannot read {quoted(str(exc.filename))}: {exc.strerror}") from None
+        raise InputError(f"{field}: cannot read {quoted_path(exc.filename)}: {exc.strerror}") from None
 
 
 def _check_rig(spec: str, base: Path) -> FaceRig | None:
@@ -75,7 +75,7 @@ def _check_rig(spec: str, base: Path) -> FaceRig | None:
     path = Path(spec) if Path(spec).is_absolute() else base / spec
     if not path.is_file():
         raise InputError(f"neither a named rig ({', '.join(sorted(NAMED))}) nor a rig file "
-                         f"(no file {quoted(str(path))})")
+                         f"(no file {quoted_path(path)})")
     return load_rig(path)
 
 
@@ -92,7 +92,7 @@ def _check_checkpoint(recipe: Recipe, base: Path, rig: FaceRig | None) -> None:
         meta = read_config(folder)
         verify_files(folder, meta)
         if rig is not None:
-            check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {quoted(str(folder))}")
+            check_compatible(json.loads((folder / "rig.json").read_text()), rig, f"motion checkpoint {quoted_path(folder)}")
     need = {"z_perf": "sample" in _values(recipe.performance.source), "z_id": recipe.identity.source == "gaussian"}
     for name, needed in need.items():
         if needed and name not in (meta.get("latents") or []):

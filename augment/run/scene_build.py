@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, quoted
+from ..errors import InputError, quoted, quoted_path
 from ..recipe.schema import RenderSpec, SceneSpec
 from ..scene.model import Scene, pattern_spp
 from ..scene.randomize import SceneRanges, randomize_scene
@@ -26,7 +26,7 @@ def resolve_hdris(patterns: list[str], base: Path) -> list[str]:
         full = pat if Path(pat).is_absolute() else str(base / pat)
         found = sorted(glob.glob(full))
         if not found:
-            raise InputError(f"scene.hdri: {quoted(pat)} matches no file (looked in {quoted(str(base))})")
+            raise InputError(f"scene.hdri: {quoted(pat)} matches no file (looked in {quoted_path(base)})")
         out.extend(found)
     return out
 

@@ -188,4 +188,4 @@ def test_huge_values_are_cut_in_messages(tmp_path, capsys):
                  yaml.safe_dump({"name": "h", "scene": {"ranges": {"yaw_deg": blob}}}),
                  yaml.safe_dump({"name": "h", blob: 1})):
         code, err = _validate(tmp_path, text, capsys)
-        assert code == 2 and len(err) < 1000 and "characters" in err, err[:300]
+        assert code == 2 and len(err) < 2000 and "characters" in err, err[:300]

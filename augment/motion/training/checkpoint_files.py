@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ...errors import InputError, quoted
+from ...errors import InputError, quoted, quoted_path
 from ...rig.resolve import is_named
 
 FORMAT = "augment-motion"
@@ -36,9 +36,9 @@ def verify_files(folder: Path, meta: dict[str, Any]) -> None:
     for name, want in meta["sha256"].items():
         path = folder / name
         if not path.is_file():
-            raise InputError(f"motion checkpoint {quoted(str(folder))}: {name} is missing")
+            raise InputError(f"motion checkpoint {quoted_path(folder)}: {name} is missing")
         if file_sha256(path) != want:
-            raise InputError(f"motion checkpoint {quoted(str(folder))}: {name} does not match its sha256 in config.json "
+            raise InputError(f"motion checkpoint {quoted_path(folder)}: {name} does not match its sha256 in config.json "
                              f"(corrupt or edited)")
 
 
@@ -46,13 +46,13 @@ def read_config(folder: Path | str) -> dict[str, Any]:
     """The checkpoint's config.json, validated for format and version."""
     path = Path(folder) / "config.json"
     if not path.is_file():
-        raise InputError(f"motion checkpoint {quoted(str(folder))}: no config.json (not a checkpoint folder)")
+        raise InputError(f"motion checkpoint {quoted_path(folder)}: no config.json (not a checkpoint folder)")
     try:
         meta = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
-        raise InputError(f"motion checkpoint {quoted(str(path))}: not JSON ({exc})") from exc
+        raise InputError(f"motion checkpoint {quoted_path(path)}: not JSON ({exc})") from exc
     if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
-        raise InputError(f"motion checkpoint {quoted(str(path))}: expected {FORMAT} version {FORMAT_VERSION}, "
+        raise InputError(f"motion checkpoint {quoted_path(path)}: expected {FORMAT} version {FORMAT_VERSION}, "
                          f"got {meta.get('format')!r} version {meta.get('version')!r}")
     return meta
 
