@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quoted, quoted_path
 from ..perf.performance import Performance, load_performances
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
@@ -100,19 +100,28 @@ def load_takes(recipe: Recipe, rig: FaceRig, base: Path) -> list[Performance]:
     from ..perf.livelink import import_take, map_to_rig
 
     takes: list[Performance] = []
-    for pattern in recipe.performance.takes:
+    for p in take_paths(recipe.performance.takes, base):
+        if p.endswith(".csv"):
+            takes.append(import_take(p, rig, fps=60.0))
+        else:
+            takes.extend(map_to_rig(t, rig) if t.names != rig.expression_names else t for t in load_performances(p))
+    return takes
+
+
+def take_paths(patterns: Sequence[str], base: Path) -> list[str]:
+    """The files ``performance.takes`` names (globs expanded, relative to ``base``); InputError for a
+    pattern that matches nothing and for a file that is neither .csv nor .npz."""
+    out: list[str] = []
+    for pattern in patterns:
         full = pattern if Path(pattern).is_absolute() else str(base / pattern)
         paths = sorted(glob.glob(full)) or ([full] if Path(full).exists() else [])
         if not paths:
-            raise InputError(f"performance.takes: {pattern!r} matches no file (looked in {str(base)!r})")
+            raise InputError(f"performance.takes: {quoted(pattern)} matches no file (looked in {quoted_path(base)})")
         for p in paths:
-            if p.endswith(".csv"):
-                takes.append(import_take(p, rig, fps=60.0))
-            elif p.endswith(".npz"):
-                takes.extend(map_to_rig(t, rig) if t.names != rig.expression_names else t for t in load_performances(p))
-            else:
-                raise InputError(f"performance.takes: {p!r} is neither a Live Link .csv nor a performance .npz")
-    return takes
+            if not p.endswith((".csv", ".npz")) or not Path(p).is_file():
+                raise InputError(f"performance.takes: {quoted(p)} is neither a Live Link .csv nor a performance .npz file")
+        out.extend(paths)
+    return out
 
 
 def _window(takes: Sequence[Performance], rng: np.random.Generator, times: np.ndarray, fps: float,
@@ -145,6 +154,12 @@ def sequence_timing(recipe: Recipe, index: int) -> tuple[float, np.ndarray]:
     return fps, np.arange(n, dtype=np.float64) / fps
 
 
+def motion_source(recipe: Recipe, index: int) -> str:
+    """Sequence ``index``'s ``performance.source`` (sample, take, interpolate, keyframes): the first draw
+    of its performance stream, as ``plan_sequence`` makes it, without the rest of the plan."""
+    return str(recipe.performance.source.sample(sequence_rng(recipe.seed, index, "performance")))
+
+
 def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Performance],
                   latents: dict[str, Any] | None, window_s: float | None = None) -> SequencePlan:
     """Sample sequence ``index`` of ``recipe``: timing, identity, performance, head pose.
@@ -167,7 +182,7 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
         z_id = _gaussian(latents, "z_id").sample(rng_i, 1, recipe.identity.temperature)[0]
 
     rng_p = sequence_rng(seed, index, "performance")
-    source = str(recipe.performance.source.sample(rng_p))
+    source = str(recipe.performance.source.sample(rng_p))  # the first draw: motion_source repeats it
     if source == "sample":
         # one code per segment; the first is the draw a one-segment sequence has always had
         perf = PerformanceChoice("sample", z_perf=_gaussian(latents, "z_perf").sample(
