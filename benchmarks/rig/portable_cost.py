@@ -4,8 +4,10 @@
 
 Rig evaluation of a sequence (identity + expression weights → (T, V, 3) vertices) with
 ``portable.lincomb`` against the BLAS product, and the label math of one frame
-(projection of every vertex) with ``portable.matmul`` against ``@``. Both rigs when ICT is found
-(``AUGMENT_ICT_PATH``). Medians of interleaved rounds.
+(projection of every vertex) with ``portable.matmul`` against ``@``, and the motion network's
+decode of one window (z_id, z_perf → (T, V, 3)) through ``PortableForward`` against the torch model
+(one torch thread, as dataset workers run). Both rigs when ICT is found (``AUGMENT_ICT_PATH``).
+Medians of interleaved rounds.
 """
 
 from __future__ import annotations
@@ -47,11 +49,34 @@ def measure(name: str, frames: int, rounds: int) -> dict[str, float]:
         runs["rig_portable"].append(_timed(lambda: rig.evaluate(a, e)) / frames)
         runs["labels_blas"].append(_timed(lambda: pts @ R.T + t))
         runs["labels_portable"].append(_timed(lambda: portable.matmul(pts, R.T) + t))
+    torch_decode, fast_decode, decode_err = _decode_runs(name, rig, frames, rounds)
+    runs["decode_torch"], runs["decode_portable"] = torch_decode, fast_decode
     med = {k: float(np.median(v)) for k, v in runs.items()}
     err = float(np.abs(_blas_evaluate(rig, a, e) - rig.evaluate(a, e)).max())
     return {**{f"{k}_ms": 1e3 * v for k, v in med.items()}, "rig_ratio": med["rig_portable"] / med["rig_blas"],
             "labels_ratio": med["labels_portable"] / med["labels_blas"], "max_diff_m": err,
+            "decode_ratio": med["decode_portable"] / med["decode_torch"], "decode_max_diff_m": decode_err,
             "n_vertices": rig.n_vertices}
+
+
+def _decode_runs(name: str, rig, frames: int, rounds: int) -> tuple[list[float], list[float], float]:
+    """Seconds per frame of a window's decode, torch and portable, interleaved; their largest difference (m)."""
+    import torch
+
+    from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+
+    torch.set_num_threads(1)
+    ckpt = load_checkpoint(resolve_checkpoint(name), rig)
+    gen = torch.Generator().manual_seed(0)
+    z_id, z_perf = torch.randn(2, 1, ckpt.config.dim, generator=gen).unbind(0)
+    times = torch.arange(frames, dtype=torch.float32)[None] / 30.0
+    slow, fast = [], []
+    with torch.no_grad():
+        for _ in range(rounds):
+            slow.append(_timed(lambda: ckpt.model.decode(z_id, z_perf, times)) / frames)
+            fast.append(_timed(lambda: ckpt.inference.decode(z_id, z_perf, times)) / frames)
+        diff = float((ckpt.model.decode(z_id, z_perf, times) - ckpt.inference.decode(z_id, z_perf, times)).abs().max())
+    return slow, fast, diff
 
 
 def main() -> None:
@@ -63,10 +88,12 @@ def main() -> None:
     rigs = ["builtin"] + (["ict"] if os.environ.get("AUGMENT_ICT_PATH") else [])
     out = {name: measure(name, args.frames, args.rounds) for name in rigs}
     print(f"{'rig':8} {'eval BLAS':>11} {'portable':>10} {'ratio':>6} {'labels BLAS':>12} {'portable':>9} "
-          f"{'ratio':>6} {'max diff':>9}")
+          f"{'ratio':>6} {'max diff':>9} {'decode torch':>13} {'portable':>9} {'ratio':>6} {'max diff':>9}")
     for name, m in out.items():
         print(f"{name:8} {m['rig_blas_ms']:9.2f}ms {m['rig_portable_ms']:8.2f}ms {m['rig_ratio']:6.2f} "
-              f"{m['labels_blas_ms']:10.2f}ms {m['labels_portable_ms']:7.2f}ms {m['labels_ratio']:6.2f} {m['max_diff_m']:9.1e}")
+              f"{m['labels_blas_ms']:10.2f}ms {m['labels_portable_ms']:7.2f}ms {m['labels_ratio']:6.2f} {m['max_diff_m']:9.1e} "
+              f"{m['decode_torch_ms']:11.2f}ms {m['decode_portable_ms']:7.2f}ms {m['decode_ratio']:6.2f} "
+              f"{m['decode_max_diff_m']:9.1e}")
     with open(args.json, "w") as f:
         json.dump({"frames": args.frames, "rounds": args.rounds, "rigs": out}, f, indent=2)
 
