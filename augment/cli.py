@@ -358,7 +358,17 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
          "train a 68-point landmark network on a dataset, measure it on real photographs", sim2real)
 
 
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]
+def _add_discover(sub: argparse._SubParsersAction) -> None:
+    def list_(p: argparse.ArgumentParser) -> None:
+        p.add_argument("what", choices=["templates", "hdri", "rigs", "checkpoints"],
+                       help="scene templates, HDR maps found, named rigs (ICT: found locally or not), shipped checkpoints")
+        _json(p)
+
+    _cmd(sub, "list", "augment.commands.discover:list_items",
+         "what is available: scene templates, HDR maps, rigs, shipped checkpoints (nothing is downloaded)", list_)
+
+
+_GROUPS = [_add_discover, _add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]
 
 
 def build_parser() -> argparse.ArgumentParser:

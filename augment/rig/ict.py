@@ -292,6 +292,14 @@ def resolve_ict_source(explicit: Path | str | None = None, url: str | None = Non
     The download URL is ``url``, else ``$AUGMENT_ICT_URL``, else ``DEFAULT_URL`` (the public GitHub
     archive); it is saved atomically into ``cache_dir()/ict/`` and that archive is returned.
     """
+    found = find_ict_source(explicit)
+    if found is not None:
+        return found
+    return download_ict(url or os.environ.get("AUGMENT_ICT_URL") or DEFAULT_URL)
+
+
+def find_ict_source(explicit: Path | str | None = None) -> Path | None:
+    """``resolve_ict_source`` without the download: the local ICT data, or None where there is none."""
     for value, what in ((explicit, "ICT source"), (os.environ.get("AUGMENT_ICT_PATH"), "$AUGMENT_ICT_PATH")):
         if value:
             path = Path(value).expanduser()
@@ -299,10 +307,7 @@ def resolve_ict_source(explicit: Path | str | None = None, url: str | None = Non
                 raise InputError(f"{what} {str(path)!r}: expected a FaceXModel folder (with {NEUTRAL}) "
                                  f"or a .tar.xz/.tar.gz/.zip archive of one")
             return path
-    cached = _cached_source(cache_dir() / "ict")
-    if cached is not None:
-        return cached
-    return download_ict(url or os.environ.get("AUGMENT_ICT_URL") or DEFAULT_URL)
+    return _cached_source(cache_dir() / "ict")
 
 
 def _cached_source(folder: Path) -> Path | None:

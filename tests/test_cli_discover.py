@@ -1,0 +1,72 @@
+"""``augment list`` and ``augment doctor``: what they find, in text and JSON, without downloading."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from augment import cli
+from augment.rig import ict
+
+
+@pytest.fixture
+def no_download(monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*_a, **_k):
+        raise AssertionError("a discovery command tried to download the ICT-FaceKit")
+
+    monkeypatch.setattr(ict, "download_ict", refuse)
+
+
+def _json_of(capsys: pytest.CaptureFixture, *argv: str) -> object:
+    assert cli.main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_list_templates_and_hdri(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    scenes, hdri = tmp_path / "scenes", tmp_path / "hdri"
+    scenes.mkdir()
+    hdri.mkdir()
+    (scenes / "beach.yaml").write_text("# Beach: bright sun.\nspp: 4\n")
+    (scenes / "cave.yaml").write_text("spp: 4\n# Cave: one torch.\n")
+    (hdri / "sky_1k.hdr").write_bytes(b"x" * 2_000_000)
+    (hdri / "notes.txt").write_text("not a map")
+    monkeypatch.setenv("AUGMENT_SCENES_DIR", str(scenes))
+    monkeypatch.setenv("AUGMENT_HDRI_DIR", str(hdri))
+
+    assert cli.main(["list", "templates"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["beach  Beach: bright sun.", "cave   Cave: one torch."]
+    entries = _json_of(capsys, "list", "hdri", "--json")
+    assert entries[0] == {"name": "sky_1k.hdr", "path": str(hdri / "sky_1k.hdr"), "description": f"2.0 MB in {hdri}"}
+    assert "notes.txt" not in [e["name"] for e in entries]
+
+
+def test_list_rigs_reports_ict_without_downloading(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys,
+                                                   no_download) -> None:
+    monkeypatch.setenv("AUGMENT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("AUGMENT_ICT_PATH", raising=False)
+    rigs = {e["name"]: e for e in _json_of(capsys, "list", "rigs", "--json")}
+    assert set(rigs) == {"builtin", "ict"}
+    assert rigs["builtin"]["found"] and not rigs["ict"]["found"]
+    assert "AUGMENT_ICT_PATH" in rigs["ict"]["description"]
+
+    folder = tmp_path / "FaceXModel"
+    folder.mkdir()
+    (folder / ict.NEUTRAL).write_text("v 0 0 0\n")
+    monkeypatch.setenv("AUGMENT_ICT_PATH", str(folder))
+    assert cli.main(["list", "rigs"]) == 0
+    line = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("ict")][0]
+    assert line.endswith(f"found at {folder}")
+
+    monkeypatch.setenv("AUGMENT_ICT_PATH", str(tmp_path / "nothing-here"))
+    rigs = {e["name"]: e for e in _json_of(capsys, "list", "rigs", "--json")}
+    assert not rigs["ict"]["found"] and "nothing-here" in rigs["ict"]["description"]
+
+
+def test_list_checkpoints_names_the_shipped_ones(capsys) -> None:
+    entries = {e["name"]: e for e in _json_of(capsys, "list", "checkpoints", "--json")}
+    assert set(entries) == {"builtin", "ict"}
+    for name, entry in entries.items():
+        assert Path(entry["path"], "config.json").is_file()
+        assert f"rig {name!r}" in entry["description"]
