@@ -18,6 +18,27 @@ from .errors import AugmentError
 Adder = Callable[[argparse.ArgumentParser], None]
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Appends ``(default: X)`` to an option's help unless the help already speaks of its default, or
+    there is nothing to show (None, False, an empty list)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        help_ = action.help or ""
+        default = action.default
+        if (default is argparse.SUPPRESS or default is None or default is False or default == []
+                or "default" in help_.lower() or (not action.option_strings and action.nargs not in ("?", "*"))):
+            return help_
+        return f"{help_} (default: %(default)s)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose help shows defaults; sub-parsers are made of the same class."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+
+
 def _cmd(sub: argparse._SubParsersAction, name: str, handler: str, help_: str, add: Adder | None = None
          ) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_, description=help_)
@@ -372,7 +393,7 @@ _GROUPS = [_add_discover, _add_rig, _add_perf, _add_fit, _add_train, _add_run, _
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="augment", description="Synthetic 4D face data for training face trackers.")
+    parser = _Parser(prog="augment", description="Synthetic 4D face data for training face trackers.")
     parser.add_argument("--version", action="version", version=f"augment {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _GROUPS:

@@ -70,3 +70,32 @@ def test_list_checkpoints_names_the_shipped_ones(capsys) -> None:
     for name, entry in entries.items():
         assert Path(entry["path"], "config.json").is_file()
         assert f"rig {name!r}" in entry["description"]
+
+
+def _help(capsys, *argv: str) -> str:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([*argv, "--help"])
+    assert exit_.value.code == 0
+    return " ".join(capsys.readouterr().out.split())  # argparse wraps lines: compare on single spaces
+
+
+@pytest.mark.parametrize("argv, shown", [
+    (("run",), ["output folder; the dataset goes to OUT/<recipe name> (default: datasets_out)",
+                "(needs the 'ray' extra) (default: local)"]),
+    (("animate", "sample"), ["sequences to sample (default: 4)", "frame rate of takes and outputs (default: 30.0)"]),
+    (("render",), ["frames a:b to render (b exclusive) (default: 0:1)"]),
+    (("export",), ["samples per WebDataset shard (default: 1000)"]),
+    (("eval", "sim2real"), ["samples per step (default: 32)", "where to train (default: auto)"]),
+])
+def test_help_shows_defaults(capsys, argv: tuple[str, ...], shown: list[str]) -> None:
+    text = _help(capsys, *argv)
+    for phrase in shown:
+        assert phrase in text
+    # a help that speaks of its own default, a flag and a None default get no second one
+    assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_help_names_a_default_once(capsys) -> None:
+    text = _help(capsys, "run")
+    assert "(default: local, the cores / workers; ray, 1 per task)" in text
+    assert "1 per task) (default:" not in text
