@@ -408,7 +408,11 @@ def _version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    if not (sys.argv[1:] if argv is None else argv):
+        parser.print_help()  # ``augment`` alone asks what there is, which is not an error
+        return 0
+    args = parser.parse_args(argv)
     module_name, func_name = args._handler.split(":")
     options = {k: v for k, v in vars(args).items() if not k.startswith("_") and k not in ("command",)}
     options = {k: v for k, v in options.items() if not k.endswith("_cmd")}

@@ -99,3 +99,19 @@ def test_help_names_a_default_once(capsys) -> None:
     text = _help(capsys, "run")
     assert "(default: local, the cores / workers; ray, 1 per task)" in text
     assert "1 per task) (default:" not in text
+
+
+def test_bare_augment_prints_the_top_level_help(capsys) -> None:
+    assert cli.main([]) == 0
+    out = capsys.readouterr()
+    assert out.out.startswith("usage: augment") and out.err == ""
+    for command in ("list", "run", "validate", "animate"):
+        assert f"\n    {command} " in out.out
+
+
+def test_bare_augment_command_exits_zero() -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "augment.cli"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.startswith("usage: augment"), done.stderr
