@@ -387,6 +387,8 @@ def _add_discover(sub: argparse._SubParsersAction) -> None:
 
     _cmd(sub, "list", "augment.commands.discover:list_items",
          "what is available: scene templates, HDR maps, rigs, shipped checkpoints (nothing is downloaded)", list_)
+    _cmd(sub, "doctor", "augment.commands.discover:doctor",
+         "the render variant and why, libLLVM, OIDN, Ray, torch, CPU/GPU and the shared data found", _json)
 
 
 _GROUPS = [_add_discover, _add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]

@@ -105,7 +105,7 @@ def test_bare_augment_prints_the_top_level_help(capsys) -> None:
     assert cli.main([]) == 0
     out = capsys.readouterr()
     assert out.out.startswith("usage: augment") and out.err == ""
-    for command in ("list", "run", "validate", "animate"):
+    for command in ("list", "doctor", "run", "validate", "animate"):
         assert f"\n    {command} " in out.out
 
 
@@ -115,3 +115,55 @@ def test_bare_augment_command_exits_zero() -> None:
 
     done = subprocess.run([sys.executable, "-m", "augment.cli"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and done.stdout.startswith("usage: augment"), done.stderr
+
+
+DOCTOR_FIELDS = {"mitsuba_version", "mitsuba_variant", "variant_reason", "libllvm", "libllvm_candidates", "oidn",
+                 "ray", "torch", "cpu_model", "cpu_count", "cpus_usable", "nvidia_smi", "gpus", "ict", "shared"}
+
+
+def test_doctor_json_has_every_field_and_keeps_mitsuba_out() -> None:
+    import os
+    import subprocess
+    import sys
+
+    script = ("import contextlib, io, json, sys\nfrom augment import cli\nbuf = io.StringIO()\n"
+              "with contextlib.redirect_stdout(buf):\n    code = cli.main(['doctor', '--json'])\n"
+              "print(json.dumps({'code': code, 'report': json.loads(buf.getvalue()),\n"
+              "                  'imported': sorted({'mitsuba', 'drjit'} & set(sys.modules))}))\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("AUGMENT_MI_VARIANT", "DRJIT_LIBLLVM_PATH")}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.splitlines()[-1])
+    report = result["report"]
+    assert result["code"] == 0 and result["imported"] == []  # the variant is probed in children only
+    assert set(report) == DOCTOR_FIELDS
+    assert report["mitsuba_variant"] in ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb") and report["variant_reason"]
+    if report["mitsuba_variant"] == "llvm_ad_rgb":
+        assert Path(report["libllvm"]).is_file() and report["libllvm"] in report["libllvm_candidates"]
+    for package in ("oidn", "ray", "torch"):
+        assert set(report[package]) >= {"ok", "version", "error"}
+        assert report[package]["ok"] == (report[package]["error"] is None)
+    assert report["torch"]["ok"] and report["torch"]["threads"] >= 1
+    assert report["cpu_count"] == os.cpu_count() and 1 <= report["cpus_usable"] <= report["cpu_count"]
+    assert isinstance(report["gpus"], list) and set(report["ict"]) == {"found", "source", "why"}
+    assert set(report["shared"]) == {"ict-facekit", "performances", "hdri"}
+
+
+def test_doctor_text_forced_variant_and_missing_shared(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys,
+                                                       no_download) -> None:
+    from augment.commands import discover
+    from augment.render import variant
+
+    (tmp_path / "hdri").mkdir()
+    (tmp_path / "hdri" / "a.hdr").write_bytes(b"x")
+    monkeypatch.setattr(discover, "SHARED", tmp_path)
+    monkeypatch.setenv("AUGMENT_MI_VARIANT", "scalar_rgb")
+    variant.choose_variant.cache_clear()
+    try:
+        assert cli.main(["doctor"]) == 0
+    finally:
+        variant.choose_variant.cache_clear()
+    lines = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines() if " " in line)
+    assert lines["mitsuba"].endswith("variant scalar_rgb: set by $AUGMENT_MI_VARIANT")
+    assert lines["shared/hdri"] == f"1 files in {tmp_path / 'hdri'}"
+    assert lines["shared/performances"] == f"missing ({tmp_path / 'performances'})"
