@@ -18,6 +18,27 @@ from .errors import AugmentError
 Adder = Callable[[argparse.ArgumentParser], None]
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Appends ``(default: X)`` to an option's help unless the help already speaks of its default, or
+    there is nothing to show (None, False, an empty list)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        help_ = action.help or ""
+        default = action.default
+        if (default is argparse.SUPPRESS or default is None or default is False or default == []
+                or "default" in help_.lower() or (not action.option_strings and action.nargs not in ("?", "*"))):
+            return help_
+        return f"{help_} (default: %(default)s)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose help shows defaults; sub-parsers are made of the same class."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
+        super().__init__(*args, **kwargs)
+
+
 def _cmd(sub: argparse._SubParsersAction, name: str, handler: str, help_: str, add: Adder | None = None
          ) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_, description=help_)
@@ -358,11 +379,23 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
          "train a 68-point landmark network on a dataset, measure it on real photographs", sim2real)
 
 
-_GROUPS = [_add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]
+def _add_discover(sub: argparse._SubParsersAction) -> None:
+    def list_(p: argparse.ArgumentParser) -> None:
+        p.add_argument("what", choices=["templates", "hdri", "rigs", "checkpoints"],
+                       help="scene templates, HDR maps found, named rigs (ICT: found locally or not), shipped checkpoints")
+        _json(p)
+
+    _cmd(sub, "list", "augment.commands.discover:list_items",
+         "what is available: scene templates, HDR maps, rigs, shipped checkpoints (nothing is downloaded)", list_)
+    _cmd(sub, "doctor", "augment.commands.discover:doctor",
+         "the render variant and why, libLLVM, OIDN, Ray, torch, CPU/GPU and the shared data found", _json)
+
+
+_GROUPS = [_add_discover, _add_rig, _add_perf, _add_fit, _add_train, _add_run, _add_dataset, _add_render, _add_animate, _add_eval]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="augment", description="Synthetic 4D face data for training face trackers.")
+    parser = _Parser(prog="augment", description="Synthetic 4D face data for training face trackers.")
     parser.add_argument("--version", action="version", version=f"augment {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in _GROUPS:
@@ -377,7 +410,11 @@ def _version() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    if not (sys.argv[1:] if argv is None else argv):
+        parser.print_help()  # ``augment`` alone asks what there is, which is not an error
+        return 0
+    args = parser.parse_args(argv)
     module_name, func_name = args._handler.split(":")
     options = {k: v for k, v in vars(args).items() if not k.startswith("_") and k not in ("command",)}
     options = {k: v for k, v in options.items() if not k.endswith("_cmd")}
