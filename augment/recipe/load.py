@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel
 
-from ..errors import QUOTE_LIMIT, InputError, quoted
+from ..errors import InputError
 from ..io.files import read_yaml  # noqa: F401  (recipes are read with it)
 from ..io.strict_yaml import load as load_yaml
-
-M = TypeVar("M", bound=BaseModel)
-
+from ..io.validation import format_validation_error, validate  # noqa: F401  (part of this module's API)
 
 def set_dotted(tree: dict[str, Any], key: str, value: Any, origin: str = "--set") -> None:
     """``tree[a][b][c] = value`` for ``key = "a.b.c"``, creating sections; ``origin`` names the source in errors."""
@@ -43,32 +41,6 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
             value = raw
         set_dotted(out, key, value, f"--set {item!r}:")
     return out
-
-
-def validate(model: type[M], data: dict[str, Any], source: str) -> M:
-    """Validate ``data`` as ``model``; a ``ValidationError`` becomes one ``InputError`` listing every field."""
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        raise InputError(format_validation_error(exc, source)) from None
-
-
-def format_validation_error(exc: ValidationError, source: str) -> str:
-    lines = [f"{source}: {exc.error_count()} invalid field(s)"]
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)) or "(top level)"
-        loc = loc if len(loc) <= QUOTE_LIMIT else f"{loc[:QUOTE_LIMIT - 3]}... ({len(loc):,} characters)"
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key (not part of the schema)"
-        got = err.get("input")
-        shown = "" if err["type"] in ("extra_forbidden", "missing") else f" (got {quoted(got)})"
-        lines.append(f"  {loc}: {msg}{shown}")
-    return "\n".join(lines)
-
-
-# Tag names pydantic inserts into error locations of discriminated unions; hidden from users.
-_UNION_TAGS = {"uniform", "normal", "truncnormal", "loguniform", "choice", "constant"}
 
 
 def dump_yaml(model: BaseModel) -> str:

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ..sampling.distributions import Distribution, as_distribution
+from ..scene.randomize import SceneRanges
 from ..sampling.head_pose import DEFAULT_ROTATION_STD_DEG, DEFAULT_TIMESCALE_S, DEFAULT_TRANSLATION_STD_M
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
@@ -130,11 +131,11 @@ class SceneSpec(_Section):
     night, hdri) or paths to template YAML files."""
     randomize: bool = True
     """Sample camera, lights, materials and background around the template (False: the template as is)."""
-    ranges: dict[str, Any] = Field(default_factory=dict)
-    """How far sampled scenes stray from the template: any fields of
-    ``augment.scene.randomize.SceneRanges`` (yaw_deg, pitch_deg, distance_scale, fov_scale,
-    principal_jitter_px, target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation,
-    exposure_jitter, photo_background, photo_fov_deg, photo_level); unset fields keep its defaults."""
+    ranges: SceneRanges = Field(default_factory=SceneRanges)
+    """How far sampled scenes stray from the template (``augment.scene.randomize.SceneRanges``, each
+    field documented there): yaw_deg, pitch_deg, distance_scale, fov_scale, principal_jitter_px,
+    target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation, exposure_jitter,
+    photo_background, photo_fov_deg, photo_level; unset fields keep its defaults."""
     hdri: list[str] = Field(default_factory=list)
     """HDR environment maps (.hdr/.exr paths, globs, or names in $AUGMENT_HDRI_DIR) that replace the
     template's envmap, one drawn per sequence; empty keeps the template's."""
@@ -142,19 +143,6 @@ class SceneSpec(_Section):
     """*Distribution* of the open-shutter fraction of the frame interval for motion blur (0 to 1)."""
 
     _validate = field_validator("template", "shutter", mode="before")(_dist)
-
-    @field_validator("ranges")
-    @classmethod
-    def _ranges_fit(cls, v: dict[str, Any]) -> dict[str, Any]:
-        from ..errors import InputError
-        from ..scene.randomize import SceneRanges
-        from ..scene.templates import build
-
-        try:
-            build(SceneRanges, v, "ranges")
-        except InputError as exc:
-            raise ValueError(str(exc)) from None
-        return v
 
     @model_validator(mode="after")
     def _shutter(self) -> "SceneSpec":

@@ -12,8 +12,8 @@ import numpy as np
 from ..errors import InputError, quoted, quoted_path
 from ..recipe.schema import RenderSpec, SceneSpec
 from ..scene.model import Scene, pattern_spp
-from ..scene.randomize import SceneRanges, randomize_scene
-from ..scene.templates import build, load_scene
+from ..scene.randomize import randomize_scene
+from ..scene.templates import load_scene
 
 
 def resolve_hdris(patterns: list[str], base: Path) -> list[str]:
@@ -40,7 +40,7 @@ def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.r
     template = str(spec.template.sample(rng))
     scene = load_scene(template)
     if spec.randomize:
-        scene = randomize_scene(scene, rng, build(SceneRanges, spec.ranges, "scene.ranges"))
+        scene = randomize_scene(scene, rng, spec.ranges)
     hdri = hdris[int(rng.integers(len(hdris)))] if hdris else None
     if hdri is not None:
         scene = dataclasses.replace(scene, lights=tuple(

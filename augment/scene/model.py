@@ -12,12 +12,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Annotated
+
+from pydantic import ConfigDict, Strict, StrictBool, StrictInt, StrictStr
 
 from .. import portable
 from ..errors import InputError
 
-Vec3 = tuple[float, float, float]
-RGB = tuple[float, float, float]
+Real = Annotated[float, Strict()]
+"""A number in a template file: an int or a float (stored as float), never a bool or a string."""
+Vec3 = tuple[Real, Real, Real]
+RGB = tuple[Real, Real, Real]
+_FILE = ConfigDict(extra="forbid")
+"""How ``scene.templates`` validates these dataclasses from YAML: unknown keys are errors."""
 
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
 SAMPLERS = ("multijitter", "independent")
@@ -38,21 +45,23 @@ def pattern_spp(sampler: str, spp: int) -> int:
 class Camera:
     """A calibrated pinhole camera looking at the face."""
 
+    __pydantic_config__ = _FILE
+
     position: Vec3 = (0.0, 0.0, 0.6)
     """Centre of projection in world metres."""
     target: Vec3 = (0.0, 0.0, 0.0)
     """World point the optical axis passes through."""
     up: Vec3 = (0.0, 1.0, 0.0)
     """Approximate world up direction of the image (image rows run against it)."""
-    fov_deg: float = 24.0
+    fov_deg: Real = 24.0
     """Horizontal field of view in degrees (sets fx = W / 2 / tan(fov / 2); square pixels)."""
-    width: int = 256
+    width: StrictInt = 256
     """Image width in pixels."""
-    height: int = 256
+    height: StrictInt = 256
     """Image height in pixels."""
-    principal_offset: tuple[float, float] = (0.0, 0.0)
+    principal_offset: tuple[Real, Real] = (0.0, 0.0)
     """Principal point minus the image centre, in pixels (x right, y down)."""
-    name: str = "cam0"
+    name: StrictStr = "cam0"
     """Name used in output file names and label keys."""
 
     def __post_init__(self) -> None:
@@ -81,11 +90,13 @@ class Camera:
 class Light:
     """One light. ``kind`` selects which fields matter (see ``LIGHT_KINDS``)."""
 
-    kind: str
+    __pydantic_config__ = _FILE
+
+    kind: StrictStr
     """envmap (HDR file), sunsky (procedural sun and sky), area (rectangle), point, spot, constant (uniform sky)."""
-    ev: float = 0.0
+    ev: Real = 0.0
     """Intensity in exposure values: radiance/intensity is multiplied by 2**ev."""
-    kelvin: float = 6500.0
+    kelvin: Real = 6500.0
     """Colour temperature (2,700–7,500 K typical) for area/point/spot/constant; ignored when ``color`` is set."""
     color: RGB | None = None
     """Explicit linear RGB tint instead of ``kelvin``."""
@@ -93,19 +104,19 @@ class Light:
     """World position of area/point/spot lights (metres)."""
     target: Vec3 = (0.0, 0.0, 0.0)
     """Where area and spot lights point."""
-    size: float = 0.5
+    size: Real = 0.5
     """Side length of an area light's square (metres)."""
-    filename: str = ""
+    filename: StrictStr = ""
     """Envmap: path of an equirectangular .hdr/.exr; a bare name is looked up in $AUGMENT_HDRI_DIR or ../shared/hdri."""
-    rotation_deg: float = 0.0
+    rotation_deg: Real = 0.0
     """Envmap/sunsky: rotation about world +y in degrees."""
-    sun_elevation_deg: float = 45.0
+    sun_elevation_deg: Real = 45.0
     """Sunsky: sun elevation above the horizon."""
-    sun_azimuth_deg: float = 30.0
+    sun_azimuth_deg: Real = 30.0
     """Sunsky: sun azimuth about +y, 0 = in front of the face (+z), positive towards +x."""
-    turbidity: float = 3.0
+    turbidity: Real = 3.0
     """Sunsky: atmospheric turbidity (1–10)."""
-    cutoff_deg: float = 30.0
+    cutoff_deg: Real = 30.0
     """Spot: half-angle of the cone."""
 
     def __post_init__(self) -> None:
@@ -125,33 +136,35 @@ class Light:
 class Material:
     """Appearance of the whole head; linear-RGB albedos, regional variation made per vertex."""
 
+    __pydantic_config__ = _FILE
+
     skin_tone: RGB = (0.55, 0.36, 0.27)
     """Base skin albedo (linear RGB)."""
-    skin_roughness: float = 0.45
+    skin_roughness: Real = 0.45
     """Principled roughness of skin."""
-    skin_specular: float = 0.35
+    skin_specular: Real = 0.35
     """Principled specular (F0 scale) of skin."""
     lip_tint: RGB = (0.42, 0.16, 0.15)
     """Albedo of the red of the lips (blended in inside the outer lip contour)."""
     cheek_tint: RGB = (0.60, 0.30, 0.26)
     """Albedo the cheeks are pulled towards."""
-    cheek_strength: float = 0.25
+    cheek_strength: Real = 0.25
     """Blend weight of ``cheek_tint`` at the cheek centres (0–1)."""
-    mottling: float = 0.06
+    mottling: Real = 0.06
     """Relative amplitude of low-frequency albedo noise on skin."""
     brow_color: RGB = (0.05, 0.035, 0.025)
     """Albedo of the eyebrows, painted on the skin along the brow landmarks (17–26)."""
-    brow_density: float = 0.8
+    brow_density: Real = 0.8
     """Eyebrow opacity at the brow centre line (0 = no brows)."""
     sclera_color: RGB = (0.72, 0.68, 0.64)
     """Albedo of the white of the eye."""
     iris_color: RGB = (0.18, 0.11, 0.05)
     """Mean iris albedo."""
-    iris_variation: float = 0.35
+    iris_variation: Real = 0.35
     """Radial/angular variation of the iris albedo (0–1)."""
-    pupil_fraction: float = 0.42
+    pupil_fraction: Real = 0.42
     """Pupil radius as a fraction of the iris radius."""
-    eye_roughness: float = 0.03
+    eye_roughness: Real = 0.03
     """Roughness of the wet eye surface (small: sharp cornea highlight)."""
     teeth_color: RGB = (0.62, 0.58, 0.50)
     """Albedo of the teeth."""
@@ -161,15 +174,15 @@ class Material:
     """Albedo of the mouth interior (dark)."""
     eyelash_color: RGB = (0.02, 0.015, 0.012)
     """Albedo of the eyelashes."""
-    freckles: float = 0.0
+    freckles: Real = 0.0
     """Freckle density on the nose and cheeks (0 = none, 1 = dense), painted into the skin maps."""
-    moles: float = 1.0
+    moles: Real = 1.0
     """Mean number of moles on the skin (Poisson)."""
-    oiliness: float = 0.4
+    oiliness: Real = 0.4
     """How much shinier (lower roughness) the T-zone (forehead, nose) is than the rest (0–1)."""
-    pore_depth: float = 0.4
+    pore_depth: Real = 0.4
     """Strength of the pore bump map (0 = smooth skin)."""
-    sclera_veins: float = 0.3
+    sclera_veins: Real = 0.3
     """Redness of the sclera's veins towards the eye corners (0–1)."""
 
     def __post_init__(self) -> None:
@@ -190,26 +203,28 @@ class Material:
 class Background:
     """What is seen where no geometry is hit (composited behind the path-traced alpha)."""
 
-    kind: str = "color"
+    __pydantic_config__ = _FILE
+
+    kind: StrictStr = "color"
     """color, gradient (top→bottom), noise (smooth procedural), image (file), env (the visible environment
     map), photo (a pinhole crop of the equirectangular panorama ``image``)."""
     color: RGB = (0.18, 0.18, 0.18)
     """Colour, gradient top colour, or noise mean (linear RGB)."""
     color2: RGB = (0.05, 0.05, 0.05)
     """Gradient bottom colour, or noise second colour."""
-    image: str = ""
+    image: StrictStr = ""
     """Image file for kind=image (any format OpenImageIO reads; 8-bit files are taken as sRGB)."""
-    noise_scale: float = 8.0
+    noise_scale: Real = 8.0
     """Number of noise cells across the image for kind=noise."""
-    photo_yaw_deg: float = 0.0
+    photo_yaw_deg: Real = 0.0
     """kind=photo: view direction into the panorama ``image``, degrees about +y (0 = its centre column)."""
-    photo_pitch_deg: float = 0.0
+    photo_pitch_deg: Real = 0.0
     """kind=photo: view elevation in degrees (positive looks up)."""
-    photo_fov_deg: float = 60.0
+    photo_fov_deg: Real = 60.0
     """kind=photo: horizontal field of view of the crop in degrees."""
-    photo_level: float = 0.18
+    photo_level: Real = 0.18
     """kind=photo: the crop is scaled to this mean linear luminance (before the camera exposure)."""
-    photo_blur: float = 0.0
+    photo_blur: Real = 0.0
     """kind=photo: defocus of the backdrop, 0 (sharp) to 1 (a Gaussian of 1.2 % of the image width)."""
 
     def __post_init__(self) -> None:
@@ -228,6 +243,8 @@ class Background:
 class Scene:
     """Everything the renderer needs besides the per-frame vertices and head pose."""
 
+    __pydantic_config__ = _FILE
+
     cameras: tuple[Camera, ...] = (Camera(),)
     """One or more calibrated cameras; every view of a frame is rendered and labelled."""
     lights: tuple[Light, ...] = (Light(kind="constant"),)
@@ -236,29 +253,29 @@ class Scene:
     """Head appearance."""
     background: Background = field(default_factory=Background)
     """Background behind the head."""
-    spp: int = 16
+    spp: StrictInt = 16
     """Path-tracing samples per pixel for RGB (labels always use exact pixel-centre ray casts)."""
-    sampler: str = "multijitter"
+    sampler: StrictStr = "multijitter"
     """Pixel sample pattern of the path tracer: multijitter (stratified; less noise at equal spp,
     see benchmarks/render/render_sampler.py) or independent (uniform random)."""
-    max_depth: int = 6
+    max_depth: StrictInt = 6
     """Path length limit of the path tracer."""
-    seed: int = 0
+    seed: StrictInt = 0
     """Sampler seed of the path tracer (the frame index is added), so renders are reproducible."""
-    shutter: float = 0.0
+    shutter: Real = 0.0
     """Motion blur: open-shutter fraction of the frame interval (0 = none); sub-frames interpolate vertices."""
-    blur_steps: int = 4
+    blur_steps: StrictInt = 4
     """Number of sub-frames averaged when ``shutter`` > 0 (spp is split between them)."""
-    exposure_ev: float = 0.0
+    exposure_ev: Real = 0.0
     """Camera exposure: linear RGB is multiplied by 2**exposure_ev before writing."""
-    white_balance: float = 0.7
+    white_balance: Real = 0.7
     """Camera white balance: 0 keeps the lights' colour cast, 1 fully neutralises the mean light colour."""
-    denoise: bool = False
+    denoise: StrictBool = False
     """Denoise RGB (never labels) with OIDN when the optional ``pyoidn`` package is installed."""
-    environment_xml: str = ""
+    environment_xml: StrictStr = ""
     """Optional Mitsuba 3 XML scene whose shapes and emitters surround the head (its sensors and
     integrator are ignored); labels treat its geometry as background that can hide landmarks."""
-    name: str = "scene"
+    name: StrictStr = "scene"
     """Template name."""
 
     def __post_init__(self) -> None:

@@ -7,14 +7,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
 
 from .. import portable
 from ..errors import InputError
 from .assets.panoramas import sample_photo_background
-from .model import Background, Camera, Light, Material, Scene
+from .model import Background, Camera, Light, Material, Real, Scene
 
 # Linear albedos of skin from light to dark (roughly Fitzpatrick I–VI; melanin lowers red least).
 SKIN_TONES = np.array([[0.64, 0.45, 0.37], [0.58, 0.38, 0.29], [0.50, 0.31, 0.22], [0.38, 0.22, 0.14],
@@ -26,50 +26,56 @@ HAIR_COLORS = np.array([[0.02, 0.015, 0.012], [0.06, 0.035, 0.02], [0.15, 0.09, 
                         [0.20, 0.07, 0.03], [0.35, 0.33, 0.30]])
 
 
-@dataclass(frozen=True)
-class SceneRanges:
-    """How far sampled scenes may stray from the template."""
+Pair = tuple[Real, Real]
 
-    yaw_deg: tuple[float, float] = (-35.0, 35.0)
+
+class SceneRanges(BaseModel):
+    """How far sampled scenes may stray from the template (the recipe's ``scene.ranges``)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    yaw_deg: Pair = (-35.0, 35.0)
     """Camera yaw added to the template's, uniform."""
-    pitch_deg: tuple[float, float] = (-12.0, 15.0)
+    pitch_deg: Pair = (-12.0, 15.0)
     """Camera pitch added to the template's, uniform."""
-    distance_scale: tuple[float, float] = (0.85, 1.25)
+    distance_scale: Pair = (0.85, 1.25)
     """Factor on the camera distance to its target, log-uniform."""
-    fov_scale: tuple[float, float] = (0.85, 1.2)
+    fov_scale: Pair = (0.85, 1.2)
     """Factor on the field of view, uniform."""
-    principal_jitter_px: float = 2.0
+    principal_jitter_px: Real = 2.0
     """Standard deviation of the principal point offset in pixels."""
-    target_jitter_m: float = 0.01
+    target_jitter_m: Real = 0.01
     """Standard deviation of the camera target position (metres, per axis)."""
-    ev_jitter: float = 0.5
+    ev_jitter: Real = 0.5
     """Standard deviation of every light's EV."""
-    kelvin: tuple[float, float] = (2700.0, 7500.0)
+    kelvin: Pair = (2700.0, 7500.0)
     """Colour temperature range for area/point/spot lights (uniform in mired)."""
-    light_orbit_deg: float = 25.0
+    light_orbit_deg: Real = 25.0
     """Area/point/spot lights orbit the head about +y by up to this (uniform)."""
-    env_rotation: bool = True
+    env_rotation: StrictBool = True
     """Rotate environment maps and the sun uniformly about +y."""
-    exposure_jitter: float = 0.3
+    exposure_jitter: Real = 0.3
     """Standard deviation of the camera exposure EV."""
-    photo_background: float = 1.0
+    photo_background: Real = 1.0
     """Probability that a template's noise background becomes a crop of a real HDR panorama (0 keeps
     the noise; without panoramas the noise stays)."""
-    photo_fov_deg: tuple[float, float] = (35.0, 80.0)
+    photo_fov_deg: Pair = (35.0, 80.0)
     """Horizontal field of view of a panorama crop, uniform."""
-    photo_level: tuple[float, float] = (0.03, 0.3)
+    photo_level: Pair = (0.03, 0.3)
     """Mean linear luminance of a panorama crop, log-uniform."""
 
-    def __post_init__(self) -> None:
+    @model_validator(mode="after")
+    def _limits(self) -> "SceneRanges":
         for name, (low, high) in RANGE_LIMITS.items():
             value = getattr(self, name)
             pair = value if isinstance(value, tuple) else (value,)
             if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pair):
-                raise InputError(f"{name}: expected finite numbers, got {list(pair)}")
+                raise ValueError(f"{name}: expected finite numbers, got {list(pair)}")
             if isinstance(value, tuple) and value[0] > value[1]:
-                raise InputError(f"{name}: [low, high] is reversed, got {list(value)} (write [{value[1]:g}, {value[0]:g}])")
+                raise ValueError(f"{name}: [low, high] is reversed, got {list(value)} (write [{value[1]:g}, {value[0]:g}])")
             if any(v < low or v > high for v in pair):
-                raise InputError(f"{name}: must lie in [{low:g}, {high:g}], got {list(pair) if len(pair) > 1 else pair[0]}")
+                raise ValueError(f"{name}: must lie in [{low:g}, {high:g}], got {list(pair) if len(pair) > 1 else pair[0]}")
+        return self
 
 
 RANGE_LIMITS: dict[str, tuple[float, float]] = {

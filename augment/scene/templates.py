@@ -1,6 +1,8 @@
 """Scene templates: YAML files in ``scenes/`` (or any path) turned into a ``Scene``, strictly.
 
-Unknown keys, wrong types and missing files raise ``InputError`` naming the file and the field.
+The file format is the ``scene.model`` dataclasses, validated by pydantic (their ``__pydantic_config__``
+forbids unknown keys; numbers, integers, strings and booleans are strict). Unknown keys, wrong types
+and missing files raise ``InputError`` naming the file and the field.
 A camera may be given by ``position``/``target`` or as an orbit: ``distance``, ``yaw_deg``, ``pitch_deg``.
 """
 
@@ -11,9 +13,12 @@ import os
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
+
 from ..errors import InputError, quoted
 from ..io.files import read_yaml
-from .model import Background, Camera, Light, Material, Scene
+from ..io.validation import format_validation_error, validate
+from .model import Camera, Real, Scene
 
 _ORBIT_KEYS = ("distance", "yaw_deg", "pitch_deg")
 
@@ -29,95 +34,58 @@ def template_names() -> list[str]:
     return sorted(p.stem for p in scenes_dir().glob("*.yaml"))
 
 
-def _fields(cls: type) -> dict[str, dataclasses.Field]:
-    return {f.name: f for f in dataclasses.fields(cls)}
+class CameraOrbit(BaseModel):
+    """A template camera written as an orbit about its ``target`` instead of a ``position``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    distance: Real
+    """Metres from the camera to its target."""
+    yaw_deg: Real = 0.0
+    """Turn about +y in degrees (positive: towards the subject's left, +x)."""
+    pitch_deg: Real = 0.0
+    """Elevation in degrees (positive: looking down at the face)."""
 
 
-def _convert(value: Any, default: Any, where: str) -> Any:
-    """Coerce a YAML value to the type of the field default (tuples of floats, floats, ints, str, bool)."""
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise InputError(f"{where}: expected true/false, got {quoted(value)}")
-        return value
-    if isinstance(default, int) and not isinstance(default, bool):
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise InputError(f"{where}: expected an integer, got {quoted(value)}")
-        return value
-    if isinstance(default, float):
-        if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise InputError(f"{where}: expected a number, got {quoted(value)}")
-        return float(value)
-    if isinstance(default, tuple) or default is None:
-        if value is None:
-            return None
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, (int, float)) for v in value):
-            raise InputError(f"{where}: expected a list of numbers, got {quoted(value)}")
-        if isinstance(default, tuple) and len(value) != len(default):
-            raise InputError(f"{where}: expected {len(default)} numbers, got {len(value)}")
-        return tuple(float(v) for v in value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise InputError(f"{where}: expected a string, got {quoted(value)}")
-        return value
-    raise InputError(f"{where}: unsupported value {quoted(value)}")
+_SCENE = TypeAdapter(Scene)
 
 
-def build(cls: type, data: Any, where: str, extra: tuple[str, ...] = ()) -> Any:
-    """``cls(**data)`` with strict key and type checks; ``extra`` keys are passed through untouched."""
-    if not isinstance(data, dict):
-        raise InputError(f"{where}: expected a mapping, got {type(data).__name__}")
-    fields = _fields(cls)
-    unknown = [k for k in data if k not in fields and k not in extra]
-    if unknown:
-        raise InputError(f"{where}: unknown key(s) {quoted(unknown)}; allowed: {sorted(fields) + list(extra)}")
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in extra:
-            continue
-        f = fields[key]
-        default = f.default if f.default is not dataclasses.MISSING else ""
-        kwargs[key] = _convert(value, default, f"{where}.{key}")
-    return cls(**kwargs)
-
-
-def camera_from_dict(data: Any, where: str) -> Camera:
-    """A Camera from a mapping; orbit keys (distance, yaw_deg, pitch_deg) replace ``position``."""
-    if isinstance(data, dict) and any(k in data for k in _ORBIT_KEYS):
-        if "position" in data:
-            raise InputError(f"{where}: give either position or distance/yaw_deg/pitch_deg, not both")
-        orbit = {k: float(_convert(data.get(k, 0.0), 0.0, f"{where}.{k}")) for k in _ORBIT_KEYS}
-        if "distance" not in data:
-            raise InputError(f"{where}: orbit camera needs distance")
-        cam = build(Camera, {k: v for k, v in data.items() if k not in _ORBIT_KEYS}, where)
-        placed = Camera.orbit(orbit["distance"], orbit["yaw_deg"], orbit["pitch_deg"], cam.target)
-        return dataclasses.replace(cam, position=placed.position)
-    return build(Camera, data, where)
+def _split_orbits(data: Any, where: str) -> tuple[Any, dict[int, CameraOrbit]]:
+    """``data`` with the orbit keys taken out of its cameras, and the validated orbit of each such camera."""
+    cameras = data.get("cameras") if isinstance(data, dict) else None
+    if not isinstance(cameras, list):
+        return data, {}
+    orbits: dict[int, CameraOrbit] = {}
+    stripped = []
+    for i, cam in enumerate(cameras):
+        if isinstance(cam, dict) and any(k in cam for k in _ORBIT_KEYS):
+            if "position" in cam:
+                raise InputError(f"{where}: cameras.{i}: give either position or distance/yaw_deg/pitch_deg, not both")
+            orbits[i] = validate(CameraOrbit, {k: cam[k] for k in _ORBIT_KEYS if k in cam}, f"{where}: cameras.{i}")
+            cam = {k: v for k, v in cam.items() if k not in _ORBIT_KEYS}
+        stripped.append(cam)
+    return {**data, "cameras": stripped}, orbits
 
 
 def scene_from_dict(data: Any, where: str) -> Scene:
-    """A Scene from parsed YAML; ``where`` names the source in error messages."""
+    """A Scene from parsed YAML, validated against the ``scene.model`` dataclasses; ``where`` names the
+    source in error messages (``where: N invalid field(s)`` then one line per field, as for recipes)."""
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a mapping at the top level")
-    allowed = set(_fields(Scene))
-    unknown = [k for k in data if k not in allowed]
-    if unknown:
-        raise InputError(f"{where}: unknown key(s) {quoted(unknown)}; allowed: {sorted(allowed)}")
-    kw: dict[str, Any] = {}
-    if "cameras" in data:
-        if not isinstance(data["cameras"], list):
-            raise InputError(f"{where}.cameras: expected a list")
-        kw["cameras"] = tuple(camera_from_dict(c, f"{where}.cameras[{i}]") for i, c in enumerate(data["cameras"]))
-    if "lights" in data:
-        if not isinstance(data["lights"], list):
-            raise InputError(f"{where}.lights: expected a list")
-        kw["lights"] = tuple(build(Light, d, f"{where}.lights[{i}]") for i, d in enumerate(data["lights"]))
-    if "material" in data:
-        kw["material"] = build(Material, data["material"], f"{where}.material")
-    if "background" in data:
-        kw["background"] = build(Background, data["background"], f"{where}.background")
-    scalars = {k: v for k, v in data.items() if k not in ("cameras", "lights", "material", "background")}
-    base = build(Scene, scalars, where)
-    return dataclasses.replace(base, **kw)
+    data, orbits = _split_orbits(data, where)
+    try:
+        scene = _SCENE.validate_python(data)
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc, where)) from None
+    except InputError as exc:  # a dataclass's own range check, which names the field
+        raise InputError(f"{where}: {exc}") from None
+    if not orbits:
+        return scene
+    cams = list(scene.cameras)
+    for i, o in orbits.items():
+        placed = Camera.orbit(o.distance, o.yaw_deg, o.pitch_deg, cams[i].target)
+        cams[i] = dataclasses.replace(cams[i], position=placed.position)
+    return dataclasses.replace(scene, cameras=tuple(cams))
 
 
 def load_scene(spec: str | Path) -> Scene:

@@ -179,7 +179,7 @@ def test_whole_numbers_in_exponent_form_are_counts(tmp_path, capsys):
 ])
 def test_reversed_and_absurd_scene_ranges_name_the_field(tmp_path, capsys, field, value, expect):
     code, err = _validate(tmp_path, yaml.safe_dump({"name": "r", "scene": {"ranges": {field: value}}}), capsys)
-    assert code == 2 and f"scene.ranges: {field}" in err and expect in err, err
+    assert code == 2 and f"scene.ranges: {field}: " in err and expect in err, err
 
 
 def test_huge_values_are_cut_in_messages(tmp_path, capsys):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,22 +30,51 @@ def test_orbit_camera_places_the_camera_at_the_distance():
     assert cam.position[0] < 0  # yaw -10 degrees: towards the subject's right (-x)
 
 
-def test_unknown_keys_and_wrong_types_name_the_file_and_field(tmp_path):
+def test_every_template_loads_as_the_hand_written_loader_did():
+    """The pydantic-validated loader gives the same Scene, field for field and type for type (the
+    reprs were written by the loader it replaced, which coerced each value by hand)."""
+    expected = json.loads((Path(__file__).parent / "data" / "templates_before_pydantic.json").read_text())
+    assert sorted(expected) == template_names()
+    for name, text in expected.items():
+        assert repr(load_scene(name)) == text, name
+
+
+@pytest.mark.parametrize("text, match", [
+    ("spp: 8\nlights:\n  - {kind: area, sise: 0.5}\n", r"bad\.yaml: 1 invalid field\(s\)\n  lights\.0\.sise: unknown key"),
+    ("spp: many\n", r"bad\.yaml: .*\n  spp: Input should be a valid integer"),
+    ("spp: 8.0\n", r"\n  spp: Input should be a valid integer"),
+    ("denoise: 1\n", r"\n  denoise: Input should be a valid boolean"),
+    ("exposure_ev: true\n", r"\n  exposure_ev: Input should be a valid number"),
+    ("exposure_ev: '1.5'\n", r"\n  exposure_ev: Input should be a valid number"),
+    ("name: 3\n", r"\n  name: Input should be a valid string"),
+    ("material: {skin_tone: [0.5, 0.4]}\n", r"\n  material\.skin_tone\.2: Field required"),
+    ("colour: 1\n", r"\n  colour: unknown key"),
+    ("cameras:\n  - {distance: near}\n", r"bad\.yaml: cameras\.0: 1 invalid field\(s\)\n  distance: Input should be"),
+    ("cameras:\n  - {yaw_deg: 10}\n", r"cameras\.0: .*\n  distance: Field required"),
+    ("cameras:\n  - {distance: 0.5, position: [0, 0, 1]}\n", r"bad\.yaml: cameras\.0: give either position or distance"),
+    ("lights:\n  - {kind: laser}\n", r"bad\.yaml: light kind 'laser'"),
+    ("- spp\n", r"bad\.yaml'?: expected a mapping"),
+])
+def test_unknown_keys_and_wrong_types_name_the_file_and_field(tmp_path, text, match):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("spp: 8\nlights:\n  - {kind: area, sise: 0.5}\n")
-    with pytest.raises(InputError, match=r"bad\.yaml\.lights\[0\].*sise"):
+    bad.write_text(text)
+    with pytest.raises(InputError, match=match):
         load_scene(bad)
-    bad.write_text("spp: many\n")
-    with pytest.raises(InputError, match=r"bad\.yaml\.spp: expected an integer"):
-        load_scene(bad)
-    bad.write_text("cameras:\n  - {distance: 0.5, position: [0, 0, 1]}\n")
-    with pytest.raises(InputError, match="either position or distance"):
-        load_scene(bad)
-    bad.write_text("lights:\n  - {kind: laser}\n")
-    with pytest.raises(InputError, match="light kind 'laser'"):
-        load_scene(bad)
+
+
+def test_missing_template_lists_the_shipped_ones():
     with pytest.raises(InputError, match="not found; available"):
         load_scene("no_such_template")
+
+
+def test_numbers_are_stored_as_floats_and_orbits_place_the_camera(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("cameras:\n  - {distance: 1, yaw_deg: 90, target: [0, 0, 1]}\nexposure_ev: 1\n")
+    scene = load_scene(path)
+    cam = scene.cameras[0]
+    assert scene.name == "mine" and scene.exposure_ev == 1.0 and isinstance(scene.exposure_ev, float)
+    assert cam.target == (0.0, 0.0, 1.0) and all(isinstance(v, float) for v in cam.target)
+    np.testing.assert_allclose(cam.position, (1.0, 0.0, 1.0), atol=1e-12)
 
 
 def test_scene_validation():
