@@ -78,7 +78,9 @@ class PerformanceSpec(_Section):
 
     @model_validator(mode="after")
     def _sources(self) -> "PerformanceSpec":
-        values = getattr(self.source, "values", None) or [getattr(self.source, "value", None)]
+        values = self.source.outcomes()
+        if values is None:
+            raise ValueError("source must be a constant or a choice of sample, take, interpolate or keyframes")
         bad = [v for v in values if v not in ("sample", "take", "interpolate", "keyframes")]
         if bad:
             raise ValueError(f"source values must be sample, take, interpolate or keyframes; got {bad}")
@@ -214,13 +216,11 @@ class Recipe(_Section):
 
     @model_validator(mode="after")
     def _decoder_sources(self) -> "Recipe":
-        values = getattr(self.performance.source, "values", None) or [getattr(self.performance.source, "value", None)]
+        values = self.performance.source.outcomes() or []
         if "keyframes" in values and self.identity.source != "prior":
             raise ValueError("performance.source 'keyframes' needs identity.source 'prior' (the take is placed "
                              "on a rig identity before its key-frames are projected)")
         if self.decoder == "rig":
-            src = self.performance.source
-            values = getattr(src, "values", None) or [getattr(src, "value", None)]
             if "sample" in values or "keyframes" in values:
                 raise ValueError("decoder 'rig' cannot 'sample' or in-between 'keyframes' (that needs the motion "
                                  "model); use performance.source take or interpolate")

@@ -48,8 +48,7 @@ def preflight(recipe: Recipe, base: Path) -> None:
 
 def _values(dist: Any) -> list[Any]:
     """Every value a ``choice`` or constant distribution can draw."""
-    values = getattr(dist, "values", None)
-    return list(values) if values is not None else [dist.value]
+    return dist.outcomes() or []
 
 
 @contextlib.contextmanager

@@ -34,6 +34,10 @@ class _Dist(BaseModel):
         """(low, high) of the support, for validating fields with a known valid range."""
         raise NotImplementedError
 
+    def outcomes(self) -> list[Any] | None:
+        """Every value it can draw, for discrete distributions (constant, choice); None for continuous ones."""
+        return None
+
 
 class Constant(_Dist):
     """Always the same value."""
@@ -48,6 +52,9 @@ class Constant(_Dist):
     def bounds(self) -> tuple[float, float]:
         v = float(self.value) if not isinstance(self.value, str) else math.nan
         return v, v
+
+    def outcomes(self) -> list[Any]:
+        return [self.value]
 
 
 class Uniform(_Dist):
@@ -161,6 +168,9 @@ class Choice(_Dist):
         p = None if self.weights is None else np.asarray(self.weights, float) / sum(self.weights)
         idx = rng.choice(len(self.values), size=size, p=p)
         return self.values[int(idx)] if size is None else np.asarray(self.values, dtype=object)[idx]
+
+    def outcomes(self) -> list[Any]:
+        return list(self.values)
 
     def bounds(self) -> tuple[float, float]:
         nums = [float(v) for v in self.values if isinstance(v, (int, float)) and not isinstance(v, bool)]
