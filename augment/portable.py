@@ -179,24 +179,24 @@ def _check_range(x: np.ndarray, limit: float, what: str) -> None:
         raise ValueError(f"portable.{what}: argument beyond ±{limit:g}")
 
 
-def sin(x: np.ndarray) -> np.ndarray:
-    """sin(x), float64; |x| < 1e7."""
+def _sine_quadrant(x: np.ndarray, quarter_turns: int, what: str) -> np.ndarray:
+    """sin(x + quarter_turns · π/2), float64; |x| < 1e7 (cos is a quarter turn on)."""
     x = np.asarray(x, np.float64)
-    _check_range(x, 1e7, "sin")
+    _check_range(x, 1e7, what)
     r, k = _reduce_pio2(x)
     s, c = _sin_cos_reduced(r)
-    q = np.mod(k, 4)
+    q = np.mod(k + quarter_turns, 4)
     return np.where(q == 0, s, np.where(q == 1, c, np.where(q == 2, -s, -c)))
+
+
+def sin(x: np.ndarray) -> np.ndarray:
+    """sin(x), float64; |x| < 1e7."""
+    return _sine_quadrant(x, 0, "sin")
 
 
 def cos(x: np.ndarray) -> np.ndarray:
     """cos(x), float64; |x| < 1e7."""
-    x = np.asarray(x, np.float64)
-    _check_range(x, 1e7, "cos")
-    r, k = _reduce_pio2(x)
-    s, c = _sin_cos_reduced(r)
-    q = np.mod(k, 4)
-    return np.where(q == 0, c, np.where(q == 1, -s, np.where(q == 2, -c, s)))
+    return _sine_quadrant(x, 1, "cos")
 
 
 def tan(x: np.ndarray) -> np.ndarray:
