@@ -1,9 +1,8 @@
 """Training-window augmentation: left/right mirroring, playback speed and per-channel gain.
 
-Why: the fifth session's ICT model reconstructed windows of its five training takes (one performer)
-to 0.47 mm on the face but held-out windows to 1.39 mm (balanced over two takes, one of them by
-another performer: 1.93 mm there). Each augmentation makes a plausible performance the takes do not
-contain:
+Why: a model trained on a few takes of one performer fits its training windows far better than
+held-out ones, worst on another performer (BENCHMARKS.md, Motion model). Each augmentation makes a
+plausible performance the takes do not contain:
 
 - mirror: every ``…_L`` channel trades values with its ``…_R`` twin and ``…Left`` with ``…Right``
   (``jawLeft`` ↔ ``jawRight``), i.e. the same performance on a mirrored face;
