@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import json
 import math
+import queue
+import threading
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -153,6 +156,9 @@ class Run:
     device: str = "cpu"
     progress: bool = True
     label: str = "train"
+    prefetch: int = 2
+    """Batches prepared ahead on a background thread while the network trains (0: prepare in line).
+    Each batch depends only on (seed, step), so the weights do not depend on this."""
 
 
 def train(run: Run) -> LandmarkNet:
@@ -188,9 +194,7 @@ def _loop(run: Run, model: LandmarkNet, opt: torch.optim.Optimizer, start: int, 
     losses: list[float] = []
     model.train()
     with _progress(run.progress, run.label, cfg.steps, start) as advance:
-        for step in range(start, cfg.steps):
-            rng = np.random.default_rng([cfg.seed, step])
-            x, y = make_batch(run.samples, rng, run.aug, run.net.size, cfg.batch)
+        for step, (x, y) in zip(range(start, cfg.steps), _batches(run, start), strict=True):
             for g in opt.param_groups:
                 g["lr"] = learning_rate(cfg, step)
             loss = wing_loss(model(x.to(run.device)), y.to(run.device), cfg.wing_w * k, cfg.wing_eps * k)
@@ -203,6 +207,49 @@ def _loop(run: Run, model: LandmarkNet, opt: torch.optim.Optimizer, start: int, 
                 save_checkpoint(folder, model, opt, _state(cfg, run.net, done, count_parameters(model), extra))
             advance(losses[-1])
     return losses
+
+
+def _step_batch(run: Run, step: int) -> tuple[torch.Tensor, torch.Tensor]:
+    rng = np.random.default_rng([run.cfg.seed, step])
+    return make_batch(run.samples, rng, run.aug, run.net.size, run.cfg.batch)
+
+
+def _batches(run: Run, start: int) -> Iterator[tuple[torch.Tensor, torch.Tensor]]:
+    """The batches of steps ``start`` … ``steps - 1`` in order, up to ``run.prefetch`` made ahead on one
+    thread, so augmentation overlaps the network's step (torch releases the GIL while it computes)."""
+    steps = range(start, run.cfg.steps)
+    if run.prefetch <= 0:
+        yield from (_step_batch(run, s) for s in steps)
+        return
+    ready: queue.Queue = queue.Queue(maxsize=run.prefetch)
+    stop = threading.Event()
+
+    def produce() -> None:
+        for s in steps:
+            try:
+                item = ("ok", _step_batch(run, s))
+            except BaseException as exc:  # handed to the consumer, which raises it
+                item = ("error", exc)
+            while not stop.is_set():
+                try:
+                    ready.put(item, timeout=0.1)
+                    break
+                except queue.Full:
+                    continue
+            if stop.is_set() or item[0] == "error":
+                return
+
+    worker = threading.Thread(target=produce, name="batch-prefetch", daemon=True)
+    worker.start()
+    try:
+        for _ in steps:
+            kind, value = ready.get()
+            if kind == "error":
+                raise value
+            yield value
+    finally:
+        stop.set()
+        worker.join()
 
 
 class _progress:

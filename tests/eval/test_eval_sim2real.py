@@ -123,3 +123,31 @@ def test_training_lowers_the_loss(real5, tmp_path):
     with torch.no_grad():
         after = float(train_mod.wing_loss(model(x), y, 5.0, 1.0))
     assert after < 0.7 * before
+
+
+def test_prefetch_gives_the_same_weights(tiny_dataset, tmp_path, monkeypatch):
+    samples = load_synthetic(tiny_dataset, 64)
+    cfg = train_mod.TrainConfig(steps=5, batch=2, checkpoint_every=5, seed=4)
+
+    def weights(prefetch: int, out: str) -> dict:
+        run = train_mod.Run(samples, cfg, NetConfig(size=64), tmp_path / out, AugmentConfig(), progress=False,
+                            prefetch=prefetch)
+        return train_mod.train(run).state_dict()
+
+    inline, ahead = weights(0, "inline"), weights(3, "ahead")
+    for k in inline:
+        assert torch.equal(inline[k], ahead[k]), k
+
+    make = train_mod.make_batch
+
+    def fail_at_step_3(samples, rng, *args):
+        fail_at_step_3.calls += 1
+        if fail_at_step_3.calls == 3:
+            raise ValueError("bad sample")
+        return make(samples, rng, *args)
+
+    fail_at_step_3.calls = 0
+    monkeypatch.setattr(train_mod, "make_batch", fail_at_step_3)
+    with pytest.raises(ValueError, match="bad sample"):
+        weights(2, "failing")
+    assert not (tmp_path / "failing" / "checkpoint" / "state.json").exists()  # stopped before its first checkpoint
