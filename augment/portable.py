@@ -20,8 +20,8 @@ from decimal import Decimal, getcontext
 
 import numpy as np
 
-__all__ = ["matmul", "lincomb", "exact_matmul", "fixed_right_operand", "sum_axis", "mean_axis", "norm", "cholesky_psd",
-           "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "erf"]
+__all__ = ["matmul", "lincomb", "exact_matmul", "fixed_right_operand", "sum_axis", "total", "mean_axis", "norm",
+           "cholesky_psd", "eigh_jacobi", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "erf"]
 
 
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -110,6 +110,19 @@ def sum_axis(x: np.ndarray, axis: int = 0) -> np.ndarray:
     for i in range(1, x.shape[0]):
         out += x[i]
     return out
+
+
+def total(x: np.ndarray) -> float:
+    """Sum of every entry of ``x`` as float64, by pairwise halving in index order (elementwise adds:
+    fast for large arrays, and the same tree on every machine)."""
+    x = np.asarray(x, np.float64).ravel()
+    if x.size == 0:
+        return 0.0
+    while x.size > 1:
+        if x.size % 2:
+            x = np.append(x, 0.0)
+        x = x[0::2] + x[1::2]
+    return float(x[0])
 
 
 def mean_axis(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -281,6 +294,53 @@ def cholesky_psd(cov: np.ndarray, rel_tol: float = 1e-12) -> np.ndarray:
         low[j, j] = d
         low[j + 1:, j] = col[1:] / d
     return low
+
+
+def eigh_jacobi(sym: np.ndarray, max_sweeps: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """(eigenvalues (D,), eigenvectors (D, D) as columns) of a symmetric (D, D) matrix, float64.
+
+    LAPACK's ``eigh`` differs between CPUs and thread counts in its last bits (and, for repeated
+    eigenvalues, in its vectors); Jacobi's method with the round-robin pair order is only
+    elementwise operations and ``sqrt`` in a fixed order. Each round rotates D/2 disjoint pairs at
+    once; sweeps run until the off-diagonal part is below 1e-15 of the whole (unsorted output).
+    """
+    a = np.array(sym, np.float64)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"eigh_jacobi: matrix must be square, got {a.shape}")
+    n = a.shape[0]
+    vecs = np.eye(n)
+    off_mask = 1.0 - vecs
+    players = list(range(n + n % 2))  # index n (odd n) sits out its round
+    half = len(players) // 2
+    for _ in range(max_sweeps):
+        if total(a * a * off_mask) <= 1e-30 * max(total(np.diag(a) ** 2), 1e-300):
+            break
+        for _ in range(len(players) - 1):
+            pairs = [(p, q) for p, q in zip(players[:half], players[half:][::-1]) if p < n and q < n]
+            p, q = (np.array(v) for v in zip(*pairs)) if pairs else (np.zeros(0, int),) * 2
+            _rotate(a, vecs, p, q)
+            players = [players[0], players[-1]] + players[1:-1]
+    return np.diag(a).copy(), vecs
+
+
+def _rotate(a: np.ndarray, vecs: np.ndarray, p: np.ndarray, q: np.ndarray) -> None:
+    """One Jacobi rotation per (p, q) pair in place: a ← Jᵀ a J, vecs ← vecs J, zeroing a[p, q]."""
+    apq = a[p, q]
+    live = apq != 0.0
+    with np.errstate(over="ignore"):  # a huge tau (a tiny a[p, q]) takes the t = 1/(2 tau) branch
+        tau = (a[q, q] - a[p, p]) / (2.0 * np.where(live, apq, 1.0))
+        big = ~(np.abs(tau) <= 1e150)
+        tau_small = np.where(big, 0.0, tau)
+        t = np.where(tau >= 0, 1.0, -1.0) / (np.abs(tau_small) + np.sqrt(1.0 + tau_small * tau_small))
+        t = np.where(big, 0.5 / np.where(big, tau, 1.0), t)
+    t = np.where(live, t, 0.0)
+    c = 1.0 / np.sqrt(1.0 + t * t)
+    s = t * c
+    rp, rq = a[p, :].copy(), a[q, :].copy()
+    a[p, :], a[q, :] = c[:, None] * rp - s[:, None] * rq, s[:, None] * rp + c[:, None] * rq
+    for m in (a, vecs):
+        cp, cq = m[:, p].copy(), m[:, q].copy()
+        m[:, p], m[:, q] = cp * c - cq * s, cp * s + cq * c
 
 
 _ERF_C = [(-1) ** n / (math.factorial(n) * (2 * n + 1)) for n in range(45)]  # x^(2n+1) terms, / √π·2

@@ -131,16 +131,23 @@ def test_compatibility_passes_last_bit_noise_and_names_real_differences():
 
 
 # ---- datasets --------------------------------------------------------------------------------
-def _recipe(tmp: Path, perf_dir: Path, decoder: str) -> Path:
-    data = {"name": decoder, "seed": 4, "sequences": 3, "rig": "builtin", "decoder": decoder,
-            "performance": {"source": {"dist": "choice", "values": ["sample", "take", "interpolate"] if decoder == "model"
-                                       else ["take"]},
-                            "takes": [str(perf_dir / "livelinkface-alexdjulin" / n) for n in ("apfel.csv", "facial.csv")]},
+_SOURCES = {"rig": ["take"], "model": ["sample", "take", "interpolate"], "keyframes": ["keyframes"]}
+
+
+def _recipe(tmp: Path, perf_dir: Path, name: str) -> Path:
+    """A small recipe: ``rig`` (the rig decodes takes), ``model`` (the network: sampled, encoded and
+    interpolated codes) or ``keyframes`` (codes projected onto every other frame of a take)."""
+    perf = {"source": {"dist": "choice", "values": _SOURCES[name]},
+            "takes": [str(perf_dir / "livelinkface-alexdjulin" / n) for n in ("apfel.csv", "facial.csv")]}
+    if name == "keyframes":
+        perf.update(keyframe_every=2, projection_steps=12)
+    data = {"name": name, "seed": 4, "sequences": 3 if name != "keyframes" else 2, "rig": "builtin",
+            "decoder": "rig" if name == "rig" else "model", "performance": perf,
             "timing": {"duration_s": 0.4, "fps": 10},
             "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
                       "ranges": {"yaw_deg": [-30, 30]}},
             "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
-    path = tmp / f"{decoder}.yaml"
+    path = tmp / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
 
@@ -161,13 +168,14 @@ def _run_elsewhere(recipe: Path, out: Path, env: dict[str, str], threads: int) -
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("decoder", ["rig", "model"])
-def test_datasets_do_not_depend_on_threads_or_the_cpu(tmp_path, perf_dir, decoder):
+@pytest.mark.parametrize("name", ["rig", "model", "keyframes"])
+def test_datasets_do_not_depend_on_threads_or_the_cpu(tmp_path, perf_dir, name):
     """Geometry and every label bit for bit across 1 and 2 threads (BLAS and render) and an emulated
-    plainer CPU, through the rig and through the motion network (``PortableForward``)."""
-    recipe = _recipe(tmp_path, perf_dir, decoder)
+    plainer CPU, through the rig, through the motion network (``PortableForward``) and through the
+    key-frame projection (``project_portable``)."""
+    recipe = _recipe(tmp_path, perf_dir, name)
     assert main(["run", str(recipe), "--out", str(tmp_path / "here"), "--no-progress"]) == 0
-    here = _arrays(tmp_path / "here" / decoder)
+    here = _arrays(tmp_path / "here" / name)
     one_thread = _arrays(_run_elsewhere(recipe, tmp_path / "t1", {**os.environ, "OPENBLAS_NUM_THREADS": "1",
                                                                   "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}, 1))
     other_cpu = _arrays(_run_elsewhere(recipe, tmp_path / "cpu", other_cpu_env(), 2))
@@ -196,3 +204,67 @@ def test_portable_forward_matches_the_torch_model():
         np.testing.assert_allclose(fast.encode_performance(weights, times), z_perf, rtol=0, atol=1e-5)
         np.testing.assert_allclose(fast.decode(z_id[:1], z_perf, times), model.decode(z_id[:1], z_perf, times),
                                    rtol=0, atol=2e-7)  # metres
+
+
+@pytest.fixture(scope="module")
+def builtin_checkpoint():
+    from augment.motion.training.checkpoint import load_checkpoint, resolve_checkpoint
+
+    return load_checkpoint(resolve_checkpoint("builtin"), builtin_rig())
+
+
+def test_portable_decoder_gradient_matches_torch_autograd(builtin_checkpoint):
+    """``DecodeGradient``: its forward is ``PortableForward``'s (same bits), its pull-back of a random
+    cotangent onto both codes equals torch float64 autograd within 1e-5 of the largest entry."""
+    import copy
+
+    import torch
+
+    from augment.motion.network.portable_backward import DecodeGradient
+
+    fwd = builtin_checkpoint.inference
+    grad = DecodeGradient(fwd)
+    rng = np.random.default_rng(2)
+    z_id, z_perf = rng.normal(size=(2, fwd.config.dim))
+    times = (np.arange(24) / 30).astype(np.float32)
+    gamma = grad.time_encoding(times)
+    coeffs, back = grad.coeffs(z_id, z_perf, gamma)
+    assert np.array_equal(coeffs, fwd._decode_coeffs(z_id[None], z_perf[None], times.astype(np.float64)[None])[0])
+    cot = rng.normal(size=coeffs.shape)
+    d_id, d_perf = back(cot)
+    model = copy.deepcopy(builtin_checkpoint.model).double()
+    zi, zp = (torch.tensor(z[None], requires_grad=True) for z in (z_id, z_perf))
+    g = torch.from_numpy(gamma)
+    ref = model.shape_decoder(model.decoder(zi[:, None] + g, zp[:, None] + g, torch.zeros((1, 24), dtype=torch.bool)),
+                              None)[0]
+    np.testing.assert_allclose(coeffs, ref.detach().numpy(), rtol=0, atol=1e-5 * float(np.abs(coeffs).max()))
+    (ref * torch.from_numpy(cot)).sum().backward()
+    for ours, theirs in ((d_id, zi.grad[0].numpy()), (d_perf, zp.grad[0].numpy())):
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-5 * float(np.abs(theirs).max()))
+
+
+def test_portable_projection_matches_the_torch_projection(builtin_checkpoint):
+    """Key-frames of a rig sequence projected both ways land within 1e-3 mm of each other (vertices)
+    with the same loss curve to 1e-6 relative; the fit itself is a millimetre or so."""
+    from augment.motion.apps.edit_project import ProjectionConfig, keyframe_mask, project
+    from augment.motion.apps.project_portable import project_portable
+
+    rig, ck = builtin_rig(), builtin_checkpoint
+    rng = np.random.default_rng(0)
+    n = 21
+    ident = (0.5 * rng.normal(size=rig.n_identity)).astype(np.float32)
+    phase = rng.uniform(0, 6, rig.n_expressions)
+    w = np.clip(0.4 + 0.3 * np.sin(np.arange(n)[:, None] / 5 + phase), 0, 1) * (rng.random(rig.n_expressions) < 0.3)
+    times = (np.arange(n) / 30).astype(np.float32)
+    mask = keyframe_mask(n, 5)
+    target = rig.evaluate(ident, w.astype(np.float32))
+    target[~mask] = np.nan
+    kw = dict(frame_mask=mask, latents=ck.latents, config=ProjectionConfig(steps=25), identity_weights=ident,
+              weights=np.where(mask[:, None], w, np.nan).astype(np.float32))
+    ref = project(ck.model, rig, target, times, **kw)
+    ours = project_portable(ck.inference, rig, target, times, **kw)
+    assert ours.losses[-1] < 0.95 * ours.losses[0] and ours.observed_rms_mm < 3.0
+    np.testing.assert_allclose(ours.losses, ref.losses, rtol=1e-6, atol=0)
+    assert float(np.abs(ours.vertices - ref.vertices).max()) < 1e-6  # metres
+    np.testing.assert_allclose(ours.z_perf, ref.z_perf, rtol=0, atol=1e-4)
+    assert abs(ours.observed_rms_mm - ref.observed_rms_mm) < 1e-3

@@ -47,7 +47,7 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     from ..motion.apps.chain import decode_segments, segment_codes
     from ..motion.apps.edit import encode_identities, rest_face
 
-    model, perf = checkpoint.inference, plan.performance  # keyframe projection below trains in torch
+    model, perf = checkpoint.inference, plan.performance
     starts = np.asarray(perf.segment_starts, np.float64)
     if plan.identity_weights is not None:
         z_id = encode_identities(model, plan.identity_weights)[0]
@@ -74,11 +74,14 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
 def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: np.ndarray, starts: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
     """(z_id (D,), z_perf (S, D)) projected onto the take on this identity, seen only at every k-th
-    frame (``motion.edit_project.project``). Segments after the first keep the first one's z_id, so
-    the sequence has one identity code."""
+    frame (``motion.apps.project_portable``: the same codes on every CPU; the ``simple`` baseline
+    projects through torch, ``edit_project.project``). Segments after the first keep the first
+    one's z_id, so the sequence has one identity code."""
     from dataclasses import replace
 
     from ..motion.apps.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
+    from ..motion.apps.project_portable import project_portable
+    from ..motion.network.portable_forward import PortableForward
     from ..sampling.segments import segment_frames
 
     perf = plan.performance
@@ -87,16 +90,18 @@ def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: 
     target[~mask] = np.nan  # only the key-frames are observed
     observed = np.where(mask[:, None], weights, np.nan)
     config = ProjectionConfig(steps=perf.projection_steps)
+    model = checkpoint.inference
+    project_fn = project_portable if isinstance(model, PortableForward) else project
     z_id, z_perfs = None, []
     for frames in segment_frames(plan.times, starts, checkpoint.window_s):
-        args = (checkpoint.model, rig, target[frames], plan.times[frames], mask[frames])
+        args = (model, rig, target[frames], plan.times[frames], mask[frames])
         if z_id is None:
-            found = project(*args, latents=checkpoint.latents, config=config, identity_weights=plan.identity_weights,
+            found = project_fn(*args, latents=checkpoint.latents, config=config, identity_weights=plan.identity_weights,
                             weights=observed[frames])
             z_id = found.z_id
         else:
             _, z_perf0 = initial_codes(*args, np.ones(rig.n_vertices, bool), plan.identity_weights, observed[frames])
-            found = project(*args, latents=checkpoint.latents, config=replace(config, optimise_identity=False),
+            found = project_fn(*args, latents=checkpoint.latents, config=replace(config, optimise_identity=False),
                             init=(z_id, z_perf0))
         z_perfs.append(found.z_perf)
     return z_id, np.stack(z_perfs)

@@ -94,7 +94,14 @@ def linear_fill(values: np.ndarray, times: np.ndarray, frame_mask: np.ndarray) -
         raise InputError("linear_fill: no frame is observed")
     flat = values[obs].reshape(obs.size, -1).astype(np.float64)
     t = np.asarray(times, np.float64)
-    out = np.stack([np.interp(t, t[obs], flat[:, j]) for j in range(flat.shape[1])], axis=1)
+    t_obs = t[obs]
+    # np.interp's formula, written out so that no compiled loop can fuse its multiply-add
+    j = np.clip(np.searchsorted(t_obs, t, side="right") - 1, 0, max(obs.size - 2, 0))
+    j1 = np.minimum(j + 1, obs.size - 1)
+    span = np.where(j1 > j, t_obs[j1] - t_obs[j], 1.0)
+    slope = (flat[j1] - flat[j]) / span[:, None]
+    out = slope * np.clip(t - t_obs[j], 0.0, span)[:, None] + flat[j]
+    out = np.where((t >= t_obs[-1])[:, None], flat[-1], np.where((t <= t_obs[0])[:, None], flat[0], out))
     return out.reshape((len(t),) + values.shape[1:]).astype(np.float32)
 
 
@@ -180,14 +187,11 @@ def initial_codes(model: MotionBase, rig: FaceRig, target: np.ndarray, times: np
 
 
 # ---- the optimisation ---------------------------------------------------------------------------------
-def _precision(g: Gaussian | None, dim: int, rel_floor: float = 1e-4) -> tuple[torch.Tensor, torch.Tensor]:
-    """(mean (D,), precision (D, D)) of a Gaussian, eigenvalues floored at ``rel_floor`` × the largest."""
+def _precision(g: Gaussian | None, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean (D,), precision (D, D)) of a Gaussian (``Gaussian.precision``), N(0, I) when absent."""
     if g is None:
         return torch.zeros(dim), torch.eye(dim)
-    vals, vecs = np.linalg.eigh(g.cov)
-    vals = np.maximum(vals, rel_floor * max(vals.max(), 1e-12))
-    prec = (vecs / vals) @ vecs.T
-    return torch.as_tensor(g.mean, dtype=torch.float32), torch.as_tensor(prec, dtype=torch.float32)
+    return torch.as_tensor(g.mean, dtype=torch.float32), torch.as_tensor(g.precision, dtype=torch.float32)
 
 
 def _observed_offsets(model: MotionBase, coeffs: torch.Tensor, vertex_idx: torch.Tensor | None) -> torch.Tensor:

@@ -14,6 +14,9 @@ from ...errors import InputError
 from ...perf.performance import Performance
 from .data import sample_batch
 
+PRECISION_FLOOR = 1e-4
+"""Smallest eigenvalue of a covariance, relative to its largest, that ``Gaussian.precision`` inverts."""
+
 
 @dataclass(frozen=True)
 class Gaussian:
@@ -44,6 +47,15 @@ class Gaussian:
         """(D, D) ``portable.cholesky_psd(cov)``, computed once (it dominated planning: 23 ms of a
         sequence's 28 ms with a 64-dimensional code)."""
         return portable.cholesky_psd(self.cov)
+
+    @functools.cached_property
+    def precision(self) -> np.ndarray:
+        """(D, D) inverse covariance with the eigenvalues floored at 1e-4 × the largest (a fitted
+        covariance is often rank-deficient), from ``portable.eigh_jacobi``: the same bits everywhere."""
+        vals, vecs = portable.eigh_jacobi(self.cov)
+        vals = np.maximum(vals, PRECISION_FLOOR * max(float(np.max(vals)), 1e-12))
+        prec = portable.matmul(vecs / vals, vecs.T)
+        return 0.5 * (prec + prec.T)  # symmetric to the last bit
 
     def to_tensors(self, prefix: str) -> dict[str, torch.Tensor]:
         return {f"{prefix}.mean": torch.from_numpy(self.mean.copy()), f"{prefix}.cov": torch.from_numpy(self.cov.copy())}
