@@ -268,3 +268,64 @@ def test_portable_projection_matches_the_torch_projection(builtin_checkpoint):
     assert float(np.abs(ours.vertices - ref.vertices).max()) < 1e-6  # metres
     np.testing.assert_allclose(ours.z_perf, ref.z_perf, rtol=0, atol=1e-4)
     assert abs(ours.observed_rms_mm - ref.observed_rms_mm) < 1e-3
+
+
+_SIMPLE_PROBE = """
+import hashlib, sys, numpy as np, torch
+from augment.motion.training.checkpoint import load_checkpoint
+from augment.rig.builtin import builtin_rig
+rig = builtin_rig()
+fast = load_checkpoint(sys.argv[1], rig).inference
+rng = np.random.default_rng(4)
+w = torch.from_numpy(rng.uniform(0, 0.7, (1, 30, rig.n_expressions)).astype(np.float32))
+t = torch.arange(30, dtype=torch.float32)[None] / 30
+z_id = fast.encode_identity(torch.from_numpy(rng.normal(size=(1, rig.n_identity)).astype(np.float32))
+                            @ fast.space.identity_coeffs)
+outs = [z_id, fast.encode_performance(w, t), fast.decode(z_id, fast.encode_performance(w, t), t)]
+print(type(fast).__name__, " ".join(hashlib.sha256(o.numpy().tobytes()).hexdigest()[:12] for o in outs))
+"""
+
+
+def _simple_checkpoint(folder: Path):
+    """A small ``simple`` model with random weights (its shape decoder's zero-initialised read-out
+    too, so the decode is not the canonical face), saved as a checkpoint."""
+    import torch
+
+    from augment.motion.network.model import MotionConfig
+    from augment.motion.network.simple import build_model
+    from augment.motion.training.checkpoint import save_checkpoint
+
+    rig = builtin_rig()
+    torch.manual_seed(0)
+    cfg = MotionConfig(kind="simple", dim=64, n_heads=4, encoder_layers=2, decoder_layers=2, mlp_layers=2,
+                       mlp_hidden=64, time_hidden=16)
+    model = build_model(cfg, rig).eval()
+    with torch.no_grad():
+        model.shape_decoder.mlp.out.weight.normal_(0.0, 0.05)
+    save_checkpoint(folder, model, rig, step=1)
+    return model
+
+
+def test_simple_portable_inference_matches_torch_and_is_the_same_bits_on_another_cpu(tmp_path):
+    import torch
+
+    from augment.motion.network.portable_simple import SimplePortableForward
+
+    model = _simple_checkpoint(tmp_path / "simple")
+    fast = SimplePortableForward(model)
+    rig = builtin_rig()
+    rng = np.random.default_rng(1)
+    coeffs = torch.from_numpy(rng.normal(size=(2, rig.n_identity)).astype(np.float32)) @ model.space.identity_coeffs
+    w = torch.from_numpy(rng.uniform(0, 0.7, (1, 40, rig.n_expressions)).astype(np.float32))
+    t = torch.arange(40, dtype=torch.float32)[None] / 30
+    with torch.no_grad():
+        z_id, z_perf = model.encode_identity(coeffs), model.encode_performance(w, t)
+        np.testing.assert_allclose(fast.encode_identity(coeffs), z_id, rtol=0, atol=1e-5)
+        np.testing.assert_allclose(fast.encode_performance(w, t), z_perf, rtol=0, atol=1e-5)
+        ref = model.decode(z_id[:1], z_perf, t)
+        assert float((ref - model.space.canonical).abs().max()) > 0.05  # a real decode, not the rest face
+        np.testing.assert_allclose(fast.decode(z_id[:1], z_perf, t), ref, rtol=0, atol=1e-6)  # metres
+    probe = [sys.executable, "-c", _SIMPLE_PROBE, str(tmp_path / "simple")]
+    runs = {name: subprocess.run(probe, env=env, capture_output=True, text=True, check=True).stdout.strip()
+            for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)))}
+    assert runs["here"].startswith("SimplePortableForward ") and len(set(runs.values())) == 1, runs

@@ -81,7 +81,7 @@ def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: 
 
     from ..motion.apps.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
     from ..motion.apps.project_portable import project_portable
-    from ..motion.network.portable_forward import PortableForward
+    from ..motion.network.model import MotionModel
     from ..sampling.segments import segment_frames
 
     perf = plan.performance
@@ -90,8 +90,8 @@ def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: 
     target[~mask] = np.nan  # only the key-frames are observed
     observed = np.where(mask[:, None], weights, np.nan)
     config = ProjectionConfig(steps=perf.projection_steps)
-    model = checkpoint.inference
-    project_fn = project_portable if isinstance(model, PortableForward) else project
+    portable = isinstance(checkpoint.model, MotionModel)  # the portable gradient covers the paper's model
+    model, project_fn = (checkpoint.inference, project_portable) if portable else (checkpoint.model, project)
     z_id, z_perfs = None, []
     for frames in segment_frames(plan.times, starts, checkpoint.window_s):
         args = (model, rig, target[frames], plan.times[frames], mask[frames])

@@ -6,8 +6,9 @@ vertices that differ in the last bits between machines. ``PortableForward`` eval
 ``MotionModel``'s encoders and decoder from its weights in float64, with exact fixed-point matrix
 products (``portable.exact_matmul``) and portable transcendental functions, then rounds once to
 float32. It matches the torch forward to
-float32 precision (tested) and is what dataset generation decodes with; training and the
-key-frame projection (which needs gradients) stay in torch.
+float32 precision (tested) and is what dataset generation decodes with; training stays in torch,
+and the key-frame projection's gradient is ``portable_backward``. ``portable_simple`` does the
+same for the ``simple`` baseline.
 
 Shapes: B batch, T frames, N tokens, H heads, D width, C output coefficients, V vertices.
 """
@@ -84,9 +85,12 @@ class PortableForward:
     """Drop-in for a ``MotionModel`` at inference (``encode_identity``, ``encode_performance``,
     ``decode`` take and return torch tensors, as ``motion.edit`` calls them)."""
 
+    covers: type = MotionModel
+    """The torch model class whose forward this class re-implements."""
+
     def __init__(self, model: MotionModel) -> None:
-        if not isinstance(model, MotionModel):
-            raise TypeError(f"portable inference covers MotionModel, not {type(model).__name__}")
+        if not isinstance(model, self.covers):
+            raise TypeError(f"{type(self).__name__} covers {self.covers.__name__}, not {type(model).__name__}")
         self.torch_model = model
         self.config = model.config
         self.space = model.space

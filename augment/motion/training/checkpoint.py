@@ -51,12 +51,13 @@ class Checkpoint:
 
     @functools.cached_property
     def inference(self) -> Any:
-        """The model as datasets decode it: ``PortableForward`` (the same bits on every machine) for
-        the paper's model, the torch model itself for the ``simple`` baseline."""
+        """The model as datasets decode it, the same bits on every machine: ``PortableForward`` for
+        the paper's model, ``SimplePortableForward`` for the ``simple`` baseline."""
         from ..network.model import MotionModel
         from ..network.portable_forward import PortableForward
+        from ..network.portable_simple import SimplePortableForward
 
-        return PortableForward(self.model) if isinstance(self.model, MotionModel) else self.model
+        return PortableForward(self.model) if isinstance(self.model, MotionModel) else SimplePortableForward(self.model)
 
     @property
     def window_s(self) -> float:
