@@ -329,3 +329,19 @@ def test_simple_portable_inference_matches_torch_and_is_the_same_bits_on_another
     runs = {name: subprocess.run(probe, env=env, capture_output=True, text=True, check=True).stdout.strip()
             for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)))}
     assert runs["here"].startswith("SimplePortableForward ") and len(set(runs.values())) == 1, runs
+
+
+def test_animate_decodes_are_the_same_bits_on_another_cpu(tmp_path):
+    """``augment animate sample`` (prior identities through the encoder, sampled codes, decode)
+    writes the same arrays on an emulated plainer CPU with one thread."""
+    def run(name, env):
+        out = tmp_path / name
+        subprocess.run([sys.executable, "-m", "augment.cli", "animate", "sample", "--count", "2", "--seconds", "0.5",
+                        "--mesh-format", "none", "--out", str(out)], env=env, check=True, capture_output=True)
+        with np.load(out / "sample_001" / "sequence.npz") as z:
+            return {k: z[k] for k in z.files}
+    here = run("here", {**os.environ, "PYTHONPATH": str(REPO)})
+    other = run("other", other_cpu_env(1))
+    assert here.keys() == other.keys() and "vertices" in here
+    for key, value in here.items():
+        assert np.array_equal(value, other[key]), f"{key} differs on another CPU"

@@ -3,6 +3,8 @@
 Each takes the parsed options as keyword arguments and returns an exit code; the outputs are
 described in ``edit_output``. Takes are shown on a prior identity drawn with ``--seed`` (or the
 mean face with ``--mean-face``), so every input has a ground-truth rig evaluation to plot against.
+Decodes go through ``Checkpoint.inference`` (portable: the same bits on every CPU); the projection
+commands (``inpaint``, ``denoise``) optimise through the torch model.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ def _context(opts: dict[str, Any]):
 def _code_take(ctx, take, mean_face: bool):
     """(identity weights (K,), z_id (D,), z_perf (D,), times (T,), rig truth (T, V, 3)) of a take window."""
     ident = take_identity(ctx, mean_face)
-    model = ctx.checkpoint.model
+    model = ctx.checkpoint.inference
     times = take.times.astype(np.float32)
     z_id = edit.encode_identities(model, ident[None])[0]
     z_perf = edit.encode_performance(model, take.weights, times)
@@ -42,7 +44,7 @@ def sample(count: int, seconds: float, temperature: float, identity: str, overla
     if count < 1 or seconds <= 0:
         raise InputError(f"--count must be >= 1 and --seconds > 0, got {count}, {seconds}")
     ctx = _context(opts)
-    model, window = ctx.checkpoint.model, ctx.checkpoint.window_s
+    model, window = ctx.checkpoint.inference, ctx.checkpoint.window_s
     check_overlap(overlap, window, "--overlap")
     times = edit.frame_times(int(round(seconds * ctx.fps)) + 1, ctx.fps)
     starts = segment_starts(float(times[-1]), window, overlap, ctx.fps)
@@ -65,9 +67,9 @@ def retarget(take: str, frames: str, identities: int, mean_face: bool, json: boo
     ctx = _context(opts)
     perf = load_take(take, ctx.rig, ctx.fps, frames)
     _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
-    others, _ = edit.sample_identity_codes(ctx.checkpoint.model, ctx.rng, identities, "prior")
+    others, _ = edit.sample_identity_codes(ctx.checkpoint.inference, ctx.rng, identities, "prior")
     z_ids = np.concatenate([z_id[None], others])
-    verts = edit.retarget(ctx.checkpoint.model, perf.weights, times, z_ids)
+    verts = edit.retarget(ctx.checkpoint.inference, perf.weights, times, z_ids)
     names = ["source"] + [f"identity_{i:03d}" for i in range(identities)]
     seqs = [OutputSequence(n, times, verts[i], z_ids[i], z_perf, perf.weights, [("input (rig)", times, truth)])
             for i, n in enumerate(names)]
@@ -88,7 +90,7 @@ def interpolate(take_a: str, take_b: str, frames_a: str, frames_b: str, alphas: 
     if duration <= 0:
         raise InputError(f"--seconds must be > 0, got {duration}")
     ident = take_identity(ctx, mean_face)
-    model = ctx.checkpoint.model
+    model = ctx.checkpoint.inference
     z_id = edit.encode_identities(model, ident[None])[0]
     times = edit.frame_times(int(round(duration * ctx.fps)) + 1, ctx.fps)
     verts = edit.interpolate(model, (a.weights, a.times), (b.weights, b.times), alpha_values, times, z_id)
@@ -104,7 +106,7 @@ def extrapolate(take: str, frames: str, factor: float, mean_face: bool, json: bo
     ctx = _context(opts)
     perf = load_take(take, ctx.rig, ctx.fps, frames)
     _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
-    out_times, verts = edit.extrapolate(ctx.checkpoint.model, z_id, z_perf, perf.duration, factor, ctx.fps)
+    out_times, verts = edit.extrapolate(ctx.checkpoint.inference, z_id, z_perf, perf.duration, factor, ctx.fps)
     seq = OutputSequence(f"extrapolate_x{factor:g}", out_times, verts, z_id, z_perf,
                          inputs=[("input (rig)", times, truth)], extra={"factor": factor})
     return finish(ctx, "extrapolate", [seq], json, take=take)
@@ -117,7 +119,7 @@ def retime(take: str, frames: str, speed: float, warp_power: float | None, mean_
     perf = load_take(take, ctx.rig, ctx.fps, frames)
     _, z_id, z_perf, times, truth = _code_take(ctx, perf, mean_face)
     warp = edit.power_warp(warp_power) if warp_power is not None else None
-    playback, source, verts = edit.retime(ctx.checkpoint.model, z_id, z_perf, perf.duration, ctx.fps, speed, warp)
+    playback, source, verts = edit.retime(ctx.checkpoint.inference, z_id, z_perf, perf.duration, ctx.fps, speed, warp)
     weights = np.stack([np.interp(source, perf.times, perf.weights[:, j]) for j in range(perf.weights.shape[1])], 1)
     # Inputs are drawn at the playback time at which the retimed output shows them.
     inv = np.interp(times, source, playback) if np.all(np.diff(source) > 0) else times / speed
