@@ -69,14 +69,16 @@ class _Objective:
 
 def project_portable(fwd: PortableForward, rig: FaceRig, target: np.ndarray, times: np.ndarray,
                      frame_mask: np.ndarray | None = None, vertex_mask: np.ndarray | None = None,
-                     latents: dict[str, Gaussian] | None = None, config: ProjectionConfig = ProjectionConfig(),
+                     latents: dict[str, Gaussian] | None = None, config: ProjectionConfig | None = None,
                      init: tuple[np.ndarray, np.ndarray] | None = None, identity_weights: np.ndarray | None = None,
                      weights: np.ndarray | None = None) -> ProjectionResult:
     """``edit_project.project``'s fit of codes to ``target`` (T, V, 3) metres at (T,) times, portable.
 
     Portable end to end when ``init`` is given or ``identity_weights`` (K,) and ``weights`` (T, E)
-    are (the key-frame dataset path): estimating them fits through LAPACK.
+    are (the key-frame dataset path): estimating them fits through LAPACK. ``config`` defaults to
+    ``ProjectionConfig()``.
     """
+    config = ProjectionConfig() if config is None else config
     if config.optimise_time_shift:
         raise ValueError("the portable projection does not fit a time shift (use edit_project.project)")
     target = np.asarray(target, np.float32)
