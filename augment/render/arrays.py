@@ -57,7 +57,8 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
     continuing them through transparent eyelash texels, as the RGB pass sees them, and through every
     eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays). ``triangle_parts``: (F,) part id per
     rig triangle. Up to ``rounds`` layers of lashes are crossed, ``see_all_rounds`` for flagged rays
-    (ICT's upper lashes stack four or more cards in front of the eye corners). Adds ``lash`` (N,) bool:
+    (ICT's upper lashes stack four or more cards in front of the eye corners). Flagged rays also cross
+    attached meshes whose hit record says ``see_through`` (clear lenses). Adds ``lash`` (N,) bool:
     the ray crossed a lash card."""
     hit = cast(origins, dirs)
     lashes = PART_ID["eyelashes"]
@@ -70,10 +71,10 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
             lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
             clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
         if see_all is not None:
-            clear |= on_lash & see_all
+            clear |= (on_lash | hit.get("see_through", False)) & see_all
         if not clear.any():
             break
-        crossed |= clear
+        crossed |= clear & on_lash
         idx = np.flatnonzero(clear)
         again = cast(hit["p"][idx] + dirs[idx] * 1e-5, dirs[idx])
         for key, value in again.items():
@@ -85,15 +86,23 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
 
 
 def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre: np.ndarray,
-                 triangle_class: np.ndarray, triangle_cornea: np.ndarray) -> dict[str, np.ndarray]:
+                 triangle_class: np.ndarray, triangle_cornea: np.ndarray,
+                 attached_class: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Per-pixel label images from one hit record per pixel centre (``valid``, ``triangle``, ``p``, ``n``,
-    ``uv``; row-major): depth (camera z), camera-space normal, segmentation class, uv, world position.
-    Pixels that hit no rig triangle are 0 everywhere. The hit arrays are overwritten."""
-    ok = hit["valid"]
+    ``uv``, optionally ``attached``; row-major): depth (camera z), camera-space normal, segmentation
+    class, uv, world position. A pixel on an attached mesh (``attached`` >= 0) gets that mesh's class
+    from ``attached_class`` (A,) and its surface's depth, normal and position (uv 0). Pixels that hit
+    neither are 0 everywhere. The hit arrays are overwritten."""
+    rig = hit["valid"]
     H, W = cam.height, cam.width
-    cls = np.zeros(len(ok), np.uint8)
-    tri = hit["triangle"][ok]
-    cls[ok] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    cls = np.zeros(len(rig), np.uint8)
+    tri = hit["triangle"][rig]
+    cls[rig] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    ok = rig
+    if attached_class is not None and len(attached_class):
+        on = hit["attached"] >= 0
+        cls[on] = attached_class[hit["attached"][on]]
+        ok = rig | on
     p = hit["p"]
     p[~ok] = 0.0
     depth = portable.matmul(p - centre.astype(np.float32), R[2].astype(np.float32))  # camera z = forward component
@@ -101,7 +110,7 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
     normal = portable.matmul(hit["n"], R.T.astype(np.float32))
     normal[~ok] = 0.0
     uv = hit["uv"]
-    uv[~ok] = 0.0
+    uv[~rig] = 0.0
     return {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
             "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
 

@@ -21,7 +21,14 @@ Segmentation classes (uint8 per pixel) = rig part id + 1, with 0 for background:
  9    eyelashes
  10   (unused)         eye_overlay shells (lacrimal fluid, blend, occlusion) are not rendered at all
  11   other
+ 15   glasses          frames and lenses (clear lenses too: their pixels are the lens's)
+ 16   headwear         caps, beanies
+ 17   face_mask        surgical-mask-like sheets over the lower face
+ 18   occluder         hands and props in front of the face
 ====  ===============  ===============================================================
+
+Classes 15-18 are attached meshes (``scene.attached``); their occlusion causes are in
+``render.visibility.ATTACHED_CODES``.
 """
 
 from __future__ import annotations
@@ -33,7 +40,8 @@ from ..io.files import srgb8_to_linear  # noqa: F401  (part of this module's col
 from ..rig.model import PART_ID, PART_NAMES
 
 CLASS_NAMES: dict[int, str] = {0: "background", 1: "skin", 2: "lips", 3: "sclera", 4: "iris_pupil", 6: "teeth",
-                               7: "gums_tongue", 8: "mouth_interior", 9: "eyelashes", 11: "other"}
+                               7: "gums_tongue", 8: "mouth_interior", 9: "eyelashes", 11: "other",
+                               15: "glasses", 16: "headwear", 17: "face_mask", 18: "occluder"}
 NOT_RENDERED_PARTS = ("eye_overlay",)
 EYE_CLASSES = (3, 4)
 

@@ -20,6 +20,7 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.skin import SkinMaps
+from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_labels, landmark_targets,
@@ -31,6 +32,7 @@ from .landmarks_eyes import eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
+from .visibility import ATTACHED_CODES, OCCLUDER
 
 mi, dr = load_mitsuba()
 log = logging.getLogger(__name__)
@@ -111,6 +113,31 @@ def _bsdf(part: str, scene: Scene, rough_eye: float, maps: SkinMaps | None = Non
         return {"type": "mask", "bsdf": {"type": "diffuse", "reflectance": color},
                 "opacity": {"type": "bitmap", "bitmap": mask, "raw": True, "filter_type": "nearest", "wrap_mode": "repeat"}}
     return {"type": "diffuse", "reflectance": color}
+
+
+def _attached_bsdf(mat: AttachedMaterial) -> dict:
+    """An attached mesh's BSDF: principled, or a thin dielectric sheet tinted by ``color`` (lenses)."""
+    if mat.kind == "thin_glass":
+        return {"type": "thindielectric", "int_ior": mat.ior,
+                "specular_transmittance": {"type": "rgb", "value": list(mat.color)}}
+    return {"type": "principled", "base_color": {"type": "rgb", "value": list(mat.color)},
+            "roughness": mat.roughness, "metallic": mat.metallic, "specular": mat.specular, "sheen": mat.sheen}
+
+
+def _attached_mesh(att: AttachedMesh, key: str, world: np.ndarray) -> "mi.Mesh":
+    """A Mitsuba mesh of ``att`` at (n, 3) ``world`` positions (uploaded again per frame)."""
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(_attached_bsdf(att.material))
+    mesh = mi.Mesh(key, len(world), len(att.faces), props=props, has_vertex_normals=True,
+                   has_vertex_texcoords=att.uvs is not None)
+    mp = mi.traverse(mesh)
+    mp["vertex_positions"] = _floats(world)
+    mp["vertex_normals"] = _floats(vertex_normals(world.astype(np.float32), att.faces))
+    if att.uvs is not None:
+        mp["vertex_texcoords"] = _floats(att.uvs)
+    mp["faces"] = mi.UInt32(np.ascontiguousarray(att.faces, np.uint32).ravel())
+    mp.update()
+    return mesh
 
 
 def _light_dict(light: Light, index: int) -> tuple[str, dict]:
@@ -224,10 +251,18 @@ class FaceRenderer:
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
         self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
         self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        atts = scene.attachments
+        self.attached_keys = attached_keys(scene)
+        self.attached_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0])
+                                      for s in self._shapes(self.attached_keys)], np.int64)
+        self.attached_class = np.array([a.seg_class for a in atts], np.uint8)        # (A,)
+        # (A + 1,) per attached mesh, then the entry of "none" (index -1)
+        self.attached_code = np.array([ATTACHED_CODES.get(a.seg_class, OCCLUDER) for a in atts] + [0], np.int8)
+        self.attached_clear = np.array([not a.hides_points for a in atts] + [False], bool)
 
-    def _shapes(self) -> list:
+    def _shapes(self, keys: list[str] | None = None) -> list:
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
-        return [by_id[m.key] for m in self.meshes]
+        return [by_id[k] for k in ([m.key for m in self.meshes] if keys is None else keys)]
 
     # ---- per-frame updates ---------------------------------------------------------------------
     def world_vertices(self, vertices: np.ndarray, head_pose: np.ndarray | None) -> np.ndarray:
@@ -237,11 +272,16 @@ class FaceRenderer:
             v = portable.matmul(v, np.asarray(head_pose)[:3, :3].T) + np.asarray(head_pose)[:3, 3]
         return v
 
-    def _upload(self, world: np.ndarray) -> None:
+    def _upload(self, world: np.ndarray, head_pose: np.ndarray | None) -> None:
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
         for m in self.meshes:
             self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
             self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
+        for key, att in zip(self.attached_keys, self.scene.attachments):
+            if att.follow != "world":  # world props never move
+                v = attached_world(att, self.anchor, world, self.rig.triangles, head_pose)
+                self.params[f"{key}.vertex_positions"] = _floats(v)
+                self.params[f"{key}.vertex_normals"] = _floats(vertex_normals(v.astype(np.float32), att.faces))
         self.params.update()
 
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
@@ -301,16 +341,22 @@ class FaceRenderer:
         dr.eval(*fields)  # one kernel for every field (each np.array() would re-trace the rays)
         valid = np.array(fields[0], dtype=bool)
         shape = np.array(fields[1], dtype=np.int64)
-        lut = np.full(max(int(self.shape_ids.max()), int(shape.max(initial=0))) + 1, -1)
+        lut = np.full(max(int(self.shape_ids.max()), int(self.attached_ids.max(initial=0)), int(shape.max(initial=0)))
+                      + 1, -1)
         lut[self.shape_ids] = np.arange(len(self.shape_ids))
         mesh = np.where(valid, lut[shape], -1)
+        lut[:] = -1
+        lut[self.attached_ids] = np.arange(len(self.attached_ids))
+        attached = np.where(valid, lut[shape], -1)
         prim = np.array(fields[2], dtype=np.int64)
         ok = valid & (mesh >= 0)
         tri = np.full(len(valid), -1)
         tri[ok] = self._all_triangles[self._mesh_offsets[mesh[ok]] + prim[ok]]
         return {"valid": ok, "any": valid, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
-                "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
+                "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri, "attached": attached,
+                # index -1 (no attached mesh) picks the tables' last entry: not clear, code 0
+                "see_through": self.attached_clear[attached], "attached_code": self.attached_code[attached]}
 
     def _label_pass(self, cam: Camera, world: np.ndarray) -> dict[str, np.ndarray]:
         """Exact labels: one ray per pixel centre plus one per landmark point, traced together (one launch
@@ -329,7 +375,7 @@ class FaceRenderer:
         both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, lm_origins]),
                                          np.concatenate([d_world, lm_dirs]), see_all)
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
-                           self.triangle_class, self.triangle_cornea)
+                           self.triangle_class, self.triangle_cornea, self.attached_class)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
         out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam))
         out.update(eye_labels(eye_rings(self.rig), world, K, R, t))
@@ -385,18 +431,19 @@ class FaceRenderer:
         return out
 
     def _shutter_substeps(self, world: np.ndarray, vertices: np.ndarray, head_pose: np.ndarray | None,
-                          prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None) -> list[np.ndarray]:
-        """(V, 3) world vertices at each motion-blur sub-step: over the last ``shutter`` fraction of the
-        frame interval when blur is on and a previous frame is given, else just ``world``."""
+                          prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None
+                          ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """((V, 3) world vertices, head pose) at each motion-blur sub-step: over the last ``shutter``
+        fraction of the frame interval when blur is on and a previous frame is given, else just the frame's."""
         scene = self.scene
         if not (scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1):
-            return [world]
+            return [(world, head_pose)]
         subs = []
         for k in range(scene.blur_steps):
             s = 1.0 - scene.shutter + scene.shutter * (k + 0.5) / scene.blur_steps
             pose = None if head_pose is None else blend_pose(prev_pose if prev_pose is not None else head_pose,
                                                                head_pose, s)
-            subs.append(self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose))
+            subs.append((self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose), pose))
         return subs
 
     def _rgb_passes(self, cameras: tuple[Camera, ...], world: np.ndarray, vertices: np.ndarray,
@@ -412,11 +459,11 @@ class FaceRenderer:
         t_up, t_rgb = 0.0, 0.0
         if not rgb:  # labels only: the frame's end is all they see
             ta = time.perf_counter()
-            self._upload(world)
+            self._upload(world, head_pose)
             return accum, time.perf_counter() - ta, 0.0
-        for k, sub in enumerate(subs):
+        for k, (sub, pose) in enumerate(subs):
             ta = time.perf_counter()
-            self._upload(sub)
+            self._upload(sub, pose)
             t_up += time.perf_counter() - ta
             ta = time.perf_counter()
             for i in range(len(cameras)):
@@ -424,12 +471,17 @@ class FaceRenderer:
                 accum[i] += self._render_rgb(i, spp, seed) / len(subs)
             t_rgb += time.perf_counter() - ta
         if len(subs) > 1:
-            self._upload(world)
+            self._upload(world, head_pose)
         return accum, t_up, t_rgb
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
         """Plain ``mi.render`` of the current scene state (benchmark baseline)."""
         return self._render_rgb(index, pattern_spp(self.scene.sampler, self.scene.spp), seed)
+
+
+def attached_keys(scene: Scene) -> list[str]:
+    """Mitsuba keys of the scene's attached meshes (after the rig's parts in the scene's fixed order)."""
+    return [f"attached_{i}_{a.name}" for i, a in enumerate(scene.attachments)]
 
 
 def _add_environment_xml(sdict: dict, path: str) -> None:
@@ -496,6 +548,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
         mesh.add_attribute("vertex_roughness", 1, mi.Float(roughness[m.source]))
         sdict[m.key] = mesh
+    for key, att in zip(attached_keys(scene), scene.attachments):
+        sdict[key] = _attached_mesh(att, key, attached_world(att, anchor, rest_world, rig.triangles, None))
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:

@@ -12,10 +12,14 @@ code  name          meaning
  1    self          the face or head itself (cheek, nose, back of the head …) hides it
  2    lashes        an eyelash card lies in front; lashes never hide, so the point is visible
  3    hair          a single hair strand lies in front (never hides; reserved: no hair geometry yet)
- 4    accessory     glasses, headwear, garments (reserved: no accessory geometry yet)
- 5    occluder      other scene geometry (``environment_xml`` shapes, hands, props)
+ 4    accessory     opaque glasses frames, sunglass lenses, headwear, face masks (classes 15-17)
+ 5    occluder      other scene geometry (``environment_xml`` shapes; hands and props, class 18)
  6    out_of_frame  behind the camera or outside the image (takes precedence over the rest)
 ====  ============  ==========================================================================
+
+Attached meshes (``scene.attached``) report the code of their segmentation class
+(``ATTACHED_CODES``); one that does not hide points (a clear lens) is crossed by landmark rays like
+a lash card and leaves no trace: a point seen through clear glasses is ``visible``.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ OCCLUDED_BY_NAMES: dict[int, str] = {VISIBLE: "visible", SELF: "self", LASHES: "
                                      ACCESSORY: "accessory", OCCLUDER: "occluder", OUT_OF_FRAME: "out_of_frame"}
 SEE_THROUGH = (VISIBLE, LASHES, HAIR)
 """Codes of visible points."""
+ATTACHED_CODES: dict[int, int] = {15: ACCESSORY, 16: ACCESSORY, 17: ACCESSORY, 18: OCCLUDER}
+"""occluded_by code of an attached mesh's segmentation class (glasses, headwear, face mask, occluder);
+classes not listed count as ``OCCLUDER``."""
 OCCLUSION_EPS_M = 0.002
 """A surface hides a point only when the ray meets it more than this in front of the point."""
 
@@ -41,7 +48,7 @@ def occluded_by(hit: dict[str, np.ndarray], distance: np.ndarray, eps: np.ndarra
     triangle, ``triangle``, ``t``, ``lash``: a lash card was crossed on the way); distance: (N,) camera
     centre to point; eps: (N,) how far in front of the point the rig's own surface must be to hide it
     (other geometry: ``OCCLUSION_EPS_M``); in_frame: (N,) bool; triangle_parts: (F,) rig part id per
-    triangle.
+    triangle. ``hit["attached_code"]`` (optional): the code of the attached mesh hit, 0 elsewhere.
     """
     part = triangle_parts[np.maximum(hit["triangle"], 0)]
     on_rig = hit["valid"] & (hit["t"] < distance - eps)
@@ -49,6 +56,9 @@ def occluded_by(hit: dict[str, np.ndarray], distance: np.ndarray, eps: np.ndarra
     code = np.full(len(distance), VISIBLE, np.int8)
     code[hit["lash"]] = LASHES
     code[other] = OCCLUDER
+    if "attached_code" in hit:  # attached meshes name their own cause
+        mine = other & (hit["attached_code"] > 0)
+        code[mine] = hit["attached_code"][mine]
     code[on_rig] = SELF
     code[on_rig & (part == PART_ID["eyelashes"])] = LASHES  # lash layers beyond the crossed ones
     code[~in_frame] = OUT_OF_FRAME

@@ -14,10 +14,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Annotated
 
-from pydantic import ConfigDict, Strict, StrictBool, StrictInt, StrictStr
+from pydantic import ConfigDict, InstanceOf, Strict, StrictBool, StrictInt, StrictStr
 
 from .. import portable
 from ..errors import InputError
+from .attached import AttachedMesh
 
 Real = Annotated[float, Strict()]
 """A number in a template file: an int or a float (stored as float), never a bool or a string."""
@@ -277,6 +278,9 @@ class Scene:
     integrator are ignored); labels treat its geometry as background that can hide landmarks."""
     name: StrictStr = "scene"
     """Template name."""
+    attachments: tuple[InstanceOf[AttachedMesh], ...] = ()
+    """Meshes that go with the head (glasses, headwear, masks, props; ``scene.attached``), drawn per
+    sequence from the rest face (``scene.assets.accessories``), never written in a template."""
 
     def __post_init__(self) -> None:
         if not self.cameras:
