@@ -120,8 +120,10 @@ def _attached_bsdf(mat: AttachedMaterial) -> dict:
     if mat.kind == "thin_glass":
         return {"type": "thindielectric", "int_ior": mat.ior,
                 "specular_transmittance": {"type": "rgb", "value": list(mat.color)}}
-    return {"type": "principled", "base_color": {"type": "rgb", "value": list(mat.color)},
-            "roughness": mat.roughness, "metallic": mat.metallic, "specular": mat.specular, "sheen": mat.sheen}
+    # two-sided: sheets (brims, masks) are seen from both sides
+    return {"type": "twosided", "bsdf": {
+        "type": "principled", "base_color": {"type": "rgb", "value": list(mat.color)},
+        "roughness": mat.roughness, "metallic": mat.metallic, "specular": mat.specular, "sheen": mat.sheen}}
 
 
 def _attached_mesh(att: AttachedMesh, key: str, world: np.ndarray) -> "mi.Mesh":

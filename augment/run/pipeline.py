@@ -26,7 +26,7 @@ from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
 from .blink_layer import check_eyelids
 from .plan import SequencePlan, load_takes, plan_sequence
-from .scene_build import build_scene, resolve_hdris
+from .scene_build import build_scene, resolve_hdris, wear_accessories
 
 
 RELEASE_EVERY = 8
@@ -88,6 +88,8 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     decoded = decode_plan(seq, rig, ctx.checkpoint) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
     scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"))
+    scene, scene_params = wear_accessories(scene, scene_params, recipe.scene, rig, decoded.rest,
+                                           sequence_rng(recipe.seed, index, "accessories"))
     renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))
     t_build = time.perf_counter()
     out = recipe.output

@@ -11,6 +11,8 @@ import numpy as np
 
 from ..errors import InputError, quoted, quoted_path
 from ..recipe.schema import RenderSpec, SceneSpec
+from ..rig.model import FaceRig
+from ..scene.assets.accessories import sample_accessories
 from ..scene.model import Scene, pattern_spp
 from ..scene.randomize import randomize_scene
 from ..scene.templates import load_scene
@@ -51,6 +53,19 @@ def build_scene(spec: SceneSpec, render: RenderSpec, hdris: list[str], rng: np.r
         sampler=scene.sampler if render.sampler is None else render.sampler,
         shutter=float(spec.shutter.sample(rng)))
     return scene, scene_record(scene, template)
+
+
+def wear_accessories(scene: Scene, record: dict[str, Any], spec: SceneSpec, rig: FaceRig, rest: np.ndarray,
+                     rng: np.random.Generator) -> tuple[Scene, dict[str, Any]]:
+    """``scene`` with this sequence's accessories (``scene.ranges.accessories``; none unless
+    ``scene.randomize``) fitted to the rest face ``rest`` (V, 3), and ``record`` with them listed."""
+    if not spec.randomize:
+        return scene, record
+    worn, what = sample_accessories(rig, rest, np.asarray(scene.cameras[0].position), scene.material.skin_tone,
+                                    spec.ranges.accessories, rng)
+    if not worn:
+        return scene, record
+    return dataclasses.replace(scene, attachments=worn), {**record, "accessories": what}
 
 
 def scene_record(scene: Scene, template: str) -> dict[str, Any]:

@@ -113,12 +113,14 @@ class AttachedMesh:
                                  f"(n, 3) and skin_offset (n, 3) for n = {n}, got {shapes}")
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def unit_rows(v: np.ndarray) -> np.ndarray:
+    """(n, 3) rows scaled to unit length (zero rows stay zero), elementwise."""
     length = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
     return v / np.where(length < 1e-20, 1.0, length)[:, None]
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n, 3) row-wise cross products, elementwise."""
     return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
                      a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
@@ -128,9 +130,9 @@ def triangle_frames(vertices: np.ndarray, triangles: np.ndarray, tri: np.ndarray
     """Corners and orthonormal frames of triangles ``tri`` (n,) of a mesh ((V, 3), (F, 3)):
     ((n, 3, 3) corners, (n, 3) first-edge direction, (n, 3) in-plane perpendicular, (n, 3) unit normal)."""
     corners = np.asarray(vertices, np.float64)[np.asarray(triangles)[tri]]
-    e1 = _unit(corners[:, 1] - corners[:, 0])
-    normal = _unit(_cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
-    return corners, e1, _cross(normal, e1), normal
+    e1 = unit_rows(corners[:, 1] - corners[:, 0])
+    normal = unit_rows(cross_rows(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+    return corners, e1, cross_rows(normal, e1), normal
 
 
 def skin_points(vertices: np.ndarray, triangles: np.ndarray, tri: np.ndarray, bary: np.ndarray,

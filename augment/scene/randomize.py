@@ -9,10 +9,11 @@ import dataclasses
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
 from .. import portable
 from ..errors import InputError
+from .assets.accessories import AccessoryRanges
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
@@ -63,6 +64,9 @@ class SceneRanges(BaseModel):
     """Horizontal field of view of a panorama crop, uniform."""
     photo_level: Pair = (0.03, 0.3)
     """Mean linear luminance of a panorama crop, log-uniform."""
+    accessories: AccessoryRanges = Field(default_factory=AccessoryRanges)
+    """Glasses, headwear, face masks and props in front of the face: each one's probability and ranges
+    (``augment.scene.assets.accessories.AccessoryRanges``, each field documented there)."""
 
     @model_validator(mode="after")
     def _limits(self) -> "SceneRanges":
