@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from augment.render import mitsuba as R
 from augment.render.labels import euler_to_matrix, rigid_transform
-from augment.render.visibility import ACCESSORY, LASHES, OCCLUDER, VISIBLE
+from augment.render.visibility import ACCESSORY, LASHES, OCCLUDER, SELF, VISIBLE
 from augment.scene.assets.accessories import AccessoryRanges, sample_accessories
 from augment.scene.assets.glasses import make_glasses
 from augment.scene.assets.headfit import HeadFit
@@ -68,7 +68,8 @@ def test_a_glasses_frame_hides_the_points_behind_it(rig_name, request):
     bare = _view(rig, (), cam, pose=pose)
     worn = _view(rig, make_glasses(fit, np.random.default_rng(1), "rectangular", sunglasses=False), cam, pose=pose)
     hidden = worn["landmarks_occluded_by_fixed"] == ACCESSORY
-    assert hidden.sum() >= 1 and bare["landmarks_visible_fixed"][hidden].all()   # seen before, hidden now
+    assert (hidden & bare["landmarks_visible_fixed"]).sum() >= 1               # seen before, hidden now
+    assert np.isin(bare["landmarks_occluded_by_fixed"][hidden], (VISIBLE, LASHES, SELF)).all()  # or behind the nose
     assert _near(worn, np.flatnonzero(hidden), 15).all()                       # behind glasses pixels
     changed = bare["landmarks_occluded_by_fixed"] != worn["landmarks_occluded_by_fixed"]
     assert np.array_equal(changed, hidden)                                      # nothing else moved
