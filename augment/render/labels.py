@@ -25,9 +25,11 @@ Segmentation classes (uint8 per pixel) = rig part id + 1, with 0 for background:
  16   headwear         caps, beanies
  17   face_mask        surgical-mask-like sheets over the lower face
  18   occluder         hands and props in front of the face
+ 19   clothing         the garment on the shoulders and torso (``scene.assets.body``)
+ 20   body_skin        neck, shoulders and chest below the rig's own neck
 ====  ===============  ===============================================================
 
-Classes 15-18 are attached meshes (``scene.attached``); their occlusion causes are in
+Classes 15-20 are attached meshes (``scene.attached``); their occlusion causes are in
 ``render.visibility.ATTACHED_CODES``.
 """
 
@@ -41,7 +43,8 @@ from ..rig.model import PART_ID, PART_NAMES
 
 CLASS_NAMES: dict[int, str] = {0: "background", 1: "skin", 2: "lips", 3: "sclera", 4: "iris_pupil", 6: "teeth",
                                7: "gums_tongue", 8: "mouth_interior", 9: "eyelashes", 11: "other",
-                               15: "glasses", 16: "headwear", 17: "face_mask", 18: "occluder"}
+                               15: "glasses", 16: "headwear", 17: "face_mask", 18: "occluder",
+                               19: "clothing", 20: "body_skin"}
 NOT_RENDERED_PARTS = ("eye_overlay",)
 EYE_CLASSES = (3, 4)
 

@@ -115,19 +115,23 @@ def _bsdf(part: str, scene: Scene, rough_eye: float, maps: SkinMaps | None = Non
     return {"type": "diffuse", "reflectance": color}
 
 
-def _attached_bsdf(mat: AttachedMaterial) -> dict:
-    """An attached mesh's BSDF: principled, or a thin dielectric sheet tinted by ``color`` (lenses)."""
+def _attached_bsdf(mat: AttachedMaterial, texture: np.ndarray | None = None) -> dict:
+    """An attached mesh's BSDF: principled (its colour, or the (H, W, 3) albedo ``texture`` over its UVs,
+    row 0 at v = 0 as Mitsuba reads it), or a thin dielectric sheet tinted by ``color`` (lenses)."""
     if mat.kind == "thin_glass":
         return {"type": "thindielectric", "int_ior": mat.ior,
                 "specular_transmittance": {"type": "rgb", "value": list(mat.color)}}
-    return {"type": "principled", "base_color": {"type": "rgb", "value": list(mat.color)},
+    base = {"type": "rgb", "value": list(mat.color)} if texture is None else {
+        "type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(texture, np.float32)), "raw": False,
+        "filter_type": "bilinear", "wrap_mode": "repeat"}
+    return {"type": "principled", "base_color": base,
             "roughness": mat.roughness, "metallic": mat.metallic, "specular": mat.specular, "sheen": mat.sheen}
 
 
 def _attached_mesh(att: AttachedMesh, key: str, world: np.ndarray) -> "mi.Mesh":
     """A Mitsuba mesh of ``att`` at (n, 3) ``world`` positions (uploaded again per frame)."""
     props = mi.Properties()
-    props["bsdf"] = mi.load_dict(_attached_bsdf(att.material))
+    props["bsdf"] = mi.load_dict(_attached_bsdf(att.material, att.texture))
     mesh = mi.Mesh(key, len(world), len(att.faces), props=props, has_vertex_normals=True,
                    has_vertex_texcoords=att.uvs is not None)
     mp = mi.traverse(mesh)

@@ -9,7 +9,7 @@ strands), which never hide a point:
 code  name          meaning
 ====  ============  ==========================================================================
  0    visible       nothing lies in front of the point
- 1    self          the face or head itself (cheek, nose, back of the head …) hides it
+ 1    self          the face, head or body itself (cheek, nose, back of the head, collar …) hides it
  2    lashes        an eyelash card lies in front; lashes never hide, so the point is visible
  3    hair          a single hair strand lies in front (never hides; reserved: no hair geometry yet)
  4    accessory     opaque glasses frames, sunglass lenses, headwear, face masks (classes 15-17)
@@ -33,8 +33,9 @@ OCCLUDED_BY_NAMES: dict[int, str] = {VISIBLE: "visible", SELF: "self", LASHES: "
                                      ACCESSORY: "accessory", OCCLUDER: "occluder", OUT_OF_FRAME: "out_of_frame"}
 SEE_THROUGH = (VISIBLE, LASHES, HAIR)
 """Codes of visible points."""
-ATTACHED_CODES: dict[int, int] = {15: ACCESSORY, 16: ACCESSORY, 17: ACCESSORY, 18: OCCLUDER}
-"""occluded_by code of an attached mesh's segmentation class (glasses, headwear, face mask, occluder);
+ATTACHED_CODES: dict[int, int] = {15: ACCESSORY, 16: ACCESSORY, 17: ACCESSORY, 18: OCCLUDER, 19: SELF, 20: SELF}
+"""occluded_by code of an attached mesh's segmentation class (glasses, headwear, face mask, occluder;
+clothing and body skin are the subject's own body, so ``SELF``);
 classes not listed count as ``OCCLUDER``."""
 OCCLUSION_EPS_M = 0.002
 """A surface hides a point only when the ray meets it more than this in front of the point."""

@@ -24,6 +24,7 @@ from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
+from ..scene.assets.body import dress_scene
 from .blink_layer import check_eyelids
 from .plan import SequencePlan, load_takes, plan_sequence
 from .scene_build import build_scene, resolve_hdris
@@ -88,6 +89,9 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     decoded = decode_plan(seq, rig, ctx.checkpoint) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
     scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"))
+    scene, body = dress_scene(scene, rig, decoded.rest, recipe.scene.ranges.body, sequence_rng(recipe.seed, index, "body"))
+    if body is not None:
+        scene_params = {**scene_params, "body": body}
     renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))
     t_build = time.perf_counter()
     out = recipe.output

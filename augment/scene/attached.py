@@ -11,7 +11,9 @@ Follow modes
 ``skinned`` each vertex rides on a rig triangle: the barycentric point of the frame's posed
             triangle plus ``offset`` in that triangle's own frame (``triangle_frames``), so the mesh
             stretches and turns with the skin beneath (masks, clothing). ``vertices`` holds the rest
-            positions (rig space) the binding reproduces on the rest mesh.
+            positions (rig space) the binding reproduces on the rest mesh. With ``skin_world_weight``
+            a vertex is instead the blend (1 - w) * skinned + w * its rest place in the world (rest
+            minus the face anchor), so a neck can run from the head (w = 0) into a still torso (w = 1).
 ``world``   vertices are in the world frame (face centre at the origin) and never move (a prop
             between camera and face).
 
@@ -89,6 +91,11 @@ class AttachedMesh:
     """skinned: (n, 3) float64 barycentric weights on that triangle."""
     skin_offset: np.ndarray | None = None
     """skinned: (n, 3) float64 metres in the triangle's frame (edge, in-plane normal to it, face normal)."""
+    skin_world_weight: np.ndarray | None = None
+    """skinned: (n,) float64 in [0, 1], how much each vertex stays at its rest place in the world
+    instead of riding the skin (None: 0 everywhere)."""
+    texture: np.ndarray | None = None
+    """(H, W, 3) float32 linear-RGB albedo over ``uvs`` (row 0 at v = 0) replacing ``material.color``, or None."""
 
     def __post_init__(self) -> None:
         n = len(self.vertices)
@@ -111,6 +118,13 @@ class AttachedMesh:
             if shapes != [(n,), (n, 3), (n, 3)]:
                 raise InputError(f"attached mesh {self.name!r}: skinned needs skin_triangle (n,), skin_barycentric "
                                  f"(n, 3) and skin_offset (n, 3) for n = {n}, got {shapes}")
+        w = self.skin_world_weight
+        if w is not None and (self.follow != "skinned" or w.shape != (n,) or not ((w >= 0) & (w <= 1)).all()):
+            raise InputError(f"attached mesh {self.name!r}: skin_world_weight must be ({n},) in [0, 1] on a skinned mesh")
+        t = self.texture
+        if t is not None and (self.uvs is None or t.ndim != 3 or t.shape[2] != 3 or t.dtype != np.float32):
+            raise InputError(f"attached mesh {self.name!r}: texture must be (H, W, 3) float32 with uvs, got "
+                             f"{t.shape} {t.dtype}")
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -156,7 +170,11 @@ def attached_world(att: AttachedMesh, anchor: np.ndarray, world: np.ndarray, tri
     if att.follow == "world":
         return np.asarray(att.vertices, np.float64)
     if att.follow == "skinned":
-        return skin_points(world, triangles, att.skin_triangle, att.skin_barycentric, att.skin_offset)
+        p = skin_points(world, triangles, att.skin_triangle, att.skin_barycentric, att.skin_offset)
+        if att.skin_world_weight is None:
+            return p
+        w = att.skin_world_weight[:, None]
+        return (1.0 - w) * p + w * (np.asarray(att.vertices, np.float64) - anchor)
     v = np.asarray(att.vertices, np.float64) - anchor
     if head_pose is not None:
         v = portable.matmul(v, np.asarray(head_pose)[:3, :3].T) + np.asarray(head_pose)[:3, 3]

@@ -9,10 +9,11 @@ import dataclasses
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
 from .. import portable
 from ..errors import InputError
+from .assets.garments import BodyRanges
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
@@ -63,6 +64,9 @@ class SceneRanges(BaseModel):
     """Horizontal field of view of a panorama crop, uniform."""
     photo_level: Pair = (0.03, 0.3)
     """Mean linear luminance of a panorama crop, log-uniform."""
+    body: BodyRanges = Field(default_factory=BodyRanges)
+    """Neck, shoulders and torso in a garment (``scene.assets.garments.BodyRanges``, each field documented
+    there): probability, garments, patterns, colors, color_jitter, shoulder_width, neck_length."""
 
     @model_validator(mode="after")
     def _limits(self) -> "SceneRanges":
