@@ -41,8 +41,8 @@ def _weights(value: dict[str, float], known: tuple[str, ...], name: str) -> None
 class BodyRanges(BaseModel):
     """Neck, shoulders and torso in a garment below the head (the recipe's ``scene.ranges.body``).
 
-    On by default: a cut-off head on a backdrop is the first thing that gives a synthetic face away,
-    and the body costs about 1.1-1.3x the frame time (BENCHMARKS.md, realism)."""
+    On by default: a cut-off head on a backdrop is the first thing that gives a synthetic face away;
+    its memory cost is ~1 %, its time cost is measured in BENCHMARKS.md (realism, body rows)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
