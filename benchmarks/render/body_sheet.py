@@ -39,7 +39,7 @@ def sheet(ict: str, out: Path, size: int = 128) -> None:
     from augment.io.files import write_png
 
     rows = []
-    for name, rig in _rigs(ict).items():
+    for rig in _rigs(ict).values():
         tiles = []
         for i, template in enumerate(SHEET_TEMPLATES):
             rng = np.random.default_rng(10 + i)
