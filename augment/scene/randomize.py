@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 from .. import portable
 from ..errors import InputError
 from .assets.accessories import AccessoryRanges
+from .assets.garments import BodyRanges
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
@@ -67,6 +68,9 @@ class SceneRanges(BaseModel):
     accessories: AccessoryRanges = Field(default_factory=AccessoryRanges)
     """Glasses, headwear, face masks and props in front of the face: each one's probability and ranges
     (``augment.scene.assets.accessories.AccessoryRanges``, each field documented there)."""
+    body: BodyRanges = Field(default_factory=BodyRanges)
+    """Neck, shoulders and torso in a garment (``scene.assets.garments.BodyRanges``, each field documented
+    there): probability, garments, patterns, colors, color_jitter, shoulder_width, neck_length."""
 
     @model_validator(mode="after")
     def _limits(self) -> "SceneRanges":
