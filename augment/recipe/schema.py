@@ -73,6 +73,14 @@ class PerformanceSpec(_Section):
     (``augment.sampling.blinks``), applied along the rig's eyeBlink_L/R shapes in place of the
     model's own eyelid blinks (``augment.run.blink_layer``). ``take`` keeps the model's reconstruction.
     The rig must have eyeBlink_L and eyeBlink_R shapes."""
+    bounded: bool = True
+    """Fit each decoded frame of generated motion to the rig's expression weights bounded to [0, 1]
+    (a box QP in the metric of the rig's shapes, ``augment.run.weight_layer``) and move the mesh
+    to them, keeping what the decode holds outside the expression space. ``take`` is kept as decoded."""
+    dynamics: bool = True
+    """Bring each expression channel of generated motion to the real takes' RMS velocity before the
+    bound: its detail beyond a 0.1 s Gaussian is scaled by one factor per channel and sequence
+    (``augment.sampling.dynamics``, ``assets/motion_dynamics.json``); the eyelids are left to ``blinks``."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 

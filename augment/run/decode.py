@@ -10,6 +10,7 @@ import numpy as np
 from ..rig.model import FaceRig
 from .blink_layer import apply_blinks
 from .plan import SequencePlan
+from .weight_layer import apply_weight_layer, dynamics_filter, weight_summary
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,6 +27,8 @@ class DecodedSequence:
     """(S, D) float32 performance codes, one per segment (None when the rig evaluated the meshes)."""
     weights: np.ndarray | None
     """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None."""
+    weight_layer: dict[str, Any] | None = None
+    """What ``performance.bounded``/``dynamics`` did (``weight_layer.weight_summary``), None when off."""
 
 
 def source_weights(plan: SequencePlan) -> np.ndarray | None:
@@ -66,9 +69,14 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     vertices = decode_segments(model, z_id, z_perf, plan.times, starts, checkpoint.window_s, perf.segment_overlap_s)
     if perf.blinks is not None:
         vertices = apply_blinks(rig, vertices, rest, plan.times, perf.blinks)
+    layer = None
+    if perf.bounded or perf.dynamics:
+        dyn = dynamics_filter(rig) if perf.dynamics else None
+        result = apply_weight_layer(rig, vertices, rest, perf.bounded, dyn, plan.fps)
+        vertices, layer = result.vertices, weight_summary(result, perf.bounded, dyn)
     return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
                            z_perf=np.asarray(z_perf, np.float32),
-                           weights=None if weights is None else np.asarray(weights, np.float32))
+                           weights=None if weights is None else np.asarray(weights, np.float32), weight_layer=layer)
 
 
 def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: np.ndarray, starts: np.ndarray

@@ -97,6 +97,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
         t_render = time.perf_counter()
         meta = seq.summary()
         meta["scene"] = scene_params
+        meta["performance"]["weights"] = decoded.weight_layer
         meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}
         meta["cameras"] = [c.name for c in scene.cameras]
         meta["rendered_by"] = {"host": platform.node(), "pid": os.getpid()}  # which worker, for a failing sequence

@@ -25,7 +25,8 @@ from ..sampling.seeds import sequence_rng, sequence_seed
 from .blink_layer import blink_summary
 
 GENERATED = ("sample", "interpolate", "keyframes")
-"""Sources whose motion the model makes up (and so gets ``performance.blinks``); ``take`` reconstructs a real one."""
+"""Sources whose motion the model makes up (and so gets ``performance.blinks``, ``bounded``, ``dynamics``);
+``take`` reconstructs a real one."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +54,10 @@ class PerformanceChoice:
     """``keyframes``: optimiser steps of the projection."""
     blinks: BlinkTrack | None = None
     """Blinks drawn for generated motion (``performance.blinks``), applied after decoding; None keeps the decoded eyelids."""
+    bounded: bool = False
+    """Generated motion fitted to bounded expression weights after decoding (``performance.bounded``)."""
+    dynamics: bool = False
+    """Generated motion brought to the real per-channel dynamics after decoding (``performance.dynamics``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,6 +205,8 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
 
     if recipe.performance.blinks and window_s is not None and source in GENERATED:
         perf = replace(perf, blinks=sample_blinks(_blink_statistics(), sequence_rng(seed, index, "blinks"), times))
+    if window_s is not None and source in GENERATED:
+        perf = replace(perf, bounded=recipe.performance.bounded, dynamics=recipe.performance.dynamics)
     hp = recipe.head_pose
     rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,
                                  hp.timescale_s).sample(sequence_rng(seed, index, "head_pose"), times)
