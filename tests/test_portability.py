@@ -101,6 +101,31 @@ def test_portable_results_are_the_same_bits_on_another_cpu_and_thread_count():
     assert len(set(runs.values())) == 1, runs
 
 
+_WEIGHT_LAYER_PROBE = """
+import hashlib, numpy as np
+from augment.rig.builtin import builtin_rig
+from augment.run.weight_layer import apply_weight_layer, dynamics_filter
+rig = builtin_rig()
+rng = np.random.default_rng(3)
+t = np.arange(45) / 30.0
+w = 0.3 + 0.5 * np.sin(t[:, None] * rng.uniform(1, 9, rig.n_expressions)) + 0.05 * rng.normal(size=(45, rig.n_expressions))
+rest = rig.evaluate(None, None)
+verts = rig.evaluate(None, w) + rng.normal(scale=2e-4, size=(45, rig.n_vertices, 3)).astype(np.float32)
+out = apply_weight_layer(rig, verts, rest, True, dynamics_filter(rig), 30.0)
+print(" ".join(hashlib.sha256(np.ascontiguousarray(o).tobytes()).hexdigest()[:8] for o in (out.vertices, out.weights)))
+"""
+
+
+def test_the_weight_layer_is_the_same_bits_on_another_cpu_and_thread_count():
+    """``run.weight_layer`` (normal equations, Cholesky, box QP, dynamics filter, mesh update) on
+    meshes that leave the box, here, on an emulated plainer CPU, and with two BLAS threads."""
+    runs = {name: subprocess.run([sys.executable, "-c", _WEIGHT_LAYER_PROBE], env=env, capture_output=True, text=True,
+                                 check=True).stdout.strip()
+            for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)),
+                              ("two threads", other_cpu_env(2)))}
+    assert len(set(runs.values())) == 1, runs
+
+
 # ---- rig compatibility -----------------------------------------------------------------------
 def test_compatibility_passes_last_bit_noise_and_names_real_differences():
     rig = builtin_rig()

@@ -22,7 +22,8 @@ from augment.run.plan import plan_sequence
 
 def _recipe(blinks: bool, source: str = "sample", **extra) -> Recipe:
     return validate(Recipe, {"name": "b", "seed": 11, "rig": "builtin", "identity": {"source": "prior"},
-                             "performance": {"source": source, "blinks": blinks, **extra},
+                             "performance": {"source": source, "blinks": blinks, "bounded": False, "dynamics": False,
+                                             **extra},
                              "timing": {"duration_s": 8.0, "fps": 30}}, "test")
 
 

@@ -64,7 +64,7 @@ def test_sequences_past_the_training_window_are_cross_faded_segments(tmp_path, p
     takes = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]
     recipe = {"name": "long", "seed": 5, "sequences": 3, "rig": "builtin",  # seed 5 draws each source once
               "performance": {"source": {"dist": "choice", "values": ["sample", "take", "keyframes"]}, "takes": takes,
-                              "keyframe_every": 4, "projection_steps": 20},
+                              "keyframe_every": 4, "projection_steps": 20, "bounded": False, "dynamics": False},
               "timing": {"duration_s": 5.0, "fps": 4}, "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
     path = tmp_path / "r.yaml"
     path.write_text(yaml.safe_dump(recipe))
