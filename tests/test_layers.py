@@ -30,10 +30,13 @@ ALLOWED: dict[str, set[str]] = {
     "eval": LEAF | {"dataset"},
     "run": LEAF | {"rig", "perf", "sampling", "scene", "recipe", "motion", "render", "dataset"},
     "commands": LEAF | {"rig", "perf", "sampling", "scene", "recipe", "motion", "render", "dataset", "eval", "run"},
-    "cli": {"errors", "process", "__init__"},
+    "cli": {"errors", "process", "__init__", "commands"},  # commands' options classes only (CLI_IMPORTS)
     "__init__": {"errors", "rig"},
 }
 """Top-level part (package or module of augment/) → the parts it may import."""
+CLI_IMPORTS = ("augment.commands.options",)
+"""What cli.py imports of commands/: the options modules, which import no third-party package (the
+handlers are imported by name when their command runs, so ``augment --help`` stays fast)."""
 ONLY_IN = {"mitsuba": ("render",), "drjit": ("render",)}
 NEVER_IN = {"torch": ("render", "dataset", "scene", "sampling", "recipe", "io", "portable")}
 TORCH_EXCEPTIONS = {"dataset/loader.py"}  # the PyTorch Dataset over a generated dataset
@@ -85,6 +88,8 @@ def violations(package: Path = PACKAGE) -> list[str]:
                 target = top[1] if len(top) > 1 else "__init__"
                 if target != part and target not in ALLOWED[part]:
                     bad.append(f"{rel}:{line}: {part} imports {target} ({name})")
+                elif part == "cli" and target == "commands" and not name.startswith(CLI_IMPORTS):
+                    bad.append(f"{rel}:{line}: cli imports {name}; only the options modules ({CLI_IMPORTS})")
             elif top[0] in ONLY_IN and part not in ONLY_IN[top[0]]:
                 bad.append(f"{rel}:{line}: only {ONLY_IN[top[0]]} may import {top[0]}")
             elif top[0] in NEVER_IN and part in NEVER_IN[top[0]] and rel not in TORCH_EXCEPTIONS:

@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import InputError
 from ..perf.performance import Performance
 from ..rig.model import FaceRig
+from .options_animate import AnimateOptions
 
 
 @dataclasses.dataclass
@@ -50,22 +51,23 @@ class OutputSequence:
     segment_start_s: np.ndarray | None = None  # (S,) when the sequence is decoded in segments
 
 
-def open_context(rig: str, checkpoint: str, out: str, fps: float, seed: int, mesh_format: str,
-                 preview: str | None, plot_vertex: str | None) -> Context:
+def open_context(opts: AnimateOptions) -> Context:
+    """Rig, checkpoint and seeded generator of the options every animate command shares (checked first)."""
     import torch
 
     from ..rig.resolve import resolve_rig
     from ..motion.training.checkpoint import load_checkpoint, resolve_checkpoint
     from .animate_preview import vertex_index
 
-    face_rig = resolve_rig(rig)
-    if plot_vertex is not None:
-        vertex_index(face_rig, plot_vertex)  # fail before any work
-    if not (np.isfinite(fps) and fps > 0):
-        raise InputError(f"--fps must be positive, got {fps}")
+    face_rig = resolve_rig(opts.rig)
+    if opts.plot_vertex is not None:
+        vertex_index(face_rig, opts.plot_vertex)  # fail before any work
+    if not (np.isfinite(opts.fps) and opts.fps > 0):
+        raise InputError(f"--fps must be positive, got {opts.fps}")
     torch.set_num_threads(max(1, min(torch.get_num_threads(), 4)))
-    ckpt = load_checkpoint(resolve_checkpoint(checkpoint), face_rig)
-    return Context(face_rig, ckpt, Path(out), float(fps), np.random.default_rng(seed), mesh_format, preview, plot_vertex)
+    ckpt = load_checkpoint(resolve_checkpoint(opts.checkpoint), face_rig)
+    return Context(face_rig, ckpt, Path(opts.out), float(opts.fps), np.random.default_rng(opts.seed), opts.mesh_format,
+                   opts.preview, opts.plot_vertex)
 
 
 def parse_frames(spec: str, n_frames: int, what: str = "--frames") -> tuple[int, int]:

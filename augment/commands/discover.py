@@ -1,4 +1,4 @@
-"""Handlers of ``augment list templates|hdri|rigs|checkpoints`` and ``augment doctor`` (parsers in cli.py).
+"""Handlers of ``augment list templates|hdri|rigs|checkpoints`` and ``augment doctor``.
 
 Both only look: nothing is downloaded (the ICT rig is reported as found or not, never fetched),
 and mitsuba is not imported here; the variant is chosen the way rendering chooses it, by probes
@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..errors import InputError
+from .options import DoctorOptions, ListOptions
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED = REPO.parent / "shared"
@@ -101,10 +102,11 @@ LISTS: dict[str, Callable[[], list[dict[str, Any]]]] = {
 """What ``augment list`` can list → the function that finds the entries (name, description, ...)."""
 
 
-def list_items(what: str, json: bool = False) -> int:
+def list_items(opts: ListOptions) -> int:
     """Print one line per scene template, HDR map, named rig or shipped checkpoint."""
+    what = opts.what
     entries = LISTS[what]()
-    if json:
+    if opts.json:
         print(jsonlib.dumps(entries, indent=2))
         return 0
     if not entries:
@@ -208,10 +210,10 @@ def _yes(entry: dict[str, Any]) -> str:
     return f"yes ({entry['version']})" if entry["ok"] else f"no ({entry['error']})"
 
 
-def doctor(json: bool = False) -> int:
+def doctor(opts: DoctorOptions) -> int:
     """Print the render variant and why, libLLVM, optional packages, CPU/GPU and the shared data found."""
     r = doctor_report()
-    if json:
+    if opts.json:
         print(jsonlib.dumps(r, indent=2))
         return 0
     torch_line = _yes(r["torch"]) + (f", {r['torch']['threads']} threads" if r["torch"]["ok"] else "")

@@ -18,6 +18,7 @@ from ..eval.evaluate import Evaluation, evaluate
 from ..eval.network import NetConfig, count_parameters
 from ..eval.report import ced_plot, contact_sheet, write_json
 from ..eval.train import Run, TrainConfig, train
+from .options import Sim2RealOptions
 
 FINETUNE_LR = 3e-4
 """Peak learning rate of the real fine-tuning stage after synthetic training."""
@@ -72,24 +73,22 @@ def _table(report: dict) -> str:
     return "\n".join(lines)
 
 
-def sim2real(out: str, real: list[str], dataset: list[str] | None = None, real_train: str | None = None,
-             labels: str = "landmarks_2d", steps: int = 1500, finetune_steps: int = 400, size: int = 128,
-             batch: int = 32, device: str = "auto", seed: int = 0, every: int = 1, no_progress: bool = False,
-             json: bool = False) -> int:
-    _check(dataset, real, real_train, steps, finetune_steps, size, batch, every)
-    dev, root, net = _device(device), Path(out), NetConfig(size=size)
-    base = TrainConfig(steps=steps, batch=batch, seed=seed)
+def sim2real(opts: Sim2RealOptions) -> int:
+    dataset, real, real_train, labels = opts.dataset, opts.real, opts.real_train, opts.labels
+    _check(dataset, real, real_train, opts.steps, opts.finetune_steps, opts.size, opts.batch, opts.every)
+    dev, root, net = _device(opts.device), Path(opts.out), NetConfig(size=opts.size)
+    base = TrainConfig(steps=opts.steps, batch=opts.batch, seed=opts.seed)
     training, results, evals = [], {}, {}
-    for name, samples, cfg, init in _stages(dataset, real_train, root, base, finetune_steps, labels, every, net):
+    for name, samples, cfg, init in _stages(dataset, real_train, root, base, opts.finetune_steps, labels, opts.every, net):
         t0 = time.perf_counter()
-        model = train(Run(samples, cfg, net, root / name, AugmentConfig(), init, dev, not no_progress, name))
+        model = train(Run(samples, cfg, net, root / name, AugmentConfig(), init, dev, not opts.no_progress, name))
         training.append({"stage": name, "samples": len(samples), "steps": cfg.steps, "batch": cfg.batch,
                          "lr": cfg.lr, "init": str(init) if init else None, "seconds": time.perf_counter() - t0,
                          "checkpoint": str(root / name / "checkpoint")})
         evals[name] = [evaluate(model, folder, dev) for folder in real]
         results[name] = {ev.name: ev.metrics() for ev in evals[name]}
     report = {"format": "augment-sim2real", "version": 1, "datasets": dataset or [], "labels": labels,
-              "real": real, "real_train": real_train, "device": dev, "seed": seed,
+              "real": real, "real_train": real_train, "device": dev, "seed": opts.seed,
               "network": {**net.to_json(), "parameters": count_parameters(model), "kind": "ResNet-style regressor"},
               "box_protocol": PROTOCOL, "augmentations": asdict(AugmentConfig()), "training": training,
               "results": results}
@@ -97,7 +96,7 @@ def sim2real(out: str, real: list[str], dataset: list[str] | None = None, real_t
     _plots(root, evals)
     text = _table(report)
     (print(jsonlib.dumps({k: v for k, v in report.items() if k != "results"} | {"table": text}, indent=2))
-     if json else print(text))
+     if opts.json else print(text))
     return 0
 
 

@@ -8,8 +8,9 @@ from typing import Any
 
 from ..errors import InputError
 from ..recipe.load import apply_overrides, read_yaml, set_dotted, validate
+from .options import AverageOptions, TrainOptions
 
-# CLI flag → TrainConfig field (dotted for nested model fields); None values mean "not given".
+# TrainOptions field → TrainConfig field (dotted for nested model fields); None values mean "not given".
 _FLAG_FIELDS = {
     "rig": "rig", "performances": "performances", "steps": "steps", "batch_size": "batch_size", "lr": "lr",
     "seed": "seed", "device": "device", "threads": "threads", "val_every": "val_every",
@@ -29,21 +30,16 @@ def build_config(config: str | None = None, overrides: dict[str, Any] | None = N
     return validate(TrainConfig, apply_overrides(tree, set_values or []), config or source)
 
 
-def train(out: str, config: str | None = None, set_values: list[str] | None = None, no_progress: bool = False,
-          show_config: bool = False, **flags: Any) -> int:
-    """``augment train``: train or resume the run in ``out``; ``flags`` are the ``_FLAG_FIELDS`` and ``json``."""
+def train(opts: TrainOptions) -> int:
+    """``augment train``: train or resume the run in ``opts.out``; the ``_FLAG_FIELDS`` flags override the config."""
     from ..motion.training.loop import train_run
 
-    json_out = bool(flags.pop("json", False))
-    unknown = set(flags) - set(_FLAG_FIELDS)
-    if unknown:
-        raise InputError(f"augment train: unknown options {sorted(unknown)}")
-    cfg = build_config(config, flags, set_values)
-    if show_config:
+    cfg = build_config(opts.config, {flag: getattr(opts, flag) for flag in _FLAG_FIELDS}, opts.set_values)
+    if opts.show_config:
         print(json.dumps(cfg.model_dump(mode="json"), indent=2))
         return 0
-    summary = train_run(cfg, Path(out), progress=not (no_progress or json_out))
-    if json_out:
+    summary = train_run(cfg, Path(opts.out), progress=not (opts.no_progress or opts.json))
+    if opts.json:
         print(json.dumps(summary, indent=2))
     else:
         val = summary["validation"] or {}
@@ -63,8 +59,7 @@ def parse_weights(text: str | None, n: int) -> list[float]:
         raise InputError(f"--weights {text!r}: expected comma-separated numbers, e.g. 2,1,1") from exc
 
 
-def average(checkpoints: list[str], out: str, weights: str | None = None, rig: str | None = None,
-            performances: list[str] | None = None, json: bool = False) -> int:
+def average(opts: AverageOptions) -> int:
     """``augment average``: the weighted average of fine-tuned checkpoints as a new checkpoint."""
     import json as json_lib
 
@@ -72,10 +67,11 @@ def average(checkpoints: list[str], out: str, weights: str | None = None, rig: s
     from ..motion.training.checkpoint import read_config, resolve_checkpoint
     from ..motion.training.train import resolve_training_rig
 
-    rig_spec = rig or read_config(resolve_checkpoint(checkpoints[0])).get("train", {}).get("rig") or "builtin"
-    summary = average_checkpoints(checkpoints, parse_weights(weights, len(checkpoints)),
-                                  resolve_training_rig(rig_spec), Path(out), performances)
-    if json:
+    checkpoints = opts.checkpoints
+    rig_spec = opts.rig or read_config(resolve_checkpoint(checkpoints[0])).get("train", {}).get("rig") or "builtin"
+    summary = average_checkpoints(checkpoints, parse_weights(opts.weights, len(checkpoints)),
+                                  resolve_training_rig(rig_spec), Path(opts.out), opts.performances)
+    if opts.json:
         print(json_lib.dumps(summary, indent=2))
     else:
         parts = ", ".join(f"{Path(s['checkpoint']).name} × {s['weight']:.3f}" for s in summary["sources"])

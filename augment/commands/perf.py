@@ -1,4 +1,4 @@
-"""Handlers of ``augment perf import``, ``augment perf info`` and ``augment fit`` (parsers in cli.py)."""
+"""Handlers of ``augment perf import``, ``augment perf info`` and ``augment fit``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..perf.performance import Performance, load_performances, save_performances
+from .options import FitOptions, PerfImportOptions, PerfInfoOptions
 
 
 def _rig(spec: str):
@@ -18,17 +19,17 @@ def _rig(spec: str):
     return resolve_rig(spec)
 
 
-def import_csv(csv: list[str], rig: str = "builtin", fps: float = 30.0, out: str = "") -> int:
-    """Import Live Link CSVs onto ``rig`` at ``fps`` and write them to one performance file."""
+def import_csv(opts: PerfImportOptions) -> int:
+    """Import Live Link CSVs onto ``opts.rig`` at ``opts.fps`` and write them to one performance file."""
     from ..perf.livelink import import_take
 
-    face_rig = _rig(rig)
-    perfs = [import_take(p, face_rig, fps) for p in csv]
-    save_performances(perfs, out)
+    face_rig = _rig(opts.rig)
+    perfs = [import_take(p, face_rig, opts.fps) for p in opts.csv]
+    save_performances(perfs, opts.out)
     for p in perfs:
         print(f"{p.source}: {p.n_frames} frames, {p.duration:.2f} s at {p.fps:g} fps, "
               f"{p.clamped} values clamped, dropped {list(p.dropped)}")
-    print(f"wrote {len(perfs)} take(s) to {out}")
+    print(f"wrote {len(perfs)} take(s) to {opts.out}")
     return 0
 
 
@@ -77,11 +78,11 @@ def _load_any(file: str, rig: str | None) -> list[Performance]:
     return load_performances(file)
 
 
-def info(file: str, rig: str | None = None, json: bool = False) -> int:
+def info(opts: PerfInfoOptions) -> int:
     """Print a summary of every take in a performance file (or of one Live Link CSV)."""
-    summaries = [summarize(p) for p in _load_any(file, rig)]
-    if json:
-        print(jsonlib.dumps({"file": file, "takes": summaries}, indent=2))
+    summaries = [summarize(p) for p in _load_any(opts.file, opts.rig)]
+    if opts.json:
+        print(jsonlib.dumps({"file": opts.file, "takes": summaries}, indent=2))
         return 0
     for s in summaries:
         print(f"{s['source']}: {s['frames']} frames, {s['duration_s']:.2f} s, {s['fps']:g} fps, "
@@ -97,9 +98,7 @@ def info(file: str, rig: str | None = None, json: bool = False) -> int:
     return 0
 
 
-def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, smooth: float = 0.0,
-        units: str = "m", extremes: str | None = None, rig_out: str | None = None, neutral_frame: int | None = None,
-        json: bool = False) -> int:
+def fit(opts: FitOptions) -> int:
     """Fit blend weights to a mesh sequence and write them as a performance; report the error in mm.
 
     With ``--rig`` the sequence is fitted onto that rig: on its mean face, or with ``--neutral-frame``
@@ -110,11 +109,12 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
     from ..perf import fit as fitlib
     from ..perf.meshseq import read_mesh_sequence
 
+    meshes, rig, extremes, rig_out, neutral_frame = opts.meshes, opts.rig, opts.extremes, opts.rig_out, opts.neutral_frame
     if rig is not None and extremes is not None:
         raise InputError("give either --rig or --extremes, not both")
     if neutral_frame is not None and rig is None:
         raise InputError("--neutral-frame applies with --rig (with --extremes frame 0 is the neutral)")
-    vertices, triangles = read_mesh_sequence(meshes, units, with_triangles=True)
+    vertices, triangles = read_mesh_sequence(meshes, opts.units, with_triangles=True)
     if rig is not None:  # a native rig, or blend shapes an earlier --extremes run wrote with --rig-out
         basis = fitlib.load_actor_basis(rig) if fitlib.is_actor_basis(rig) else _rig(rig)
     elif extremes is not None:
@@ -130,14 +130,14 @@ def fit(meshes: str, rig: str | None = None, out: str = "", fps: float = 30.0, s
             fitlib.save_actor_basis(basis, rig_out)
     else:
         raise InputError("augment fit needs --rig (a rig to fit) or --extremes (build blend shapes first)")
-    weights, report = fitlib.fit_weights(basis, vertices, smooth=smooth, neutral_frame=neutral_frame)
-    perf = fitlib.weights_to_performance(weights, basis, fps, source=Path(meshes).stem)
-    save_performances([perf], out)
-    if json:
+    weights, report = fitlib.fit_weights(basis, vertices, smooth=opts.smooth, neutral_frame=neutral_frame)
+    perf = fitlib.weights_to_performance(weights, basis, opts.fps, source=Path(meshes).stem)
+    save_performances([perf], opts.out)
+    if opts.json:
         d = report.as_dict()
         d.pop("frame_mean_error_mm")
-        print(jsonlib.dumps({"out": out, "rig": basis.name, **d}, indent=2, default=str))
+        print(jsonlib.dumps({"out": opts.out, "rig": basis.name, **d}, indent=2, default=str))
     else:
         print(f"fitted {perf.n_frames} frames onto {basis.name!r}: error mean {report.mean_error_mm:.4f} mm, "
-              f"max {report.max_error_mm:.4f} mm; {report.seconds_per_frame * 1e3:.2f} ms/frame; wrote {out}")
+              f"max {report.max_error_mm:.4f} mm; {report.seconds_per_frame * 1e3:.2f} ms/frame; wrote {opts.out}")
     return 0

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .options import RenderOptions
 
 log = logging.getLogger(__name__)
 LABEL_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "landmarks_occluded_by", "landmarks_2d_fixed",
@@ -82,32 +83,39 @@ def write_frame(out: Path, camera: str, frame: int, arrays: dict[str, np.ndarray
     write_json(folder / f"{stem}.json", {**meta, **{k: arrays[k] for k in LABEL_KEYS}})
 
 
-def render(rig: str, weights: str, scene: str = "studio", frames: str = "0:1", out: str = "", spp: int | None = None,
-           size: int | None = None, fps: float = 30.0, randomize: int | None = None, json: bool = False) -> int:
-    """Render frames of ``weights`` on ``rig`` under a scene template; returns 0."""
-    from ..rig.resolve import resolve_rig
+def _scene(opts: RenderOptions):
+    """The scene template of ``--scene``, randomised (``--randomize``) and with ``--spp``/``--size`` applied."""
     from ..scene.templates import load_scene
+
+    sc = load_scene(opts.scene)
+    if opts.randomize is not None:
+        from ..scene.randomize import randomize_scene
+
+        sc = randomize_scene(sc, np.random.default_rng(opts.randomize))
+    if opts.spp is not None:
+        sc = dataclasses.replace(sc, spp=opts.spp)
+    if opts.size is not None:
+        size = opts.size
+        sc = dataclasses.replace(sc, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
+    return sc
+
+
+def render(opts: RenderOptions) -> int:
+    """Render frames of ``opts.weights`` on ``opts.rig`` under a scene template; returns 0."""
+    from ..rig.resolve import resolve_rig
     from ..render.labels import CLASS_NAMES
     from ..render.mitsuba import build_renderer
 
-    if not out:
+    if not opts.out:
         raise InputError("--out is required")
-    face = resolve_rig(rig)
-    perf = load_weights(weights, face, fps)
-    sc = load_scene(scene)
-    if randomize is not None:
-        from ..scene.randomize import randomize_scene
-
-        sc = randomize_scene(sc, np.random.default_rng(randomize))
-    if spp is not None:
-        sc = dataclasses.replace(sc, spp=spp)
-    if size is not None:
-        sc = dataclasses.replace(sc, cameras=tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras))
-    rng = range(0) if perf is None else parse_frames(frames, len(perf.times))
-    out_dir = Path(out)
+    face = resolve_rig(opts.rig)
+    perf = load_weights(opts.weights, face, opts.fps)
+    sc = _scene(opts)
+    rng = range(0) if perf is None else parse_frames(opts.frames, len(perf.times))
+    out_dir = Path(opts.out)
     from ..io.files import write_json
 
-    write_json(out_dir / "scene.json", {"scene": dataclasses.asdict(sc), "rig": face.name, "weights": weights,
+    write_json(out_dir / "scene.json", {"scene": dataclasses.asdict(sc), "rig": face.name, "weights": opts.weights,
                                         "classes": {str(k): v for k, v in CLASS_NAMES.items()}})
     renderer = build_renderer(face, sc)
     poses = head_poses(perf)
@@ -126,7 +134,7 @@ def render(rig: str, weights: str, scene: str = "studio", frames: str = "0:1", o
         prev = verts
     summary = {"frames": len(timings), "cameras": [c.name for c in sc.cameras], "out": str(out_dir),
                "seconds_per_frame": float(np.mean(timings)) if timings else 0.0}
-    print(jsonlib.dumps(summary) if json else
+    print(jsonlib.dumps(summary) if opts.json else
           f"rendered {summary['frames']} frame(s) x {len(sc.cameras)} camera(s) to {out_dir} "
           f"({summary['seconds_per_frame']:.2f} s/frame)")
     return 0

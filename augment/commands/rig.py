@@ -1,4 +1,4 @@
-"""Handlers of ``augment rig import ict|objdir`` and ``augment rig info`` (parsers in cli.py)."""
+"""Handlers of ``augment rig import ict|objdir`` and ``augment rig info``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..rig.model import PART_NAMES, FaceRig
+from .options import IctImportOptions, ObjdirImportOptions, RigInfoOptions
 
 
 def _report_written(rig: FaceRig, out: str, seconds: float) -> None:
@@ -18,34 +19,32 @@ def _report_written(rig: FaceRig, out: str, seconds: float) -> None:
     print(f"wrote {out} (fingerprint {rig.fingerprint()})")
 
 
-def import_ict(source: str | None = None, out: str = "", url: str | None = None,
-               identities: int | None = None) -> int:
-    """Find (or download) the ICT-FaceKit, import it and save the native rig to ``out``."""
+def import_ict(opts: IctImportOptions) -> int:
+    """Find (or download) the ICT-FaceKit, import it and save the native rig to ``opts.out``."""
     from ..rig.ict import import_ict as do_import
     from ..rig.ict import resolve_ict_source
     from ..rig.io import save_rig
 
     t0 = time.perf_counter()
-    src = resolve_ict_source(source, url)
+    src = resolve_ict_source(opts.source, opts.url)
     print(f"ICT-FaceKit source: {src}")
-    rig = do_import(src, n_identity=identities)
+    rig = do_import(src, n_identity=opts.identities)
     seconds = time.perf_counter() - t0
-    save_rig(rig, Path(out))
-    _report_written(rig, out, seconds)
+    save_rig(rig, Path(opts.out))
+    _report_written(rig, opts.out, seconds)
     return 0
 
 
-def import_objdir(source: str, out: str = "", neutral: str = "neutral.obj", units: str = "m",
-                  landmarks: str | None = None, name: str | None = None) -> int:
-    """Import a neutral OBJ plus blend-shape OBJs and save the native rig to ``out``."""
+def import_objdir(opts: ObjdirImportOptions) -> int:
+    """Import a neutral OBJ plus blend-shape OBJs and save the native rig to ``opts.out``."""
     from ..rig.io import save_rig
     from ..rig.objdir import import_objdir as do_import
 
     t0 = time.perf_counter()
-    rig = do_import(source, neutral=neutral, units=units, landmarks=landmarks, name=name)
+    rig = do_import(opts.source, neutral=opts.neutral, units=opts.units, landmarks=opts.landmarks, name=opts.name)
     seconds = time.perf_counter() - t0
-    save_rig(rig, Path(out))
-    _report_written(rig, out, seconds)
+    save_rig(rig, Path(opts.out))
+    _report_written(rig, opts.out, seconds)
     return 0
 
 
@@ -94,14 +93,14 @@ def _print_table(s: dict[str, Any]) -> None:
     print(f"\nexpressions ({s['expressions']}): " + ", ".join(s["expression_names"]))
 
 
-def info(rig: str, json: bool = False) -> int:
+def info(opts: RigInfoOptions) -> int:
     """Print a rig's summary (``builtin``, ``ict`` or a native ``.npz``)."""
     from ..rig.resolve import resolve_rig
 
     t0 = time.perf_counter()
-    face_rig = resolve_rig(rig)
+    face_rig = resolve_rig(opts.rig)
     summary = summarize(face_rig, time.perf_counter() - t0)
-    if json:
+    if opts.json:
         print(jsonlib.dumps(summary, indent=2))
     else:
         _print_table(summary)

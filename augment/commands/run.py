@@ -14,6 +14,7 @@ from ..errors import InputError
 from ..io.paths import check_output_dir
 from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
 from ..recipe.schema import Recipe
+from .options_dataset import RunOptions, ValidateOptions
 
 if TYPE_CHECKING:
     from ..run.pipeline import RunContext
@@ -34,25 +35,24 @@ def load_recipe(recipe: str, set_values: list[str] | None) -> tuple[Recipe, str,
     return r, path.read_text(), base
 
 
-def validate(recipe: str, set_values: list[str] | None = None, json: bool = False) -> int:
-    r, _, _ = load_recipe(recipe, set_values)
-    if json:
+def validate(opts: ValidateOptions) -> int:
+    r, _, _ = load_recipe(opts.recipe, opts.set_values)
+    if opts.json:
         print(jsonlib.dumps(r.model_dump(mode="json"), indent=2))
     else:
-        print(f"{recipe}: valid — {r.sequences} sequence(s) of {r.name!r} on rig {r.rig!r}")
+        print(f"{opts.recipe}: valid — {r.sequences} sequence(s) of {r.name!r} on rig {r.rig!r}")
     return 0
 
 
-def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_out", workers: int = 1,
-        backend: str = "local", ray_address: str | None = None, resume: bool = False, dry_run: bool = False,
-        no_progress: bool = False, threads: int | None = None, overwrite: bool = False) -> int:
+def run(opts: RunOptions) -> int:
     from ..run.plan import sequence_timing
 
-    r, text, base = load_recipe(recipe, set_values)
-    _check_options(workers, threads, backend, ray_address, resume, overwrite)
-    layout = DatasetLayout(check_output_dir(out) / r.name)
+    r, text, base = load_recipe(opts.recipe, opts.set_values)
+    _check_options(opts)
+    workers, threads, backend, resume, overwrite = opts.workers, opts.threads, opts.backend, opts.resume, opts.overwrite
+    layout = DatasetLayout(check_output_dir(opts.out) / r.name)
     resolved = dump_yaml(r)
-    if dry_run:
+    if opts.dry_run:
         return _dry_run(r, base)
     done = _kept_sequences(layout, resolved, resume, overwrite)
     todo = [i for i in range(r.sequences) if i not in done]
@@ -62,7 +62,7 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     recipe_json, base_dir = r.model_dump_json(), str(base.resolve())
     # The workers (local or Ray) start loading now, alongside this process's own check of the inputs.
     with worker_pool(r, base, layout, local_workers, threads) as pool, \
-            _ray_or_nothing(backend, recipe_json, base_dir, workers, ray_address, threads or 1) as session:
+            _ray_or_nothing(backend, recipe_json, base_dir, workers, opts.ray_address, threads or 1) as session:
         ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads, overwrite)
         frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
         # Longest first: the workers then finish close together instead of one waiting out a long
@@ -72,11 +72,11 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
         if backend == "ray":
             from ..run.ray_backend import run_ray
 
-            rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not no_progress)
+            rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not opts.no_progress)
         else:
             from ..run.local import run_local
 
-            rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not no_progress, threads=threads)
+            rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not opts.no_progress, threads=threads)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
     _finish_dataset(r, layout)
@@ -87,8 +87,8 @@ def run(recipe: str, set_values: list[str] | None = None, out: str = "datasets_o
     return 0
 
 
-def _check_options(workers: int, threads: int | None, backend: str, ray_address: str | None, resume: bool,
-                   overwrite: bool) -> None:
+def _check_options(opts: RunOptions) -> None:
+    workers, threads, backend, ray_address = opts.workers, opts.threads, opts.backend, opts.ray_address
     if workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
     if threads is not None and threads < 1:
@@ -101,7 +101,7 @@ def _check_options(workers: int, threads: int | None, backend: str, ray_address:
         raise InputError(f"--backend ray --workers {workers} --threads {threads}: each task asks for {threads} CPUs, "
                          f"and the local Ray instance has {workers} (--workers), so no task could ever start; "
                          f"use --workers {threads} or more, or --threads {workers} or fewer")
-    if resume and overwrite:
+    if opts.resume and opts.overwrite:
         raise InputError("--resume keeps a dataset and --overwrite replaces it: pass one of them")
 
 

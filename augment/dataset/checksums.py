@@ -1,4 +1,4 @@
-"""sha256 manifests of a dataset and ``augment verify``.
+"""sha256 manifests of a dataset, written by ``augment run`` and checked by ``augment verify``.
 
 Each sequence gets ``seq_XXXXXX/checksums.sha256`` (its files, hashed by the process that wrote
 them, just before the folder is committed); when a run finishes, ``checksums.sha256`` at the top
@@ -85,22 +85,3 @@ def verify_dataset(root: Path) -> tuple[int, list[str]]:
         if (seq / MANIFEST).is_file() and f"{seq.name}/{MANIFEST}" not in listed:
             problems.append(f"{seq.name}/{MANIFEST}: not in {MANIFEST}")
     return len(entries), problems
-
-
-def verify(dataset: str, json: bool = False) -> int:
-    """``augment verify D``: exit 0 when every file matches the manifest, else exit 2 naming the first bad file."""
-    import json as jsonlib
-
-    root = Path(dataset)
-    if not root.is_dir():
-        raise InputError(f"{dataset!r} is not a folder")
-    n, problems = verify_dataset(root)
-    if json:
-        print(jsonlib.dumps({"dataset": str(root), "files": n, "problems": problems}, indent=2))
-    if problems:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise InputError(f"{str(root / problems[0].split(':')[0])!r}: {problems[0].split(': ', 1)[1]}{more}; "
-                         f"{len(problems)} of {n} file(s) bad")
-    if not json:
-        print(f"{root}: {n} file(s) intact")
-    return 0

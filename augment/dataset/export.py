@@ -1,5 +1,5 @@
-"""``augment export``: COCO keypoint annotations of a generated dataset, and the command handler
-(WebDataset shards are written by :mod:`.shards`)."""
+"""COCO keypoint annotations of a generated dataset, for ``augment export coco`` (WebDataset shards
+are written by :mod:`.shards`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,6 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..errors import InputError
-from ..io.paths import atomic_path, check_output_dir
 from .layout import DatasetLayout
 
 # iBUG 68 skeleton (0-based index pairs): jaw, brows, nose, eyes, outer and inner lips.
@@ -59,24 +57,3 @@ def coco_keypoints(root: Path) -> dict[str, Any]:
                 "keypoints": [f"ibug_{i}" for i in range(68)], "skeleton": [[a + 1, b + 1] for a, b in SKELETON]}
     return {"info": {"description": f"augment dataset {root.name}"}, "images": images, "annotations": annotations,
             "categories": [category]}
-
-
-def export(format: str, dataset: str, out: str | None = None, shard_size: int = 1000, window: int = 1,
-           stride: int | None = None) -> int:
-    root = Path(dataset)
-    if format == "webdataset":
-        from .shards import export_webdataset
-
-        dest = check_output_dir(Path(out) if out else root / "webdataset")
-        shards = export_webdataset(root, dest, shard_size, window, stride)
-        print(f"{len(shards)} shard(s) in {dest}")
-    else:
-        dest = Path(out) if out else root / "coco_keypoints.json"
-        check_output_dir(dest.parent)
-        if dest.is_dir():
-            raise InputError(f"--out {str(dest)!r} is a folder; expected the COCO JSON file to write")
-        data = coco_keypoints(root)
-        with atomic_path(dest) as tmp:
-            tmp.write_text(json.dumps(data))
-        print(f"{len(data['images'])} image(s), {len(data['annotations'])} annotation(s) in {dest}")
-    return 0

@@ -1,4 +1,5 @@
-"""``augment inspect`` and ``augment preview``: what a dataset holds, and pictures of it."""
+"""What a dataset holds (counts, coverage histograms), and pictures of it (contact sheet, videos):
+the library behind ``augment inspect`` and ``augment preview`` (``commands.dataset``)."""
 
 from __future__ import annotations
 
@@ -80,20 +81,6 @@ def coverage_plot(root: Path, path: Path) -> Path:
     return path
 
 
-def inspect(dataset: str, plot: str | None = None, json: bool = False) -> int:
-    root = Path(dataset)
-    summary = dataset_summary(root)
-    out = Path(plot) if plot else root / "coverage.png"
-    coverage_plot(root, out)
-    summary["coverage_png"] = str(out)
-    if json:
-        print(jsonlib.dumps(summary, indent=2))
-    else:
-        for key, value in summary.items():
-            print(f"{key:22s} {value}")
-    return 0
-
-
 def _sequence_frames(seq: Path, camera: str, landmarks: bool) -> list[np.ndarray]:
     frames = sorted((seq / camera).glob("rgb_*.png"))
     if not frames:
@@ -135,18 +122,3 @@ def sequence_video(seq: Path, camera: str, path: Path, fps: float, landmarks: bo
     with atomic_path(path) as tmp:
         iio.imwrite(tmp, frames, fps=fps, codec="libx264", macro_block_size=1, extension=".mp4")
     return path
-
-
-def preview(dataset: str, out: str | None = None, frames: int = 4, no_landmarks: bool = False, no_video: bool = False
-            ) -> int:
-    root = Path(dataset)
-    dest = Path(out) if out else root / "preview"
-    sheet = contact_sheet(root, dest / "contact_sheet.png", frames, not no_landmarks)
-    print(f"contact sheet: {sheet}")
-    if not no_video:
-        for r in DatasetLayout(root).read_manifest():
-            seq = root / f"seq_{int(r['id']):06d}"
-            for cam in r["cameras"]:
-                video = sequence_video(seq, cam, dest / f"{seq.name}_{cam}.mp4", r["fps"], not no_landmarks)
-                print(f"video: {video}")
-    return 0
