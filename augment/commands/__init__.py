@@ -1,2 +1,3 @@
-"""Command handlers: one function per ``augment`` subcommand, called by ``cli.py`` with the parsed
-arguments. They load inputs, call the stages and print; the stages never import them."""
+"""Command handlers: one function per ``augment`` subcommand, called by ``cli.py`` with one frozen
+options object (``options*.py``). They load inputs, call the stages and print; the stages never
+import them."""
