@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json as jsonlib
 import time
 from pathlib import Path
@@ -14,6 +13,7 @@ from ..errors import InputError
 from ..io.paths import check_output_dir
 from ..recipe.load import apply_overrides, dump_yaml, read_yaml, validate as validate_model
 from ..recipe.schema import Recipe
+from ..run.backend import BACKENDS, BackendSettings, open_backend
 from .options_dataset import RunOptions, ValidateOptions
 
 if TYPE_CHECKING:
@@ -56,27 +56,16 @@ def run(opts: RunOptions) -> int:
         return _dry_run(r, base)
     done = _kept_sequences(layout, resolved, resume, overwrite)
     todo = [i for i in range(r.sequences) if i not in done]
-    from ..run.local import worker_pool
-
-    local_workers = workers if backend == "local" and len(todo) > 1 else 1
-    recipe_json, base_dir = r.model_dump_json(), str(base.resolve())
+    settings = BackendSettings(r, base, layout, workers, threads, opts.ray_address, len(todo))
     # The workers (local or Ray) start loading now, alongside this process's own check of the inputs.
-    with worker_pool(r, base, layout, local_workers, threads) as pool, \
-            _ray_or_nothing(backend, recipe_json, base_dir, workers, opts.ray_address, threads or 1) as session:
+    with open_backend(backend, settings) as renderer:
         ctx = _start_dataset(r, base, layout, text, resolved, resume, len(todo), workers, threads, overwrite)
         frames_of = lambda i: sequence_timing(r, i)[1].shape[0]  # noqa: E731
         # Longest first: the workers then finish close together instead of one waiting out a long
         # last sequence. Any order gives the same dataset, since sequence i depends only on (seed, i).
         todo.sort(key=lambda i: (-frames_of(i), i))
         t0 = time.perf_counter()
-        if backend == "ray":
-            from ..run.ray_backend import run_ray
-
-            rows = run_ray(session, recipe_json, base_dir, layout, todo, frames_of, show_progress=not opts.no_progress)
-        else:
-            from ..run.local import run_local
-
-            rows = run_local(ctx, layout, todo, pool, frames_of, show_progress=not opts.no_progress, threads=threads)
+        rows = renderer.render(ctx, layout, todo, frames_of, show_progress=not opts.no_progress)
     wall = time.perf_counter() - t0
     n_rows = layout.rebuild_manifest()
     _finish_dataset(r, layout)
@@ -93,8 +82,8 @@ def _check_options(opts: RunOptions) -> None:
         raise InputError(f"--workers must be >= 1, got {workers}")
     if threads is not None and threads < 1:
         raise InputError(f"--threads must be >= 1, got {threads}")
-    if backend not in ("local", "ray"):
-        raise InputError(f"--backend must be local or ray, got {backend!r}")
+    if backend not in BACKENDS:
+        raise InputError(f"--backend must be {' or '.join(BACKENDS)}, got {backend!r}")
     if ray_address and backend != "ray":
         raise InputError("--ray-address needs --backend ray")
     if backend == "ray" and not ray_address and (threads or 1) > workers:
@@ -135,15 +124,6 @@ def _finish_dataset(r: Recipe, layout: DatasetLayout) -> None:
         version = None
     write_card(layout.root, r.model_dump(mode="json"), layout.read_manifest(), version)
     write_dataset_checksums(layout.root)
-
-
-def _ray_or_nothing(backend: str, recipe_json: str, base: str, workers: int, address: str | None, threads: int):
-    """``ray_backend.ray_session`` for the Ray backend, else a context that yields None."""
-    if backend != "ray":
-        return contextlib.nullcontext()
-    from ..run.ray_backend import ray_session
-
-    return ray_session(recipe_json, base, workers, address, threads)
 
 
 def _start_dataset(r: Recipe, base: Path, layout: DatasetLayout, text: str, resolved: str, resume: bool,

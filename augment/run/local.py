@@ -18,11 +18,15 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 from ..dataset.layout import DatasetLayout
 from ..errors import AugmentError
 from ..recipe.schema import Recipe
+from .backend import BackendSettings, progress_bar
+
+if TYPE_CHECKING:
+    from .pipeline import RunContext
 
 _CTX: Any = None
 _LAYOUT: DatasetLayout | None = None
@@ -106,20 +110,6 @@ def worker_pool(recipe: Recipe, base: Path, layout: DatasetLayout, workers: int,
     pool.shutdown(wait=True)
 
 
-@contextmanager
-def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], None]]:
-    """Yields ``advance(frames)``; a rich bar with frames done, rate and ETA when ``enabled``."""
-    if not enabled:
-        yield lambda n: None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    with Progress(TextColumn("[bold]rendering"), BarColumn(), MofNCompleteColumn(), TextColumn("frames"),
-                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()) as bar:
-        task = bar.add_task("frames", total=total_frames)
-        yield lambda n: bar.advance(task, n)
-
-
 def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], pool: WorkerPool | None,
               frames_of: Callable[[int], int], show_progress: bool = True, threads: int | None = None
               ) -> list[dict[str, Any]]:
@@ -154,6 +144,28 @@ def run_local(ctx: Any, layout: DatasetLayout, indices: Sequence[int], pool: Wor
     if hand_out.error is not None:
         raise hand_out.error
     return hand_out.rows
+
+
+@dataclass(frozen=True)
+class LocalBackend:
+    """The local ``backend.Backend``: this process and the spawned workers of ``pool`` (if any)."""
+
+    pool: WorkerPool | None
+    threads: int | None
+    """``--threads`` (render threads of this process when it renders alone; None: drjit's default)."""
+
+    def render(self, ctx: RunContext, layout: DatasetLayout, indices: Sequence[int], frames_of: Callable[[int], int],
+               show_progress: bool = True) -> list[dict[str, Any]]:
+        return run_local(ctx, layout, indices, self.pool, frames_of, show_progress, self.threads)
+
+
+@contextmanager
+def open_local(settings: BackendSettings) -> Iterator[LocalBackend]:
+    """The local backend: ``settings.workers`` rendering processes (started now, ``worker_pool``), or
+    this one alone when there is only one sequence to render."""
+    workers = settings.workers if settings.n_sequences > 1 else 1
+    with worker_pool(settings.recipe, settings.base, settings.layout, workers, settings.threads) as pool:
+        yield LocalBackend(pool, settings.threads)
 
 
 class _HandOut:

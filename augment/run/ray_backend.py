@@ -13,10 +13,14 @@ import json
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 from ..dataset.layout import DatasetLayout
 from ..errors import AugmentError
+from .backend import BackendSettings, progress_bar
+
+if TYPE_CHECKING:
+    from .pipeline import RunContext
 
 MAX_RETRIES = 3
 """Ray re-runs a task this many times after its worker process dies."""
@@ -115,6 +119,29 @@ def ray_session(recipe_json: str, base: str, workers: int, address: str | None, 
             ray.shutdown()
 
 
+@dataclass(frozen=True)
+class RayBackend:
+    """The Ray ``backend.Backend``: the tasks of ``session``, each loading its own run context from the
+    recipe (the driver's ``ctx`` is not shipped)."""
+
+    session: RaySession
+    recipe_json: str
+    base: str
+
+    def render(self, ctx: RunContext, layout: DatasetLayout, indices: Sequence[int], frames_of: Callable[[int], int],
+               show_progress: bool = True) -> list[dict[str, Any]]:
+        return run_ray(self.session, self.recipe_json, self.base, layout, indices, frames_of, show_progress)
+
+
+@contextmanager
+def open_ray(settings: BackendSettings) -> Iterator[RayBackend]:
+    """The Ray backend: a session (``ray_session``) started now, on ``settings.threads`` (default 1)
+    CPUs per task."""
+    recipe_json, base = settings.recipe.model_dump_json(), str(settings.base.resolve())
+    with ray_session(recipe_json, base, settings.workers, settings.address, settings.threads or 1) as session:
+        yield RayBackend(session, recipe_json, base)
+
+
 def check_feasible(nodes: list[dict[str, Any]], threads: int) -> None:
     """AugmentError unless some live node (``ray.nodes()``) has ``threads`` CPUs for one task; Ray
     itself would queue such a task as infeasible and wait for ever, without a word."""
@@ -138,8 +165,6 @@ def run_ray(session: RaySession, recipe_json: str, base: str, layout: DatasetLay
     """Render ``indices`` as tasks of ``session`` (from ``ray_session``). Returns the meta rows in
     completion order; fails on the first task that fails after its retries."""
     import ray
-
-    from .local import progress_bar
 
     args = (recipe_json, base, str(layout.root.resolve()))
     pending = {session.task.remote(*args, i, session.threads, session.env): i for i in indices}
