@@ -113,7 +113,8 @@ def take_identity(ctx: Context, mean_face: bool) -> np.ndarray:
 # ---- writing -------------------------------------------------------------------------------------
 def write_sequence(ctx: Context, seq: OutputSequence) -> dict[str, Any]:
     """Write one sequence's NPZ, meshes, preview and plot; returns its summary."""
-    from ..io.files import obj_face_text, write_npz, write_obj, write_ply
+    from ..io.files import write_npz
+    from ..io.mesh import obj_face_text, write_obj, write_ply
     from ..rig.model import PART_NAMES
     from ..rig.obj import polygon_parts
 

@@ -27,7 +27,8 @@ import numpy as np
 
 from ..render.visibility import OCCLUDED_BY_NAMES
 from .. import portable
-from ..io.files import write_exr, write_json, write_npz, write_ply, write_png
+from ..io.files import write_exr, write_json, write_npz, write_png
+from ..io.mesh import write_ply
 
 DEPTH_PNG_UNIT_M = 1e-4
 """Metres per unit of the 16-bit depth PNGs (0.1 mm; the range ends at 6.55 m)."""

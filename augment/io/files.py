@@ -1,4 +1,5 @@
-"""Readers and writers of images (PNG, EXR via OpenImageIO), geometry (NPZ, PLY, OBJ), JSON and YAML. Writes are atomic.
+"""Readers and writers of images (PNG, EXR via OpenImageIO), arrays (NPZ), JSON and YAML (meshes:
+``io.mesh``). Writes are atomic.
 
 Images are (H, W) or (H, W, C) numpy arrays. PNG takes uint8 or uint16; EXR takes float32 (or
 float16) with named channels, so one multi-channel EXR can hold rgb, depth, normals and ids.
@@ -105,57 +106,6 @@ def read_image(path: Path | str) -> tuple[np.ndarray, tuple[str, ...]]:
         return np.asarray(pixels), tuple(spec.channelnames)
     finally:
         inp.close()
-
-
-def write_ply(path: Path | str, vertices: np.ndarray, triangles: np.ndarray) -> Path:
-    """Binary little-endian PLY of one mesh (float32 vertices (V, 3), int32 triangles (F, 3))."""
-    v = np.ascontiguousarray(vertices, dtype="<f4")
-    f = np.ascontiguousarray(triangles, dtype="<i4")
-    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(v)}\n"
-              "property float x\nproperty float y\nproperty float z\n"
-              f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n").encode()
-    faces = np.empty(len(f), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
-    faces["n"] = 3
-    faces["idx"] = f
-    with atomic_path(Path(path)) as tmp:
-        with open(tmp, "wb") as fh:
-            fh.write(header)
-            fh.write(v.tobytes())
-            fh.write(faces.tobytes())
-    return Path(path)
-
-
-def obj_face_text(polygon_offsets: np.ndarray, polygon_vertices: np.ndarray,
-                  polygon_groups: list[str] | None = None) -> bytes:
-    """The ``f`` lines (1-based, positions only) of an OBJ, with a ``g <name>`` line where the group changes.
-
-    polygon_offsets: (P + 1,); polygon_vertices: (N,) 0-based corners; polygon_groups: P names or None.
-    Computed once per topology and reused for every frame by :func:`write_obj`.
-    """
-    off = np.asarray(polygon_offsets, np.int64)
-    tokens = (np.asarray(polygon_vertices, np.int64) + 1).astype(bytes).tolist()
-    lines = []
-    for p in range(off.shape[0] - 1):
-        if polygon_groups is not None and (p == 0 or polygon_groups[p] != polygon_groups[p - 1]):
-            lines.append(b"g " + polygon_groups[p].encode())
-        lines.append(b"f " + b" ".join(tokens[off[p]:off[p + 1]]))
-    return b"\n".join(lines) + b"\n"
-
-
-def write_obj(path: Path | str, vertices: np.ndarray, face_text: bytes) -> Path:
-    """One mesh as OBJ (``v`` lines in vertex order, then ``face_text`` from :func:`obj_face_text`), atomically.
-
-    No ``vt``, ``vn`` or ``usemtl``: readers such as trimesh split vertices at UV seams and meshes at
-    materials, so the file loads with exactly the rig's vertices in the rig's order (``g`` groups
-    keep the part names without splitting). vertices: (V, 3) metres.
-    """
-    v = np.asarray(vertices, np.float64)
-    if v.ndim != 2 or v.shape[1] != 3:
-        raise InputError(f"OBJ {str(path)!r}: vertices must be (V, 3), got {v.shape}")
-    body = b"".join(b"v %.9g %.9g %.9g\n" % tuple(r) for r in v.tolist())
-    with atomic_path(Path(path)) as tmp:
-        tmp.write_bytes(b"# written by augment\n" + body + face_text)
-    return Path(path)
 
 
 def write_text(path: Path | str, text: str) -> Path:

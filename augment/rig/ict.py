@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.paths import atomic_path, cache_dir
-from . import obj as objio
+from ..io import mesh as objio
 from .ict_parts import label_parts
 from .model import FaceRig
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from . import obj as objio
+from ..io import mesh as objio
 from .model import N_LANDMARKS, PART_ID, FaceRig
 
 UNIT_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}

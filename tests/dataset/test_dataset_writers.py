@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from augment.io.files import read_image, write_exr, write_npz, write_ply, write_png
+from augment.io.files import read_image, write_exr, write_npz, write_png
+from augment.io.mesh import write_ply
 from augment.errors import InputError
 
 

@@ -78,7 +78,7 @@ def test_retarget_obj_and_weights(ckpt, tmp_path, perf_dir):
     np.testing.assert_array_equal(a["z_perf"], b["z_perf"])
     assert np.abs(a["z_id"] - b["z_id"]).max() > 1e-3
     assert a["weights"].shape == (20, rig.n_expressions)
-    from augment.rig.obj import read_obj
+    from augment.io.mesh import read_obj
 
     mesh = read_obj(tmp_path / "identity_000" / "meshes" / "frame_00005.obj")
     assert np.abs(mesh.vertices - _npz(tmp_path / "identity_000" / "sequence.npz")["vertices"][5]).max() < 1e-6

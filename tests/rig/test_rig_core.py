@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
+from augment.io import mesh as meshio
 from augment.rig import obj as objio
 from augment.rig.model import FaceRig
 
@@ -44,7 +45,7 @@ def test_write_obj_round_trip(ict, tmp_path):
     rng = np.random.default_rng(3)
     verts = ict.evaluate(rng.standard_normal(ict.n_identity), rng.uniform(0, 1, ict.n_expressions))
     path = objio.write_obj(tmp_path / "posed.obj", verts, ict)
-    back = objio.read_obj(path)
+    back = meshio.read_obj(path)
     assert np.abs(back.vertices - verts).max() < 1e-6
     assert np.array_equal(back.polygon_offsets, ict.polygon_offsets)
     assert np.array_equal(back.polygon_vertices, ict.polygon_vertices)
@@ -86,14 +87,14 @@ f 1//1 2//1 4//1
 
 
 def test_parse_small_obj_and_fan_split():
-    mesh = objio.parse_obj(SMALL_OBJ, "small.obj")
+    mesh = meshio.parse_obj(SMALL_OBJ, "small.obj")
     assert mesh.vertices.shape == (6, 3) and mesh.uvs.shape == (4, 2)
     assert np.array_equal(mesh.vertices[2], [1, 1, 0]) and np.array_equal(mesh.vertices[5], [2, 1, 0])
     assert mesh.groups == ("A", "B") and list(mesh.polygon_groups) == [0, 1, 1]
     assert list(mesh.polygon_offsets) == [0, 4, 9, 12]
     assert list(mesh.polygon_vertices[4:9]) == [1, 4, 5, 2, 2]  # -4 of 6 vertices is vertex 3 (0-based 2)
     assert list(mesh.polygon_uvs[9:]) == [-1, -1, -1]           # "v//vn" has no uv
-    corners, poly = objio.fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
+    corners, poly = meshio.fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
     tris = mesh.polygon_vertices[corners]
     assert tris.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2], [1, 2, 2], [0, 1, 3]]
     assert poly.tolist() == [0, 0, 1, 1, 1, 2]
@@ -109,12 +110,12 @@ def test_parse_small_obj_and_fan_split():
 ])
 def test_parse_errors_name_file_and_line(text, message):
     with pytest.raises(InputError, match=message):
-        objio.parse_obj(text, "bad.obj")
+        meshio.parse_obj(text, "bad.obj")
 
 
 def test_read_vertices_count_check():
     with pytest.raises(InputError, match=r"s\.obj: has 2 vertices, expected 3"):
-        objio.read_vertices(b"v 0 0 0\nv 1 1 1\n", "s.obj", expected=3)
+        meshio.read_vertices(b"v 0 0 0\nv 1 1 1\n", "s.obj", expected=3)
 
 
 def test_rig_is_frozen_and_validated(ict):
@@ -150,6 +151,6 @@ def test_cli_rig_info_json(spec, ict, ict_dir, monkeypatch, capsys):
 
 def test_parse_crlf_obj():
     text = b"v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nvt 0 0\r\nvt 1 0\r\nvt 1 1\r\nusemtl M\r\nf 1/1 2/2 3/3\r\n"
-    mesh = objio.parse_obj(text, "crlf.obj")
+    mesh = meshio.parse_obj(text, "crlf.obj")
     assert mesh.vertices.tolist() == [[0, 0, 0], [1, 0, 0], [1, 1, 0]]
     assert mesh.groups == ("M",) and mesh.polygon_uvs.tolist() == [0, 1, 2]
