@@ -9,6 +9,8 @@ from pydantic import BaseModel, ValidationError
 from ..errors import QUOTE_LIMIT, InputError, quoted
 
 M = TypeVar("M", bound=BaseModel)
+MESSAGE_LIMIT = 300
+"""Characters of one field's message."""
 
 
 def validate(model: type[M], data: dict[str, Any], source: str) -> M:
@@ -25,6 +27,8 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
         loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in _UNION_TAGS)) or "(top level)"
         loc = loc if len(loc) <= QUOTE_LIMIT else f"{loc[:QUOTE_LIMIT - 3]}... ({len(loc):,} characters)"
         msg = err["msg"].removeprefix("Value error, ")
+        if len(msg) > MESSAGE_LIMIT:  # a validator that quoted a pasted blob must not make the message
+            msg = f"{msg[:MESSAGE_LIMIT - 3]}... ({len(msg):,} characters)"
         if err["type"] in ("extra_forbidden", "unexpected_keyword_argument"):  # models, dataclasses
             msg = "unknown key (not part of the schema)"
         got = err.get("input")

@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from ..errors import quoted
 from ..sampling.distributions import Distribution, as_distribution
 from ..scene.randomize import SceneRanges
 from ..sampling.head_pose import DEFAULT_ROTATION_STD_DEG, DEFAULT_TIMESCALE_S, DEFAULT_TRANSLATION_STD_M
@@ -91,7 +92,7 @@ class PerformanceSpec(_Section):
             raise ValueError("source must be a constant or a choice of sample, take, interpolate or keyframes")
         bad = [v for v in values if v not in ("sample", "take", "interpolate", "keyframes")]
         if bad:
-            raise ValueError(f"source values must be sample, take, interpolate or keyframes; got {bad}")
+            raise ValueError(f"source values must be sample, take, interpolate or keyframes; got {quoted(bad)}")
         if any(v in ("take", "interpolate", "keyframes") for v in values) and not self.takes:
             raise ValueError("source 'take'/'interpolate'/'keyframes' needs performance.takes (CSV or .npz files)")
         return self

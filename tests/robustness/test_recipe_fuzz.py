@@ -84,7 +84,8 @@ def _write_take(folder: Path) -> None:
         csv.writer(fh).writerows([header, *rows])
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=250, deadline=None, derandomize=True, database=None,  # the same cases on every run and machine
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=mutations())
 def test_mutated_recipes_never_crash(tmp_path_factory, capsys, case):
     path, data = case
@@ -186,6 +187,7 @@ def test_huge_values_are_cut_in_messages(tmp_path, capsys):
     blob = "z" * 1_000_000
     for text in (yaml.safe_dump({"name": blob}), yaml.safe_dump({"name": "h", "scene": {"template": blob}}),
                  yaml.safe_dump({"name": "h", "scene": {"ranges": {"yaw_deg": blob}}}),
+                 yaml.safe_dump({"name": "h", "performance": {"source": blob}}),
                  yaml.safe_dump({"name": "h", blob: 1})):
         code, err = _validate(tmp_path, text, capsys)
         assert code == 2 and len(err) < 2000 and "characters" in err, err[:300]
