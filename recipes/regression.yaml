@@ -17,3 +17,4 @@ render: {width: 48, height: 48, spp: 2, denoise: false}  # exact RGB comparisons
 output:
   images: [png, exr]
   geometry: [npz]
+  dense_landmarks: 32  # carried through the writer, the loader and the WebDataset export

@@ -101,6 +101,22 @@ def test_portable_results_are_the_same_bits_on_another_cpu_and_thread_count():
     assert len(set(runs.values())) == 1, runs
 
 
+_DENSE_PROBE = """
+import hashlib, numpy as np
+from augment.rig.builtin import builtin_rig
+from augment.render.landmarks_dense import dense_landmarks
+d = dense_landmarks(builtin_rig(), 300)
+print(hashlib.sha256(d.triangle.tobytes() + d.barycentric.tobytes()).hexdigest()[:16])
+"""
+
+
+def test_dense_landmarks_are_the_same_points_on_another_cpu():
+    runs = {name: subprocess.run([sys.executable, "-c", _DENSE_PROBE], env=env, capture_output=True, text=True,
+                                 check=True).stdout.strip()
+            for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)))}
+    assert len(set(runs.values())) == 1 and len(runs["here"]) == 16, runs
+
+
 # ---- rig compatibility -----------------------------------------------------------------------
 def test_compatibility_passes_last_bit_noise_and_names_real_differences():
     rig = builtin_rig()
@@ -139,7 +155,7 @@ def _recipe(tmp: Path, perf_dir: Path, decoder: str) -> Path:
             "timing": {"duration_s": 0.4, "fps": 10},
             "scene": {"template": {"dist": "choice", "values": ["studio", "office"]},
                       "ranges": {"yaw_deg": [-30, 30]}},
-            "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}}
+            "render": {"width": 32, "height": 32, "spp": 1, "denoise": False}, "output": {"dense_landmarks": 64}}
     path = tmp / f"{decoder}.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

@@ -8,7 +8,8 @@ seq_000000/
                                  head pose; plus the class table and units
   labels.npz                     the same labels as arrays: "<camera>.<name>" (T, ...)
   geometry.npz                   vertices (T, V, 3) m in rig space, times (T,), head_pose (T, 4, 4), codes,
-                                 weights, rest_landmark_centre (3,), rig_to_world (T, 4, 4)
+                                 weights, rest_landmark_centre (3,), rig_to_world (T, 4, 4), with dense
+                                 landmarks their triangles (N,) and barycentric weights (N, 3)
   meshes/frame_00000.ply         optional, one mesh per frame (rig space)
   <camera>/rgb_00000.png         8-bit sRGB
   <camera>/depth_00000.png       uint16 camera z in units of 0.1 mm (0 = background)
@@ -38,9 +39,13 @@ LANDMARK_KEYS = ("landmarks_2d", "landmarks_visible", "landmarks_in_frame", "lan
                  "landmarks_occluded_by_fixed", "landmarks_3d_world", "landmarks_3d_camera")
 EYE_FACE_KEYS = ("iris_center_2d", "iris_radius_2d", "iris_center_3d_camera", "iris_radius_3d", "pupil_center_2d",
                  "pupil_radius_2d", "pupil_center_3d_camera", "pupil_radius_3d", "gaze_camera", "eye_openness",
-                 "eye_openness_iod", "mouth_openness", "mouth_openness_iod", "iod")
+                 "eye_openness_iod", "mouth_openness", "mouth_openness_iod", "iod", "iris_center_visible",
+                 "iris_center_occluded_by", "pupil_center_visible", "pupil_center_occluded_by")
 BOX_KEYS = ("face_bbox", "face_box_landmarks", "face_box_wider")
-LABEL_KEYS = LANDMARK_KEYS + EYE_FACE_KEYS + ("K", "extrinsics") + BOX_KEYS + ("head_pose",)
+DENSE_KEYS = ("dense_landmarks_2d", "dense_landmarks_visible", "dense_landmarks_in_frame",
+              "dense_landmarks_occluded_by", "dense_landmarks_3d_world", "dense_landmarks_3d_camera")
+"""Written only when the renderer labels dense landmarks, and to labels.npz only (too many for labels.json)."""
+LABEL_KEYS = LANDMARK_KEYS + EYE_FACE_KEYS + ("K", "extrinsics") + BOX_KEYS + ("head_pose",) + DENSE_KEYS
 
 
 def rig_to_world(head_pose: np.ndarray, centre: np.ndarray) -> np.ndarray:
@@ -81,8 +86,9 @@ class SequenceWriter:
                             "normal": arrays["normal"], "seg": np.asarray(arrays["seg"], np.float32)}
                 channels.update({k: arrays[k] for k in ("uv", "position") if k in arrays})
                 write_exr(d / f"frame_{index:05d}.exr", channels)
-            keep = self.frames.setdefault(cam, {k: [] for k in LABEL_KEYS})
-            for k in LABEL_KEYS:
+            keys = [k for k in LABEL_KEYS if k not in DENSE_KEYS or k in arrays]
+            keep = self.frames.setdefault(cam, {k: [] for k in keys})
+            for k in keys:
                 keep[k].append(np.asarray(arrays[k]))
 
     def finish(self, meta: dict[str, Any], geometry: Mapping[str, np.ndarray | None], triangles: np.ndarray,
@@ -105,7 +111,7 @@ class SequenceWriter:
         write_json(self.folder / "meta.json", meta)
 
     def _wanted(self, key: str) -> bool:
-        group = {**dict.fromkeys(LANDMARK_KEYS + EYE_FACE_KEYS, "landmarks"), **dict.fromkeys(BOX_KEYS, "bbox"),
+        group = {**dict.fromkeys(LANDMARK_KEYS + EYE_FACE_KEYS + DENSE_KEYS, "landmarks"), **dict.fromkeys(BOX_KEYS, "bbox"),
                  "K": "camera", "extrinsics": "camera", "head_pose": "head_pose"}[key]
         return group in self.labels
 
@@ -114,7 +120,7 @@ class SequenceWriter:
         for f, t in enumerate(self.times):
             cams = {}
             for cam, keep in self.frames.items():
-                cams[cam] = {k: keep[k][f] for k in LABEL_KEYS if self._wanted(k) and k != "head_pose"}
+                cams[cam] = {k: keep[k][f] for k in keep if self._wanted(k) and k not in DENSE_KEYS + ("head_pose",)}
             entry: dict[str, Any] = {"frame": f, "time_s": t, "cameras": cams}
             if "head_pose" in self.labels and self.frames:
                 entry["head_pose"] = next(iter(self.frames.values()))["head_pose"][f]
@@ -139,6 +145,10 @@ class SequenceWriter:
                 "eyes": "index 0 = subject's right eye (iBUG 36-41), 1 = left; iris/pupil centres, radii "
                         "(pixels, m) and gaze (unit, camera frame) from the rig's iris ring; openness in m "
                         "and per IOD (outer eye corners 36-45); see docs/labels.md",
+                "dense_landmarks": "labels.npz only (dense_landmarks_2d, _3d_world, _3d_camera, _visible, "
+                                   "_in_frame, _occluded_by): fixed surface points, point i = barycentric weights "
+                                   "geometry.npz dense_landmarks_barycentric[i] of the corners of rig triangle "
+                                   "dense_landmarks_triangle[i]; see docs/labels.md",
                 "boxes": "[x0, y0, x1, y1] px: face_bbox = fixed landmarks, face_box_landmarks = tight box of "
                          "landmarks_2d, face_box_wider = that box with its top raised by a third of the brow-chin height",
                 "frames": frames}

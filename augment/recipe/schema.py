@@ -180,6 +180,11 @@ class OutputSpec(_Section):
     labels: list[Literal["landmarks", "camera", "head_pose", "bbox", "codes"]] = Field(
         default_factory=lambda: ["landmarks", "camera", "head_pose", "bbox", "codes"])
     """Label groups written to labels.json / labels.npz."""
+    dense_landmarks: int = Field(0, ge=0, le=4096)
+    """Dense landmarks per frame and camera (0: none): that many fixed surface points spread evenly over
+    the head's skin and lips, the same points on every identity and expression (docs/labels.md); written
+    to labels.npz only (``dense_landmarks_*``), with the ``landmarks`` group. E.g. 320 or 700; each set
+    begins with the smaller ones."""
 
 
 class Recipe(_Section):

@@ -22,6 +22,8 @@ from .denoise import denoise
 from .face_measures import face_boxes, openness
 from .visibility import OCCLUSION_EPS_M, occluded_by, visible
 from .landmarks_contour import CONTOUR, ON_SILHOUETTE, contour_lines, march
+from .landmarks_dense import DenseLandmarks, dense_labels
+from .landmarks_eyes import eye_centre_labels, eye_centres, eye_labels, eye_rings
 
 GRAZING_EPS_M = 0.02       # occlusion tolerance of contour points on a silhouette edge (see landmark_targets)
 
@@ -147,6 +149,34 @@ def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndar
             "K": K, "R": R, "t": t, "extrinsics": ext,
             "face_bbox": L.bbox(uv[:N_LANDMARKS][z[:N_LANDMARKS] > 0], cam.width, cam.height),
             **face_boxes(uv[conv], z[conv], cam.width, cam.height), **openness(lm)}
+
+
+def point_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray, dense: DenseLandmarks | None
+                  ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int]]:
+    """Every point the label pass casts a ray to, from the camera centre (3,), for (V, 3) posed world
+    vertices: ((M, 3) world points, (68 + C,) occlusion tolerances of the ``landmark_targets``, sizes
+    (68 + C, 4, N) of its groups: the landmark targets, the ``eye_centres`` and the N dense points)."""
+    lm, lm_eps = landmark_targets(rig, world, centre)
+    eyes = eye_centres(eye_rings(rig), world)
+    pts = np.zeros((0, 3)) if dense is None else dense.points(world, rig.triangles)
+    return np.concatenate([lm, eyes, pts]), lm_eps, (len(lm), len(eyes), len(pts))
+
+
+def point_labels(rig: FaceRig, world: np.ndarray, targets: np.ndarray, lm_eps: np.ndarray, sizes: tuple[int, int, int],
+                 hit: dict[str, np.ndarray], triangle_cornea: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
+                 cam: Camera) -> dict[str, np.ndarray]:
+    """Landmark, eye and (when ``sizes[2]`` > 0) dense labels from the ``point_targets`` and the hit
+    record of each target's ray (``cast_through_lashes``); triangle_cornea: (F,) bool."""
+    ends = np.cumsum(sizes)
+    group = [{k: v[a:b] for k, v in hit.items()} for a, b in zip((0, *ends[:-1]), ends)]
+    lm, eyes, dense = np.split(targets, ends[:-1])
+    parts = rig.triangle_parts
+    out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam)
+    out.update(eye_labels(eye_rings(rig), world, K, R, t))
+    out.update(eye_centre_labels(eyes, group[1], parts, triangle_cornea, K, R, t, cam))
+    if sizes[2]:
+        out.update(dense_labels(dense, group[2], parts, K, R, t, cam))
+    return out
 
 
 def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None

@@ -28,6 +28,7 @@ from .. import portable as P
 from ..rig.ict_parts import eye_axis, uv_islands
 from ..rig.model import PART_ID, FaceRig
 from . import labels as L
+from .visibility import eye_centre_occluded_by, visible
 
 BOUNDARY_M = 2.5e-4
 """Ring vertices within this of the ring's largest (smallest) radius form its outer (inner) boundary."""
@@ -81,6 +82,27 @@ def _plane_normal(offsets: np.ndarray, iterations: int = 64) -> np.ndarray:
         v = P.matmul(shifted, v)
         v = v / P.norm(v)
     return v
+
+
+def eye_centres(rings: EyeRings, world: np.ndarray) -> np.ndarray:
+    """(4, 3) world iris centres (right, left eye) then pupil centres (right, left) of (V, 3) posed
+    vertices: the same points ``eye_labels`` projects."""
+    world = np.asarray(world, np.float64)
+    return np.stack([_circle(world[idx])[0] for idx in rings.limbus + rings.pupil])
+
+
+def eye_centre_labels(centres: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray,
+                      triangle_cornea: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray, cam
+                      ) -> dict[str, np.ndarray]:
+    """``iris_center_visible`` / ``pupil_center_visible`` (2,) bool and their ``*_occluded_by`` (2,) int8
+    codes, from the ``eye_centres`` (4, 3) and the hit records of the rays from the camera centre to
+    them (``visibility.eye_centre_occluded_by``: the cornea, iris and pupil never hide a centre)."""
+    uv, z = L.project(centres, K, R, t)
+    frame = L.in_frame(uv, z, cam.width, cam.height)
+    dist = P.norm(centres - (-R.T @ t), axis=1)
+    code = eye_centre_occluded_by(hit, dist, frame, triangle_parts, triangle_cornea)
+    return {"iris_center_visible": visible(code[:2]), "iris_center_occluded_by": code[:2],
+            "pupil_center_visible": visible(code[2:]), "pupil_center_occluded_by": code[2:]}
 
 
 def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray

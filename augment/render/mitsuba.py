@@ -22,12 +22,12 @@ from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.skin import SkinMaps
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
-from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_labels, landmark_targets,
-                     pixel_centre_rays, pixel_labels, rotation_y)
+from .arrays import (blend_pose, cast_through_lashes, finish_rgb, pixel_centre_rays, pixel_labels, point_labels,
+                     point_targets, rotation_y)
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
-from .landmarks_eyes import eye_labels, eye_rings
+from .landmarks_dense import dense_landmarks as dense_points
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
@@ -224,6 +224,7 @@ class FaceRenderer:
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
         self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
         self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self.dense = None  # landmarks_dense.DenseLandmarks labelled every frame (build_renderer's dense_landmarks)
 
     def _shapes(self) -> list:
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
@@ -319,7 +320,7 @@ class FaceRenderer:
         R, t = L.look_at_extrinsics(np.array(cam.position), np.array(cam.target), np.array(cam.up))
         centre = -R.T @ t
         origins, d_world = self._rays_through_pixel_centres(cam, K, R, centre)
-        lm, lm_eps = landmark_targets(self.rig, world, centre)
+        lm, lm_eps, sizes = point_targets(self.rig, world, centre, self.dense)
         lm_dist = np.linalg.norm(lm - centre, axis=1)
         lm_dirs = ((lm - centre) / lm_dist[:, None]).astype(np.float32)
         n_pix = len(origins)
@@ -331,8 +332,7 @@ class FaceRenderer:
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
                            self.triangle_class, self.triangle_cornea)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam))
-        out.update(eye_labels(eye_rings(self.rig), world, K, R, t))
+        out.update(point_labels(self.rig, world, lm, lm_eps, sizes, lm_hit, self.triangle_cornea, K, R, t, cam))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
@@ -450,13 +450,15 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
 
 
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
-                   rng: np.random.Generator | None = None, appearance: Appearance | None = None) -> FaceRenderer:
+                   rng: np.random.Generator | None = None, appearance: Appearance | None = None,
+                   dense_landmarks: int = 0) -> FaceRenderer:
     """Build the Mitsuba scene for one sequence.
 
     rest_vertices: (V, 3) rig-space rest face (identity applied; default the canonical face) used for
     the face anchor. appearance: the head's colours and skin maps (``scene.assets.appearance``); by
     default drawn there from ``rng``, which also drives procedural noise backgrounds (default:
-    ``numpy.random.default_rng(scene.seed)``).
+    ``numpy.random.default_rng(scene.seed)``). dense_landmarks: how many dense points
+    (``render.landmarks_dense``) every frame labels (0: none).
     """
     if mi.variant().startswith("scalar"):
         raise AugmentError("the label pass casts rays in bulk and needs llvm_ad_rgb or cuda_ad_rgb, not scalar_rgb; "
@@ -509,8 +511,10 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
-    return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
-                        white_balance_gains(scene, tints))
+    renderer = FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
+                            white_balance_gains(scene, tints))
+    renderer.dense = dense_points(rig, dense_landmarks) if dense_landmarks else None
+    return renderer
 
 
 def mitsuba_camera_check(renderer: FaceRenderer, index: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -58,3 +58,25 @@ def occluded_by(hit: dict[str, np.ndarray], distance: np.ndarray, eps: np.ndarra
 def visible(code: np.ndarray) -> np.ndarray:
     """(N,) bool: the point is seen (nothing but see-through classes lies in front of it)."""
     return np.isin(code, SEE_THROUGH)
+
+
+EYE_SEE_THROUGH_PARTS = ("iris", "pupil")
+"""Parts a ray to an iris or pupil centre passes through without the centre being hidden (with the
+cornea: the eye shell's triangles inside the cornea disc)."""
+EYE_CENTRE_EPS_M = 1e-4
+"""Occlusion tolerance of iris and pupil centres: they lie on no opaque surface, and a closed lid's skin
+passes as little as 1.3 mm in front of the pupil centre (built-in head), inside ``OCCLUSION_EPS_M``."""
+
+
+def eye_centre_occluded_by(hit: dict[str, np.ndarray], distance: np.ndarray, in_frame: np.ndarray,
+                           triangle_parts: np.ndarray, triangle_cornea: np.ndarray) -> np.ndarray:
+    """(N,) int8 codes of N rays to iris or pupil centres, which lie inside the eye, behind the
+    cornea: a first hit on the cornea, the iris or the pupil leaves the centre visible (``LASHES``
+    if lashes were crossed on the way); the eyelids, the rest of the eyeball, the face and other
+    geometry hide it as for any landmark. Arguments as ``occluded_by``; triangle_cornea: (F,) bool."""
+    code = occluded_by(hit, distance, np.full(len(distance), EYE_CENTRE_EPS_M), in_frame, triangle_parts)
+    tri = np.maximum(hit["triangle"], 0)
+    eye = np.isin(triangle_parts[tri], [PART_ID[p] for p in EYE_SEE_THROUGH_PARTS]) | triangle_cornea[tri]
+    through = hit["valid"] & eye & (code == SELF)
+    code[through] = np.where(hit["lash"][through], LASHES, VISIBLE)
+    return code

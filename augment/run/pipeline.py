@@ -88,7 +88,8 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     decoded = decode_plan(seq, rig, ctx.checkpoint) if ctx.checkpoint else evaluate_plan(seq, rig)
     t_decode = time.perf_counter()
     scene, scene_params = build_scene(recipe.scene, recipe.render, ctx.hdris, sequence_rng(recipe.seed, index, "scene"))
-    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"))
+    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"),
+                              dense_landmarks=recipe.output.dense_landmarks)
     t_build = time.perf_counter()
     out = recipe.output
     with layout.sequence_writer(index) as folder:
@@ -110,12 +111,20 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
             "identity_weights": seq.identity_weights, "z_id": decoded.z_id, "z_perf": decoded.z_perf,
             "segment_start_s": np.asarray(seq.performance.segment_starts) if decoded.z_perf is not None else None,
             "weights": decoded.weights, "rest": decoded.rest, "rest_landmark_centre": renderer.anchor,
+            **_dense_definition(renderer.dense),
         }, rig.triangles, CLASS_NAMES)
     del renderer
     ctx.sequences_done += 1
     if ctx.sequences_done % RELEASE_EVERY == 0:
         release_caches()
     return meta
+
+
+def _dense_definition(dense: Any) -> dict[str, np.ndarray]:
+    """geometry.npz's record of the dense points (``render.landmarks_dense.DenseLandmarks`` or None)."""
+    if dense is None:
+        return {}
+    return {"dense_landmarks_triangle": dense.triangle, "dense_landmarks_barycentric": dense.barycentric}
 
 
 def _render_frames(renderer: Any, writer: SequenceWriter, seq: SequencePlan, decoded: Any) -> dict[str, float]:

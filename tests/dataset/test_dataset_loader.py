@@ -57,6 +57,28 @@ def test_exr_passes_and_3d_landmarks_agree_with_the_png_labels(tiny_dataset):
     assert item["image_size"].tolist() == [48, 48]
 
 
+def test_dense_landmarks_are_carried_and_lie_on_the_written_meshes(tiny_dataset):
+    """recipes/regression.yaml asks for 32 dense points: each one is its triangle's barycentric point of
+    the frame's mesh (geometry.npz, through rig_to_world) and projects onto its 2D label."""
+    ds = FaceDataset(tiny_dataset, passes=("seg",), vertices=True)
+    item = ds[len(ds) - 1]
+    with np.load(tiny_dataset / item["sequence"] / "geometry.npz") as g:
+        tri, bary, faces = g["dense_landmarks_triangle"], g["dense_landmarks_barycentric"], g["triangles"]
+    assert tri.shape == (32,) and bary.shape == (32, 3)
+    for k, shape in (("dense_landmarks_2d", (32, 2)), ("dense_landmarks_3d_world", (32, 3)),
+                     ("dense_landmarks_3d_camera", (32, 3)), ("dense_landmarks_visible", (32,)),
+                     ("dense_landmarks_in_frame", (32,)), ("dense_landmarks_occluded_by", (32,))):
+        assert tuple(item[k].shape) == shape, k
+    v = item["vertices"].double().numpy()
+    rig_space = np.einsum("nk,nkc->nc", bary, v[faces[tri]])
+    T = item["rig_to_world"].numpy()
+    world = rig_space @ T[:3, :3].T + T[:3, 3]
+    assert np.abs(world - item["dense_landmarks_3d_world"].numpy()).max() < 1e-6
+    uv = _project(item["dense_landmarks_3d_world"], item["K"], item["extrinsics"])
+    assert np.abs(uv - item["dense_landmarks_2d"].numpy()).max() < 1e-2
+    assert bool(item["dense_landmarks_visible"].any()) and not bool(item["dense_landmarks_visible"].all())
+
+
 @pytest.fixture(scope="module")
 def small_dataset(tmp_path_factory, perf_dir):
     """One 32 x 40 sequence of the regression recipe: a second image size."""

@@ -83,3 +83,16 @@ def test_face_boxes_hold_the_landmarks_and_the_wider_box_reaches_up_the_forehead
     assert abs((brow_top - wy0) - (chin - brow_top) / 3) < 1e-3
     # its top edge still lies on the head (the forehead), not above it
     assert v["seg"][int(wy0) + 1, int((wx0 + wx1) / 2)] == 1
+
+
+def test_iris_and_pupil_centres_are_seen_through_the_cornea_and_hidden_by_a_closed_lid(rig, frontal):
+    for name in ("iris", "pupil"):
+        # open eyes, frontal: the ray crosses the cornea (and maybe lashes), nothing hides the centre
+        assert frontal[f"{name}_center_visible"].all(), frontal[f"{name}_center_occluded_by"]
+        assert set(frontal[f"{name}_center_occluded_by"].tolist()) <= {0, 2}
+    blink = _view(rig, eyeBlink_L=1.0)  # the subject's left eye (index 1) closed
+    for name in ("iris", "pupil"):
+        assert blink[f"{name}_center_occluded_by"].tolist() == [frontal[f"{name}_center_occluded_by"][0], 1]
+        assert blink[f"{name}_center_visible"].tolist() == [True, False]
+    behind = _view(rig, yaw=150.0)  # from behind the head: the head itself hides both
+    assert behind["iris_center_occluded_by"].tolist() == [1, 1] and behind["pupil_center_occluded_by"].tolist() == [1, 1]
