@@ -97,8 +97,9 @@ def _identity(fields: Fields, mesh: HeadMesh, mirror: np.ndarray) -> tuple[list[
 
 
 # ---- landmarks -------------------------------------------------------------------------------------
-def _front_facing(mesh: HeadMesh, min_nz: float = 0.25) -> np.ndarray:
-    """Skin vertex indices whose area-weighted normal faces the frontal camera (+z)."""
+def _front_facing(mesh: HeadMesh, min_nz: float = 0.25, min_z: float = 0.02) -> np.ndarray:
+    """Skin vertex indices in front of z = ``min_z`` whose area-weighted normal faces the frontal
+    camera (+z) by at least ``min_nz``."""
     p, t = mesh.vertices, mesh.triangles
     n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
     acc = np.zeros_like(p)
@@ -106,12 +107,41 @@ def _front_facing(mesh: HeadMesh, min_nz: float = 0.25) -> np.ndarray:
         np.add.at(acc, t[:, k], n)
     nz = acc[:, 2] / np.maximum(np.linalg.norm(acc, axis=1), 1e-12)
     skin = mesh.ranges["skin"]
-    return skin[(nz[skin] > min_nz) & (p[skin, 2] > 0.02)]
+    return skin[(nz[skin] > min_nz) & (p[skin, 2] > min_z)]
 
 
 def _nearest_front(p: np.ndarray, visible: np.ndarray, xy: np.ndarray) -> np.ndarray:
     _, i = cKDTree(p[visible, :2]).query(xy)
     return visible[i]
+
+
+# iBUG 300-W jaw contour (0-16): on the face's outline seen from the front, from the outer eye corners'
+# height (0, 16; in front of the ears) round the jaw to the chin (8). Each point is the front-facing
+# vertex nearest (in x, y) to its spot on a half ellipse through that height and the chin, wider than
+# the face, so that the points land on the face's outline: the outermost vertices that still face a
+# frontal camera, a little (normal z >= JAW_MIN_NZ), in front of the ears (z > JAW_MIN_Z).
+JAW_HALF_WIDTH = 0.090
+"""m: half-width of the ellipse (the face is 0.075-0.083 m wide there)."""
+JAW_MIN_NZ = 0.1
+"""Contour vertices' normals face the front camera at least this much (z component)."""
+JAW_MIN_Z = 0.01
+"""m: contour vertices lie this far in front of the head's centre (the ears' front edge is near z = 0)."""
+BROW = ((0.068, 0.014), (0.056, 0.023), (0.043, 0.026), (0.028, 0.025), (0.014, 0.020))
+"""m: |x| and height above EYE_Y of the brow points 17-21 (26-22 mirrored), outer end first: the iBUG
+brow runs from above the inner eye corner to well beyond the outer one, arched highest at its outer third."""
+
+
+def _jaw_targets(chin_y: float) -> np.ndarray:
+    """(17, 2) rig-space x, y of the jaw contour 0-16 on a half ellipse from the eyes' height to the
+    chin height ``chin_y``, at 17 even angles."""
+    beta = np.linspace(0.0, np.pi, 17)
+    return np.stack([-JAW_HALF_WIDTH * np.cos(beta), EYE_Y - (EYE_Y - chin_y) * np.sin(beta)], 1)
+
+
+def _brow_targets() -> np.ndarray:
+    """(10, 2) rig-space x, y of the brows 17-26 (the subject's right brow, outer end first)."""
+    right = np.array([[-x, EYE_Y + h] for x, h in BROW])
+    return np.concatenate([right, right[::-1] * MIRROR[:2]])
 
 
 def _landmarks(mesh: HeadMesh) -> np.ndarray:
@@ -145,29 +175,26 @@ def _landmarks(mesh: HeadMesh) -> np.ndarray:
     bridge = [midline[np.argmin(np.abs(p[midline, 1] - y) + 10 * (p[midline, 1] < p[tip, 1]))] for y in bridge_y]
     lower_nose = _nearest_front(p, visible, np.array([[-0.0125, -0.0405], [-0.0065, -0.0430], [0.0, -0.0445],
                                                       [0.0065, -0.0430], [0.0125, -0.0405]]))
-    brow_x = np.array([0.050, 0.041, 0.032, 0.023, 0.014])
-    brow_y = EYE_Y + 0.019 + 0.0035 * (1.0 - ((brow_x - 0.032) / 0.03) ** 2)
-    brow_xy = np.concatenate([np.stack([-brow_x, brow_y], 1), np.stack([brow_x[::-1], brow_y[::-1]], 1)])
-    brows = _nearest_front(p, visible, brow_xy)
+    brows = _nearest_front(p, visible, _brow_targets())
 
     chin_front = np.intersect1d(midline, _front_facing(mesh, 0.45))
     chin_front = chin_front[(p[chin_front, 1] < MOUTH_Y) & (p[chin_front, 2] > p[inner[2], 2] - 0.03)]
     chin = chin_front[np.argmin(p[chin_front, 1])]
     chin_y = p[chin, 1]
-    lower_face = visible[(p[visible, 2] > 0.035) & (p[visible, 1] > chin_y - 0.001)]
-    top_y = EYE_Y - 0.014
-    beta = np.linspace(0.0, np.pi, 17)
-    jaw_xy = np.stack([-0.066 * np.cos(beta), top_y - (top_y - chin_y) * np.sin(beta) ** 0.8], 1)
-    jaw = _nearest_front(p, lower_face, jaw_xy)
+    outline = _front_facing(mesh, JAW_MIN_NZ, JAW_MIN_Z)
+    lower_face = outline[p[outline, 1] > chin_y - 0.001]
+    jaw = _nearest_front(p, lower_face, _jaw_targets(chin_y))
     jaw[8] = chin
     out = np.concatenate([jaw, brows, bridge, [tip], lower_nose, right_eye, left_eye, outer, inner])
     return out.astype(np.int32)
 
 
 def _face_region(mesh: HeadMesh) -> list[int]:
+    """Skin vertices of the face: out to the jaw contour's outline (in front of the ears), brows to chin."""
     p = mesh.vertices
     skin = mesh.ranges["skin"]
-    keep = (p[skin, 2] > 0.03) & (np.abs(p[skin, 0]) < 0.068) & (p[skin, 1] > -0.12) & (p[skin, 1] < BROW_Y + 0.03)
+    keep = ((p[skin, 2] > JAW_MIN_Z) & (np.abs(p[skin, 0]) < 0.085) & (p[skin, 1] > -0.12)
+            & (p[skin, 1] < BROW_Y + 0.03))
     return [int(i) for i in skin[keep]]
 
 

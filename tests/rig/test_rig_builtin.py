@@ -55,7 +55,7 @@ def test_proportions_in_metres(rig):
 
 SHIPPED_SHA256 = {  # first 12 hex digits of each array's bytes in augment/assets/builtin_rig.npz
     "canonical": "2dc9fc9c3e42", "identity_basis": "5b2903dc9d3b", "expression_basis": "4d295790bef1",
-    "triangles": "26bcbadaa4ff", "triangle_uvs": "10c096e41903", "landmarks": "aaf5bbb17b79",
+    "triangles": "26bcbadaa4ff", "triangle_uvs": "10c096e41903", "landmarks": "1558d908f51a",
     "vertex_parts": "643acc422410", "triangle_parts": "f04de903d051",
 }
 
@@ -64,7 +64,7 @@ def test_the_head_is_the_shipped_file_on_every_machine(rig):
     for name, want in SHIPPED_SHA256.items():
         got = hashlib.sha256(np.ascontiguousarray(getattr(rig, name)).tobytes()).hexdigest()[:12]
         assert got == want, f"{name}: {got} != {want}"
-    assert fingerprint(rig) == "6226eb4400e84ebe"
+    assert fingerprint(rig) == "7a96295dad9bfbf1"
     builtin_rig.cache_clear()
     assert fingerprint(builtin_rig()) == fingerprint(rig)
 
@@ -87,7 +87,10 @@ def test_landmarks_anatomically_ordered(rig):
     assert np.argmax(z) == 30                               # nose tip sticks out furthest
     assert np.argmin(y) == 8                                # chin lowest
     assert x[0] < -0.05 and x[16] > 0.05 and abs(x[8]) < 0.003
-    assert np.all(np.diff(x[:9]) > 0) and np.all(np.diff(x[8:17]) > 0)   # jaw runs right to left side
+    assert np.all(np.diff(y[:9]) < 0) and np.all(np.diff(y[8:17]) > 0)   # jaw runs down to the chin and up
+    # ... and from the right side to the left; at the top, on the face's nearly vertical outline, within 1 mm
+    assert np.all(np.diff(x[:9]) > -0.001) and np.all(np.diff(x[8:17]) > -0.001)
+    assert np.all(np.diff(x[1:9]) > 0) and np.all(np.diff(x[8:16]) > 0)
     assert np.all(np.diff(x[17:22]) > 0) and np.all(np.diff(x[22:27]) > 0)
     assert np.all(np.diff(y[27:31]) < 0)                   # nose bridge runs down to the tip
     assert np.all(np.diff(x[31:36]) > 0)
