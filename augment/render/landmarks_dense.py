@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..rig.model import PART_ID, FaceRig
 from . import labels as L
 from .visibility import OCCLUSION_EPS_M, occluded_by, visible
@@ -60,7 +61,7 @@ def _squared_distance(points: np.ndarray, p: np.ndarray) -> np.ndarray:
 def dense_landmarks(rig: FaceRig, n: int) -> DenseLandmarks:
     """The ``n`` dense points of ``rig`` (memoised per rig object and count); 1 <= n <= MAX_DENSE."""
     if not 1 <= n <= MAX_DENSE:
-        raise ValueError(f"dense landmarks: n must lie in [1, {MAX_DENSE}], got {n}")
+        raise InputError(f"output.dense_landmarks must lie in [1, {MAX_DENSE}] (or be 0), got {n}")
     tris = np.flatnonzero(np.isin(rig.triangle_parts, [PART_ID[p] for p in DENSE_PARTS]))
     v = rig.canonical.astype(np.float64)
     c = rig.triangles[tris]
@@ -68,7 +69,8 @@ def dense_landmarks(rig: FaceRig, n: int) -> DenseLandmarks:
     cand = np.concatenate([w[0] * v[c[:, 0]] + w[1] * v[c[:, 1]] + w[2] * v[c[:, 2]] for w in CANDIDATES])
     cand = cand.reshape(len(CANDIDATES), len(tris), 3).transpose(1, 0, 2).reshape(-1, 3)
     if n > len(cand):
-        raise ValueError(f"dense landmarks: rig {rig.name!r} has {len(cand)} candidate points, {n} asked")
+        raise InputError(f"output.dense_landmarks {n}: rig {rig.name!r} has only {len(cand)} candidate points "
+                         f"(4 per skin or lips triangle)")
     chosen = np.empty(n, np.int64)
     chosen[0] = int(np.argmin(_squared_distance(cand, v[rig.landmarks[NOSE_TIP]])))
     nearest = _squared_distance(cand, cand[chosen[0]])

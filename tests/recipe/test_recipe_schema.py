@@ -23,6 +23,7 @@ def test_defaults_round_trip_through_yaml(tmp_path):
     ({"name": "q", "performance": {"source": "take"}}, "performance"),
     ({"name": "q", "head_pose": {"rotation_std_deg": [1, 2]}}, "head_pose.rotation_std_deg"),
     ({"name": "q", "output": {"images": ["jpg"]}}, "output.images"),
+    ({"name": "q", "output": {"dense_landmarks": 5000}}, "output.dense_landmarks"),
 ])
 def test_invalid_recipes_name_the_field(data, field):
     with pytest.raises(InputError) as info:

@@ -8,7 +8,8 @@ import pytest
 
 from augment.render import labels as L
 from augment.render import mitsuba as R
-from augment.render.landmarks_dense import DENSE_PARTS, dense_landmarks
+from augment.errors import InputError
+from augment.render.landmarks_dense import DENSE_PARTS, MAX_DENSE, dense_landmarks
 from augment.rig.model import PART_ID
 from augment.scene.model import Camera, Light, Scene
 
@@ -54,6 +55,8 @@ def test_dense_points_are_fixed_surface_points_of_the_rest_skin(rig):
     nearest = gap.min(axis=1)
     assert nearest.min() > 0.5 * np.median(nearest), (nearest.min(), np.median(nearest))
     assert len(np.unique(d.triangle)) == N
+    with pytest.raises(InputError, match="output.dense_landmarks"):
+        dense_landmarks(rig, MAX_DENSE + 1)
 
 
 @pytest.mark.parametrize("seed", [1, 2])
