@@ -98,9 +98,33 @@ def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray,
             out.setdefault(f"{name}_radius_2d", []).append(P.mean_axis(P.norm(uv[1:] - uv[0], axis=1)))
             out.setdefault(f"{name}_center_3d_camera", []).append(L.to_camera(centre[None], R, t)[0])
             out.setdefault(f"{name}_radius_3d", []).append(radius)
-        limbus = world[rings.limbus[e]]
-        centre = P.mean_axis(limbus, axis=0)
-        normal = _plane_normal(limbus - centre)
-        normal *= np.sign(P.matmul(normal, centre - P.mean_axis(world[rings.sclera[e]], axis=0))) or 1.0
-        out.setdefault("gaze_camera", []).append(P.matmul(R, normal))
+        out.setdefault("gaze_camera", []).append(P.matmul(R, limbus_frame(rings, world, e)[1]))
     return {k: np.asarray(v, np.float32) for k, v in out.items()}
+
+
+def limbus_frame(rings: EyeRings, world: np.ndarray, eye: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre (3,), unit normal out of the eyeball (3,), mean radius) of eye ``eye``'s limbus in
+    (V, 3) posed ``world`` vertices."""
+    limbus = world[rings.limbus[eye]]
+    centre = P.mean_axis(limbus, axis=0)
+    normal = _plane_normal(limbus - centre)
+    normal *= np.sign(P.matmul(normal, centre - P.mean_axis(world[rings.sclera[eye]], axis=0))) or 1.0
+    return centre, normal, float(P.mean_axis(P.norm(limbus - centre, axis=1)))
+
+
+CORNEA_DEPTH = 0.83
+"""Depth of the corneal sphere's centre behind the limbus plane, in limbus radii: a sphere through the
+limbus 1.3 radii across (human cornea: 7.8 mm radius over a 6 mm limbus radius)."""
+
+
+def cornea_normals(rings: EyeRings, world: np.ndarray, eye_vertices: tuple[np.ndarray, np.ndarray]
+                   ) -> list[np.ndarray]:
+    """Per eye, (n, 3) unit normals of the corneal sphere above the (n,) ``eye_vertices`` (each eye's
+    iris and pupil vertices) in (V, 3) posed ``world``: the iris is shaded as if through the cornea,
+    so its specular highlight is the cornea's catchlight."""
+    out = []
+    for e, idx in enumerate(eye_vertices):
+        centre, normal, radius = limbus_frame(rings, world, e)
+        d = world[idx] - (centre - CORNEA_DEPTH * radius * normal)
+        out.append(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12))
+    return out

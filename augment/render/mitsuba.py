@@ -19,6 +19,7 @@ from .. import portable
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
+from ..scene.assets.eyes import IrisMap
 from ..scene.assets.skin import SkinMaps
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
@@ -27,7 +28,7 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_label
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
-from .landmarks_eyes import eye_labels, eye_rings
+from .landmarks_eyes import cornea_normals, eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
 from .variant import load_mitsuba
@@ -38,6 +39,14 @@ log = logging.getLogger(__name__)
 SUNSKY_CALIBRATION = 1.85  # sunsky scale: a white surface facing a 40-degree sun reads ~1 at ev 0 (measured)
 SUNLIGHT_TINT = np.array([1.05, 1.0, 0.92])  # daylight through a clear atmosphere, luminance ~1
 BUMP_SCALE = 0.0015  # bumpmap scale at pore_depth 1 (height in [-1, 1] over a 1024-texel UV tile)
+CORNEA = "iris_coat"
+"""How the cornea is made. ``iris_coat``: the cornea disc of the eye shell is not rendered; the iris
+carries the cornea's specular layer (F0 of n = 1.376) shaded with the corneal sphere's normals, so
+it is lit directly and shows the catchlight. ``dielectric``: the disc stays as a refracting dielectric
+in front of the iris (ICT; the built-in head's iris sits in front of its shell), which shadows the
+iris from every light sample. benchmarks/render/cornea_compare.py renders both side by side."""
+CORNEA_SPECULAR = 0.31  # principled specular: F0 = 0.08 * 0.31 = 0.025, a n = 1.376 interface
+CORNEA_ROUGHNESS = 0.04
 
 
 def _floats(a: np.ndarray) -> "mi.Float":
@@ -70,7 +79,7 @@ def _opaque(value):
     return value
 
 
-def _map(data: np.ndarray, maps: SkinMaps, raw: bool) -> dict:
+def _map(data: np.ndarray, maps: SkinMaps | IrisMap, raw: bool) -> dict:
     """A bitmap texture of an (H, W[, C]) atlas array; ``to_uv`` maps the atlas's UV tiles onto [0, 1]^2."""
     img = np.ascontiguousarray(data if data.ndim == 3 else data[..., None], dtype=np.float32)
     to_uv = mi.ScalarTransform4f().scale([1.0 / maps.tiles[0], 1.0 / maps.tiles[1], 1.0]) @ \
@@ -94,16 +103,21 @@ def _skin_bsdf(part: str, scene: Scene, maps: SkinMaps | None) -> dict:
             "bsdf": bsdf}
 
 
-def _bsdf(part: str, scene: Scene, rough_eye: float, maps: SkinMaps | None = None) -> dict:
+def _bsdf(part: str, scene: Scene, rough_eye: float, maps: SkinMaps | None = None, iris: IrisMap | None = None
+          ) -> dict:
     color = {"type": "mesh_attribute", "name": "vertex_color"}
     if part in ("skin", "lips", "other"):
         return _skin_bsdf(part, scene, maps)
     if part == "sclera":
         wet = {"type": "principled", "base_color": color, "roughness": rough_eye, "specular": 0.6}
+        clear = {"type": "dielectric" if CORNEA == "dielectric" else "thindielectric", "int_ior": 1.376}
         return {"type": "blendbsdf", "weight": {"type": "mesh_attribute", "name": "vertex_cornea"},
-                "bsdf_0": wet, "bsdf_1": {"type": "thindielectric", "int_ior": 1.376}}
+                "bsdf_0": wet, "bsdf_1": clear}
     if part in ("iris", "pupil"):
-        return {"type": "principled", "base_color": color, "roughness": 0.5, "specular": 0.2}
+        coat = CORNEA == "iris_coat"
+        base = _map(iris.albedo, iris, raw=False) if part == "iris" and iris is not None else color
+        return {"type": "principled", "base_color": base, "roughness": CORNEA_ROUGHNESS if coat else 0.5,
+                "specular": CORNEA_SPECULAR if coat else 0.2}
     if part in ("teeth", "gums_tongue"):
         return {"type": "principled", "base_color": color, "roughness": 0.35, "specular": 0.5}
     if part == "eyelashes":
@@ -224,6 +238,7 @@ class FaceRenderer:
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
         self._mesh_offsets = np.cumsum([0] + [len(m.triangles) for m in meshes[:-1]])
         self._pixel_rays: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._eye_vertices = _eye_vertex_sets(rig)
 
     def _shapes(self) -> list:
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
@@ -239,6 +254,9 @@ class FaceRenderer:
 
     def _upload(self, world: np.ndarray) -> None:
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
+        if CORNEA == "iris_coat" and self._eye_vertices is not None:
+            for idx, n in zip(self._eye_vertices, cornea_normals(eye_rings(self.rig), world, self._eye_vertices)):
+                normals[idx] = n
         for m in self.meshes:
             self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
             self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
@@ -432,6 +450,15 @@ class FaceRenderer:
         return self._render_rgb(index, pattern_spp(self.scene.sampler, self.scene.spp), seed)
 
 
+def _eye_vertex_sets(rig: FaceRig) -> tuple[np.ndarray, np.ndarray] | None:
+    """Each eye's iris and pupil vertices (right eye x < 0 first, as ``eye_rings``), or None."""
+    eye = rig.part_vertices("iris", "pupil")
+    x = rig.canonical[eye, 0]
+    if not ((x < 0).any() and (x > 0).any()):
+        return None
+    return eye[x < 0], eye[x > 0]
+
+
 def _add_environment_xml(sdict: dict, path: str) -> None:
     """Add the shapes (with their BSDFs and area lights) and other emitters of a Mitsuba XML scene."""
     from pathlib import Path
@@ -466,7 +493,10 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
     look = head_appearance(rig, rest, scene.material, rng) if appearance is None else appearance
     color, cornea, roughness = look.vertex_color, look.vertex_cornea, look.vertex_roughness
-    meshes = split_parts(rig)
+    tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
+    # the clear disc goes (its iris is lit directly); its rim stays, blending shell into thin dielectric
+    meshes = split_parts(rig, skip=(tri_cornea & (cornea[rig.triangles].min(axis=1) >= 0.5)) if CORNEA == "iris_coat"
+                         else None)
     sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
     for cam in scene.cameras:
@@ -483,7 +513,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     normals = vertex_normals(rest_world, rig.triangles)
     for m in meshes:
         props = mi.Properties()
-        props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness, look.skin))
+        props["bsdf"] = mi.load_dict(_bsdf(PART_NAMES[m.part], scene, scene.material.eye_roughness, look.skin,
+                                           look.iris))
         mesh = mi.Mesh(m.key, len(m.source), len(m.faces), props=props, has_vertex_normals=True,
                        has_vertex_texcoords=True)
         mp = mi.traverse(mesh)
@@ -508,7 +539,6 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
-    tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
                         white_balance_gains(scene, tints))
 

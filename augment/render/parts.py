@@ -22,13 +22,13 @@ class PartMesh:
     uvs: np.ndarray           # (n, 2)
 
 
-def split_parts(rig: FaceRig) -> list[PartMesh]:
-    """One PartMesh per rendered part present in the rig."""
+def split_parts(rig: FaceRig, skip: np.ndarray | None = None) -> list[PartMesh]:
+    """One PartMesh per rendered part present in the rig; ``skip`` (F,) bool leaves triangles out."""
     out = []
     for part, name in enumerate(PART_NAMES):
         if name in NOT_RENDERED_PARTS:
             continue
-        tris = np.flatnonzero(rig.triangle_parts == part)
+        tris = np.flatnonzero((rig.triangle_parts == part) & (True if skip is None else ~skip))
         if len(tris) == 0:
             continue
         corners = rig.triangles[tris].reshape(-1)

@@ -184,10 +184,12 @@ class Material:
     """Strength of the pore bump map (0 = smooth skin)."""
     sclera_veins: Real = 0.3
     """Redness of the sclera's veins towards the eye corners (0–1)."""
+    iris_collarette: RGB = (0.11, 0.06, 0.025)
+    """Albedo of the iris's pupillary zone (inside the collarette); ``iris_color`` is the outer zone's."""
 
     def __post_init__(self) -> None:
         for name in ("skin_tone", "lip_tint", "cheek_tint", "brow_color", "sclera_color", "iris_color", "teeth_color",
-                     "gums_color", "mouth_color", "eyelash_color"):
+                     "gums_color", "mouth_color", "eyelash_color", "iris_collarette"):
             value = getattr(self, name)
             if len(value) != 3 or not all(0.0 <= c <= 1.0 for c in value):
                 raise InputError(f"material {name} must be 3 values in [0, 1], got {value}")

@@ -13,14 +13,13 @@ from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
 
 from .. import portable
 from ..errors import InputError
+from .assets.eyes import sample_iris
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
 # Linear albedos of skin from light to dark (roughly Fitzpatrick I–VI; melanin lowers red least).
 SKIN_TONES = np.array([[0.64, 0.45, 0.37], [0.58, 0.38, 0.29], [0.50, 0.31, 0.22], [0.38, 0.22, 0.14],
                        [0.24, 0.13, 0.08], [0.13, 0.07, 0.045]])
-IRIS_COLORS = np.array([[0.18, 0.10, 0.04], [0.08, 0.045, 0.02], [0.20, 0.28, 0.36], [0.16, 0.20, 0.10],
-                        [0.25, 0.18, 0.08], [0.12, 0.14, 0.16]])
 
 HAIR_COLORS = np.array([[0.02, 0.015, 0.012], [0.06, 0.035, 0.02], [0.15, 0.09, 0.04], [0.30, 0.22, 0.12],
                         [0.20, 0.07, 0.03], [0.35, 0.33, 0.30]])
@@ -128,10 +127,11 @@ def sample_material(mat: Material, rng: np.random.Generator) -> Material:
     tone = np.clip(tone * rng.normal(1.0, 0.04, 3), 0.01, 0.95)
     lip = np.clip(tone * np.array([0.75, 0.45, 0.50]) * rng.uniform(0.8, 1.1), 0.01, 0.95)
     cheek = np.clip(tone * np.array([1.08, 0.85, 0.85]), 0.01, 0.95)
-    iris = np.clip(IRIS_COLORS[rng.integers(len(IRIS_COLORS))] * rng.uniform(0.7, 1.3), 0.0, 1.0)
+    _, iris, collarette = sample_iris(rng)
     brow = np.clip(HAIR_COLORS[rng.integers(len(HAIR_COLORS))] * rng.uniform(0.7, 1.3), 0.0, 1.0)
     return dataclasses.replace(
-        mat, skin_tone=tuple(tone), lip_tint=tuple(lip), cheek_tint=tuple(cheek), iris_color=tuple(iris),
+        mat, skin_tone=tuple(tone), lip_tint=tuple(lip), cheek_tint=tuple(cheek), iris_color=tuple(float(c) for c in iris),
+        iris_collarette=tuple(float(c) for c in collarette),
         brow_color=tuple(brow), brow_density=float(rng.uniform(0.5, 0.95)),
         skin_roughness=float(rng.uniform(0.35, 0.6)), skin_specular=float(rng.uniform(0.2, 0.5)),
         cheek_strength=float(rng.uniform(0.05, 0.35)), pupil_fraction=float(rng.uniform(0.3, 0.5)),

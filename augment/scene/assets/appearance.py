@@ -17,6 +17,7 @@ import numpy as np
 
 from ...rig.model import PART_ID, FaceRig
 from ..model import Material
+from .eyes import IrisMap, cornea_weight, iris_frames, iris_map
 from .regions import eye_angles, smoothstep, value_noise
 from .skin import SkinMaps, skin_maps
 
@@ -33,6 +34,8 @@ class Appearance:
     """(V,) float32 principled roughness per vertex (parts without maps)."""
     skin: SkinMaps | None
     """UV-space skin maps, or None (skin coloured per vertex)."""
+    iris: IrisMap | None = None
+    """UV-space iris texture (``eyes.iris_map``), or None (iris coloured per vertex)."""
 
 
 def _eye_colors(rest: np.ndarray, rig: FaceRig, mat: Material, rng: np.random.Generator
@@ -53,7 +56,8 @@ def _eye_colors(rest: np.ndarray, rig: FaceRig, mat: Material, rng: np.random.Ge
     color = np.zeros((len(rest), 3))
     color[rig.vertex_parts == PART_ID["iris"]] = eye[rig.vertex_parts == PART_ID["iris"]]
     color[rig.vertex_parts == PART_ID["sclera"]] = sclera_col[rig.vertex_parts == PART_ID["sclera"]]
-    cornea = np.where(rig.vertex_parts == PART_ID["sclera"], smoothstep(1.08, 0.98, rel), 0.0)
+    frames = iris_frames(rest, rig)
+    cornea = np.where(rig.vertex_parts == PART_ID["sclera"], cornea_weight(rest, frames) if frames else 0.0, 0.0)
     return color, cornea
 
 
@@ -76,5 +80,6 @@ def head_appearance(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.rando
     maps = None
     if skin_texels != 0:
         maps = skin_maps(rig, rest, mat, rng, **({} if skin_texels is None else {"texels": skin_texels}))
+    iris = iris_map(rig, rest, mat, rng) if skin_texels != 0 else None
     return Appearance(np.clip(color, 0.0, 1.0).astype(np.float32), cornea.astype(np.float32),
-                      np.clip(rough, 0.05, 1.0).astype(np.float32), maps)
+                      np.clip(rough, 0.05, 1.0).astype(np.float32), maps, iris)
