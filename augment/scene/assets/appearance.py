@@ -3,10 +3,11 @@
 ``head_appearance`` is computed once per sequence on the rest mesh (identity applied, neutral
 expression) in rig coordinates, so colours and maps ride along with the vertices when they move.
 
-Eyes: an eyeball's shell is the ``sclera`` part; inside an angular disc around the eye's forward axis
-(+z) the shell is a transparent cornea (``cornea`` weight 1) through which the ``iris`` part shows.
-Iris colour is made by angle from that axis: pupil (dark) inside ``pupil_fraction`` of the iris
-radius, then iris with radial fibres and a darker limbal ring; the sclera reddens towards the corners.
+Eyes: an eyeball's shell is the ``sclera`` part; in front of the iris ring, inside its limbus, the
+shell is clear cornea (``cornea`` weight 1, ``eyes.cornea_weight``) through which the ``iris`` part
+shows. The iris is a UV texture (``eyes.iris_map``); its per-vertex colour (by angle from the eye's
++z axis: pupil, fibres, limbal ring) remains for renders without maps. The sclera reddens towards
+the corners.
 """
 
 from __future__ import annotations

@@ -122,6 +122,22 @@ def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Gene
                     bump_scale=float(mat.pore_depth))
 
 
+def downsample(maps: SkinMaps, levels: int) -> SkinMaps:
+    """The maps box-filtered to 2**levels times fewer texels per side (a mip level of them). The height
+    is averaged too, so the bump keeps only what the coarser texels resolve (its slope is per UV unit,
+    so the bump scale stays)."""
+    if levels <= 0:
+        return maps
+    f = 2 ** levels
+
+    def box(a: np.ndarray) -> np.ndarray:
+        h, w = a.shape[0] // f, a.shape[1] // f
+        return a[:h * f, :w * f].reshape(h, f, w, f, *a.shape[2:]).mean(axis=(1, 3)).astype(np.float32)
+
+    return SkinMaps(box(maps.albedo), box(maps.roughness), box(maps.height), maps.origin, maps.tiles, maps.parts,
+                    maps.bump_scale)
+
+
 FITZPATRICK_ITA = (55.0, 41.0, 28.0, 10.0, -30.0)  # ITA degrees bounding types I | II | ... | VI
 
 
