@@ -70,3 +70,16 @@ def test_default_recipe_draws_every_fitzpatrick_type():
     tones = np.array([sample_material(Material(), rng).skin_tone for _ in range(2000)])
     share = np.bincount(fitzpatrick_type(tones), minlength=7)[1:] / len(tones)
     assert share.min() > 0.08, share  # I-VI each drawn (measured 0.11-0.22 at 4000 draws)
+
+
+def test_lid_margin_is_a_thin_glossy_band(rig):
+    from augment.scene.assets.skin import WET_ROUGHNESS
+
+    mat = Material(skin_roughness=0.5, oiliness=0.0)
+    maps = skin_maps(rig, rig.canonical, mat, np.random.default_rng(0), texels=1024)
+    lm = rig.landmarks
+    margin = [_lookup(maps, rig, lm[i], maps.roughness) for i in (37, 38, 40, 43, 44, 46)]
+    assert np.max(margin) < WET_ROUGHNESS + 0.1, margin
+    cheek = _lookup(maps, rig, lm[2], maps.roughness)
+    assert cheek > 0.4  # the band stays on the lid edge
+    assert (maps.roughness < WET_ROUGHNESS + 0.05).mean() < 0.01  # thin: under 1 % of the atlas

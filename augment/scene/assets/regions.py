@@ -124,3 +124,15 @@ def gaussian_blobs(points: np.ndarray, centres: np.ndarray, sigma: float) -> np.
     for c in centres:
         out += np.exp(-np.sum((points - c) ** 2, axis=1) / (2 * sigma**2)).astype(np.float32)
     return out
+
+
+def lid_margin_weight(points: np.ndarray, lm: np.ndarray, half_width_m: float = 8e-4) -> np.ndarray:
+    """(N,) 0..1 weight of the wet lid margin: a band ``half_width_m`` either side of each eye's lid
+    contour (iBUG 36-41, 42-47, xy plane) on front-facing points near it (the socket behind is hidden)."""
+    w = np.zeros(len(points), np.float32)
+    for eye in (lm[36:42], lm[42:48]):
+        near = points[:, 2] > eye[:, 2].min() - 0.006
+        idx = np.flatnonzero(near)
+        dist, _ = polyline_distance(points[idx, :2], np.concatenate([eye[:, :2], eye[:1, :2]]))
+        w[idx] = np.maximum(w[idx], smoothstep(half_width_m, 0.5 * half_width_m, dist))
+    return w

@@ -1,4 +1,5 @@
-"""Per-identity skin maps in UV space: albedo from melanin and haemoglobin layers, roughness, pores.
+"""Per-identity skin maps in UV space: albedo from melanin and haemoglobin layers, roughness (a wet lid
+margin included), pores.
 
 ``skin_maps`` rasterises the rig's skin and lip triangles into a UV atlas, evaluates face regions at
 each texel's rest position (so every rig gets the same regions whatever its layout) and returns
@@ -18,13 +19,15 @@ import numpy as np
 
 from ...rig.model import PART_ID, FaceRig
 from ..model import Material
-from .regions import brow_weight, gaussian_blobs, interocular, lip_weight, smoothstep, value_noise
+from .regions import (brow_weight, gaussian_blobs, interocular, lid_margin_weight, lip_weight, smoothstep,
+                      value_noise)
 from .uvraster import dilate, rasterize_uv
 
 MELANIN = np.array([0.6, 1.0, 1.8], np.float32)
 HAEMOGLOBIN = np.array([0.12, 1.0, 0.85], np.float32)
 SKIN_TEXELS = 1024  # texels per UV tile side
 TEXTURED_PARTS = ("skin", "lips")
+WET_ROUGHNESS = 0.08  # principled roughness of the wet lid margin
 
 
 @dataclass(frozen=True)
@@ -111,7 +114,9 @@ def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Gene
     tzone = gaussian_blobs(p, np.stack([lm[27], (lm[19] + lm[24]) / 2 + [0, 0.02, 0], lm[30]]), 0.35 * interocular(lm))
     rough = mat.skin_roughness * (1 - 0.35 * mat.oiliness * np.clip(tzone, 0, 1))
     rough = np.where(lips > 0.5, 0.3, rough) * (1 - brow) + 0.95 * brow
-    height = _pores(p, rng) * (1 - brow) * (1 - lips)
+    wet = lid_margin_weight(p, lm)  # tear film on the lid margin: a thin glossy band
+    rough = rough * (1 - wet) + WET_ROUGHNESS * wet
+    height = _pores(p, rng) * (1 - brow) * (1 - lips) * (1 - wet)
     h, w = m.shape
     maps = []
     for values in (np.clip(albedo, 0.0, 1.0), np.clip(rough, 0.05, 1.0)[:, None], height[:, None]):
