@@ -8,40 +8,22 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io.mesh import fan_triangulate, read_obj
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 MESH_SUFFIXES = (".obj", ".ply")
 
 
-def read_obj_vertices(path: Path) -> np.ndarray:
-    """(V, 3) float64 positions of the ``v`` lines of an OBJ (extra per-vertex colour values ignored)."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from exc
-    lines = [ln[2:] for ln in data.splitlines() if ln.startswith(b"v ")]
-    if not lines:
+def read_obj_frame(path: Path, with_triangles: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) float64 positions (extra per-vertex values such as colours ignored) and, with
+    ``with_triangles``, the (F, 3) int32 triangles (polygons fan-split), of one OBJ frame."""
+    mesh = read_obj(path)
+    if mesh.vertices.shape[0] == 0:
         raise InputError(f"{path}: no vertices ('v x y z' lines); expected an OBJ mesh")
-    tokens = b" ".join(lines).split()
-    if len(tokens) % len(lines):
-        raise InputError(f"{path}: 'v' lines have different numbers of values")
-    try:
-        values = np.array(tokens, dtype=np.float64).reshape(len(lines), -1)
-    except ValueError as exc:
-        raise InputError(f"{path}: a 'v' line holds something that is not a number ({exc})") from exc
-    if values.shape[1] < 3:
-        raise InputError(f"{path}: 'v' lines need at least 3 values, found {values.shape[1]}")
-    return values[:, :3]
-
-
-def read_obj_triangles(path: Path) -> np.ndarray:
-    """(F, 3) int32 triangles of an OBJ's ``f`` lines, polygons fan-split, 0-based."""
-    tris: list[tuple[int, int, int]] = []
-    for ln in path.read_bytes().splitlines():
-        if ln.startswith(b"f "):
-            idx = [int(tok.split(b"/")[0]) - 1 for tok in ln.split()[1:]]
-            tris.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
-    return np.asarray(tris, dtype=np.int32).reshape(-1, 3)
+    if not with_triangles:
+        return mesh.vertices, np.zeros((0, 3), np.int32)
+    corners, _ = fan_triangulate(mesh.polygon_offsets, mesh.polygon_vertices)
+    return mesh.vertices, mesh.polygon_vertices[corners].astype(np.int32).reshape(-1, 3)
 
 
 def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -76,9 +58,9 @@ def read_mesh_sequence(source: Path | str, units: str = "m", with_triangles: boo
         frames = []
         for i, f in enumerate(mesh_files(source)):
             if f.suffix.lower() == ".obj":
-                verts = read_obj_vertices(f)
-                if with_triangles and i == 0:
-                    triangles = read_obj_triangles(f)
+                verts, faces = read_obj_frame(f, with_triangles and i == 0)
+                if i == 0:
+                    triangles = faces
             else:
                 verts, faces = _read_ply(f)
                 if i == 0:

@@ -208,6 +208,25 @@ def test_mesh_sequence_ply_and_errors(ict_rig, tmp_path):
         read_mesh_sequence(tmp_path)  # holds only the ply/ folder
 
 
+def test_mesh_sequence_obj_with_colours_and_polygons(tmp_path):
+    from augment.perf.meshseq import read_mesh_sequence
+
+    frames = tmp_path / "obj"
+    frames.mkdir()
+    for i in range(2):  # a quad and a triangle, vertex colours after the positions, slash-separated corners
+        (frames / f"f{i}.obj").write_text("".join(f"v {x + i} {y} 0.5 0.1 0.2 0.3\n" for x, y in
+                                                  [(0, 0), (1, 0), (1, 1), (0, 1), (2, 2)])
+                                          + "vt 0 0\nf 1/1 2/1 3/1 4/1\nf 3 -2 5\n")
+    seq, tris = read_mesh_sequence(frames, "cm", with_triangles=True)
+    assert seq.shape == (2, 5, 3) and seq.dtype == np.float32
+    np.testing.assert_allclose(seq[1, :, 0], (np.array([0, 1, 1, 0, 2]) + 1) * 0.01, atol=1e-9)
+    np.testing.assert_allclose(seq[:, :, 2], 0.005, atol=1e-9)
+    np.testing.assert_array_equal(tris, [[0, 1, 2], [0, 2, 3], [2, 3, 4]])
+    (frames / "f2.obj").write_text("vt 0 0\n")
+    with pytest.raises(InputError, match=r"f2.obj: no vertices"):
+        read_mesh_sequence(frames)
+
+
 def test_fit_with_linearly_dependent_shapes_on_the_builtin_head():
     # The built-in head's eye-look shapes are exact opposites (linearised rotations), so the normal
     # equations are singular; the fit must still reproduce the geometry (weights are then not unique).
