@@ -143,6 +143,18 @@ def read_json(path: Path | str) -> Any:
     return json.loads(Path(path).read_text())
 
 
+def read_format_json(path: Path | str, fmt: str, what: str) -> dict[str, Any]:
+    """A JSON object whose ``format`` field is ``fmt``; an ``InputError`` naming the file and ``what``
+    it should hold otherwise (unreadable, not JSON, another format)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{str(path)!r}: cannot read {what} ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != fmt:
+        raise InputError(f"{str(path)!r}: not a {fmt} file")
+    return data
+
+
 def read_yaml(path: Path | str, what: str = "file") -> dict[str, Any]:
     """A YAML mapping from ``path`` (``yaml.SafeLoader``, strict: ``io.strict_yaml``); errors name the
     kind of file (``what``), the file and the line."""

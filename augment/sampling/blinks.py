@@ -16,7 +16,6 @@ the only transcendental is ``portable.cos``/``exp``, so the curve is the same bi
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import numpy as np
 
 from .. import portable
 from ..errors import InputError
+from ..io.files import read_format_json
 
 STATISTICS_FILE = Path(__file__).resolve().parents[1] / "assets" / "blink_statistics.json"
 BLINK_FORMAT = "augment-blink-statistics"
@@ -62,12 +62,7 @@ class BlinkStatistics:
 def load_blink_statistics(path: Path | str = STATISTICS_FILE) -> BlinkStatistics:
     """The fitted statistics from ``path`` (the shipped file by default)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{str(path)!r}: cannot read blink statistics ({exc})") from None
-    if data.get("format") != BLINK_FORMAT:
-        raise InputError(f"{str(path)!r}: not a {BLINK_FORMAT} file")
+    data = read_format_json(path, BLINK_FORMAT, "blink statistics")
     shapes = np.asarray(data["shapes"], np.float64)
     intervals = np.asarray(data["intervals_s"], np.float64)
     if shapes.ndim != 2 or shapes.shape[1] != 4 or not len(intervals) or (shapes[:, :3] < 0).any():

@@ -15,7 +15,6 @@ Nothing is drawn. Sums are in a fixed order (``augment.portable``): the same bit
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ import numpy as np
 
 from .. import portable
 from ..errors import InputError
+from ..io.files import read_format_json
 
 STATISTICS_FILE = Path(__file__).resolve().parents[1] / "assets" / "motion_dynamics.json"
 DYNAMICS_FORMAT = "augment-motion-dynamics"
@@ -50,12 +50,7 @@ class DynamicsStatistics:
 def load_dynamics_statistics(path: Path | str = STATISTICS_FILE) -> DynamicsStatistics:
     """The fitted statistics from ``path`` (the shipped file by default)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{str(path)!r}: cannot read motion dynamics ({exc})") from None
-    if data.get("format") != DYNAMICS_FORMAT:
-        raise InputError(f"{str(path)!r}: not a {DYNAMICS_FORMAT} file")
+    data = read_format_json(path, DYNAMICS_FORMAT, "motion dynamics")
     vel, acc = data.get("velocity_rms", {}), data.get("acceleration_rms", {})
     if not vel or any(not (float(v) >= 0) for v in vel.values()):
         raise InputError(f"{str(path)!r}: velocity_rms must map channel names to values >= 0")
