@@ -117,6 +117,34 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
             "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
 
 
+def surface_normals(hit: dict[str, np.ndarray], triangles_of_interest: np.ndarray, world: np.ndarray,
+                    triangles: np.ndarray, vertex_normals: np.ndarray) -> None:
+    """Replace the hit normal ``n`` (N, 3) of rays that hit one of the (F,) bool ``triangles_of_interest``
+    by the rig's own smooth normal there: ``vertex_normals`` (V, 3) of the (V, 3) posed ``world``
+    interpolated at the hit point's barycentric coordinates in its (F, 3) ``triangles``. The renderer
+    shades the iris with the corneal sphere's normals; the label is the surface the pixel shows, like its
+    depth and position. Elementwise arithmetic only (the same bits on every CPU)."""
+    tri = np.maximum(hit["triangle"], 0)
+    idx = np.flatnonzero(hit["valid"] & triangles_of_interest[tri])
+    if len(idx) == 0:
+        return
+    corners = triangles[hit["triangle"][idx]]
+    a, b, c = (world[corners[:, k]].astype(np.float64) for k in range(3))
+    e1, e2, d = b - a, c - a, hit["p"][idx].astype(np.float64) - a
+
+    def dot(x, y):
+        return x[:, 0] * y[:, 0] + x[:, 1] * y[:, 1] + x[:, 2] * y[:, 2]
+
+    d11, d12, d22, d1, d2 = dot(e1, e1), dot(e1, e2), dot(e2, e2), dot(d, e1), dot(d, e2)
+    den = np.maximum(d11 * d22 - d12 * d12, 1e-30)
+    w1 = np.clip((d22 * d1 - d12 * d2) / den, 0.0, 1.0)
+    w2 = np.clip((d11 * d2 - d12 * d1) / den, 0.0, 1.0 - w1)
+    n = vertex_normals[corners].astype(np.float64)
+    out = n[:, 0] * (1.0 - w1 - w2)[:, None] + n[:, 1] * w1[:, None] + n[:, 2] * w2[:, None]
+    out = out / np.maximum(np.sqrt(dot(out, out)), 1e-12)[:, None]
+    hit["n"][idx] = out.astype(np.float32)
+
+
 def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """((68 + C, 3) world points, (68 + C,) occlusion tolerance in metres) the label pass casts rays to:
     the rig's fixed landmark vertices, then the C contour points of the 2D annotation convention
@@ -173,15 +201,16 @@ def point_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray, dense: De
 
 def point_labels(rig: FaceRig, world: np.ndarray, targets: np.ndarray, lm_eps: np.ndarray, sizes: tuple[int, int, int],
                  hit: dict[str, np.ndarray], triangle_cornea: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 cam: Camera) -> dict[str, np.ndarray]:
+                 cam: Camera, pupil_fraction: float) -> dict[str, np.ndarray]:
     """Landmark, eye and (when ``sizes[2]`` > 0) dense labels from the ``point_targets`` and the hit
-    record of each target's ray (``cast_through_lashes``); triangle_cornea: (F,) bool."""
+    record of each target's ray (``cast_through_lashes``); triangle_cornea: (F,) bool; pupil_fraction:
+    the scene material's painted pupil (``eye_labels``)."""
     ends = np.cumsum(sizes)
     group = [{k: v[a:b] for k, v in hit.items()} for a, b in zip((0, *ends[:-1]), ends)]
     lm, eyes, dense = np.split(targets, ends[:-1])
     parts = rig.triangle_parts
     out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam)
-    out.update(eye_labels(eye_rings(rig), world, K, R, t))
+    out.update(eye_labels(eye_rings(rig), world, K, R, t, pupil_fraction))
     out.update(eye_centre_labels(eyes, group[1], parts, triangle_cornea, K, R, t, cam))
     if sizes[2]:
         out.update(dense_labels(dense, group[2], parts, K, R, t, cam))

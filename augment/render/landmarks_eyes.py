@@ -7,10 +7,17 @@ radius about the ring's axis) and its *pupil edge* the ring's inner boundary, th
 seen through.
 
 Per frame, from the posed vertices: the iris centre is the mean of the limbus vertices, the iris
-radius their mean distance from it; the same for the pupil edge. The gaze is the limbus plane's
-normal, pointing out of the eyeball (away from the mean of the eye's sclera vertices). In the image,
-a centre is its projection and a radius the mean pixel distance from the projected centre to the
-projected boundary vertices (the circle is an ellipse off-axis; this is its mean radius).
+radius their mean distance from it; the pupil centre the mean of the pupil-edge vertices. The gaze is
+the limbus plane's normal, pointing out of the eyeball (away from the mean of the eye's sclera
+vertices). In the image, a centre is its projection and a radius the mean pixel distance from the
+projected centre to the projected boundary (the circle is an ellipse off-axis; this is its mean radius).
+
+The pupil radius is the dark disc the render shows, not the ring's hole: the iris texture paints the
+pupil at ``pupil_fraction`` of the ring's outer radius (``scene.assets.eyes``), and the rig's own
+pupil geometry is dark too, so the disc reaches whichever is larger, the painted pupil or the
+geometric one (the hole, or a pupil cap lying in front of the ring: the built-in head's). The
+labelled pupil is that circle about the pupil centre: its 3D radius is that fraction of the posed iris
+radius, its 2D radius the mean over the pupil-edge vertices' directions scaled out to it.
 
 Eye order in every array: 0 = the subject's right eye (iBUG 36-41, on the image's left in a frontal
 view), 1 = the subject's left eye (iBUG 42-47).
@@ -44,26 +51,50 @@ class EyeRings:
     """Inner boundary of each iris ring (the pupil's edge)."""
     sclera: tuple[np.ndarray, np.ndarray]
     """The eyeball's sclera vertices (for the outward direction of the gaze)."""
+    outer: tuple[float, float]
+    """The ring's largest radius over the limbus vertices' mean radius (rest mesh): what the iris
+    texture's radii are fractions of, in units of the labelled iris radius."""
+    pupil_geometry: tuple[float, float]
+    """The rig's own dark pupil disc in fractions of the ring's largest radius (rest mesh): the hole
+    (ICT: 0.18), or a pupil cap in front of the ring reaching further (built-in head: 0.34)."""
 
 
-def _eye_ring(rig: FaceRig, side: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _axial_radial(points: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    rel = points - centre
+    axial = P.matmul(rel, axis)
+    return axial, P.norm(rel - axial[:, None] * axis, axis=1)
+
+
+def _eye_ring(rig: FaceRig, side: float) -> tuple:
+    """(limbus, pupil edge, sclera vertex indices, outer over mean limbus radius, geometric pupil fraction)."""
     v = rig.canonical.astype(np.float64)
     tris = np.flatnonzero(rig.triangle_parts == PART_ID["iris"])
     tris = tris[np.sign(P.mean_axis(v[rig.triangles[tris]], axis=1)[:, 0]) == side]
     island = uv_islands(rig.triangles[tris], rig.triangle_uvs[tris])
     ring = np.unique(rig.triangles[tris[island == np.bincount(island).argmax()]])
     centre, axis, r_in, r_out = eye_axis(v[ring])
-    rel = v[ring] - centre
-    radial = P.norm(rel - P.matmul(rel, axis)[:, None] * axis, axis=1)
+    axial, radial = _axial_radial(v[ring], centre, axis)
+    limbus, edge = ring[radial > r_out - BOUNDARY_M], ring[radial < r_in + BOUNDARY_M]
+    pupil = rig.part_vertices("pupil")
+    p_axial, p_radial = _axial_radial(v[pupil], centre, axis)
+    # pupil geometry behind the hole (ICT's islands inside the eyeball) shows only through the hole
+    front = (np.sign(v[pupil, 0]) == side) & (p_axial >= axial[radial < r_in + BOUNDARY_M].min()) & (p_radial < r_out)
+    geometric = max(r_in, float(p_radial[front].max(initial=0.0))) / r_out
     sclera = rig.part_vertices("sclera")
-    return ring[radial > r_out - BOUNDARY_M], ring[radial < r_in + BOUNDARY_M], sclera[np.sign(v[sclera, 0]) == side]
+    return limbus, edge, sclera[np.sign(v[sclera, 0]) == side], r_out / _circle(v[limbus])[1], geometric
 
 
 @functools.lru_cache(maxsize=4)
 def eye_rings(rig: FaceRig) -> EyeRings:
     """Both eyes' boundary vertices of ``rig`` (memoised per rig object); the right eye has x < 0."""
     right, left = _eye_ring(rig, -1.0), _eye_ring(rig, 1.0)
-    return EyeRings((right[0], left[0]), (right[1], left[1]), (right[2], left[2]))
+    return EyeRings(*((r, lf) for r, lf in zip(right, left)))
+
+
+def pupil_fractions(rings: EyeRings, pupil_fraction: float) -> np.ndarray:
+    """(2,) the rendered pupil's radius in labelled iris radii, per eye, for the scene material's
+    ``pupil_fraction`` (of the ring's largest radius, as the iris texture paints it)."""
+    return np.array([max(pupil_fraction, g) * o for g, o in zip(rings.pupil_geometry, rings.outer)])
 
 
 def _circle(points: np.ndarray) -> tuple[np.ndarray, float]:
@@ -105,22 +136,30 @@ def eye_centre_labels(centres: np.ndarray, hit: dict[str, np.ndarray], triangle_
             "pupil_center_visible": visible(code[2:]), "pupil_center_occluded_by": code[2:]}
 
 
-def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray
-               ) -> dict[str, np.ndarray]:
+def eye_labels(rings: EyeRings, world: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
+               pupil_fraction: float) -> dict[str, np.ndarray]:
     """Iris and pupil centres (2D pixels, 3D camera metres) and radii (pixels, metres) and the gaze
-    (unit, camera frame) of both eyes, from (V, 3) posed world vertices and the camera (K, R, t).
+    (unit, camera frame) of both eyes, from (V, 3) posed world vertices, the camera (K, R, t) and the
+    scene material's ``pupil_fraction`` (the painted pupil; see the module docstring).
     Shapes: centres (2, 2) / (2, 3), radii (2,), gaze (2, 3)."""
     world = np.asarray(world, np.float64)
     out: dict[str, list] = {}
+    fractions = pupil_fractions(rings, pupil_fraction)
     for e in range(2):
+        _, normal, iris_r = limbus_frame(rings, world, e)
         for name, idx in (("iris", rings.limbus[e]), ("pupil", rings.pupil[e])):
             centre, radius = _circle(world[idx])
-            uv, _ = L.project(np.vstack([centre, world[idx]]), K, R, t)
+            edge = world[idx]
+            if name == "pupil":
+                radius = float(fractions[e] * iris_r)
+                rel = edge - centre  # the edge's directions, scaled out to the rendered disc
+                edge = centre + rel * (radius / P.norm(rel, axis=1))[:, None]
+            uv, _ = L.project(np.vstack([centre, edge]), K, R, t)
             out.setdefault(f"{name}_center_2d", []).append(uv[0])
             out.setdefault(f"{name}_radius_2d", []).append(P.mean_axis(P.norm(uv[1:] - uv[0], axis=1)))
             out.setdefault(f"{name}_center_3d_camera", []).append(L.to_camera(centre[None], R, t)[0])
             out.setdefault(f"{name}_radius_3d", []).append(radius)
-        out.setdefault("gaze_camera", []).append(P.matmul(R, limbus_frame(rings, world, e)[1]))
+        out.setdefault("gaze_camera", []).append(P.matmul(R, normal))
     return {k: np.asarray(v, np.float32) for k, v in out.items()}
 
 

@@ -25,7 +25,7 @@ from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
 from .arrays import (blend_pose, cast_through_lashes, finish_rgb, pixel_centre_rays, pixel_labels, point_labels,
-                     point_targets, rotation_y)
+                     point_targets, rotation_y, surface_normals)
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
@@ -282,6 +282,10 @@ class FaceRenderer:
         self.attached_clear = np.array([not a.hides_points for a in atts] + [False], bool)
         self.dense = None  # landmarks_dense.DenseLandmarks labelled every frame (build_renderer's dense_landmarks)
         self._eye_vertices = _eye_vertex_sets(rig)
+        # triangles whose shading normals are the cornea's; their label normals are the mesh's own
+        self._cornea_shaded = None if self._eye_vertices is None or CORNEA != "iris_coat" else \
+            np.isin(rig.triangles, np.concatenate(self._eye_vertices)).any(axis=1)
+        self._surface_normals: np.ndarray | None = None  # (V, 3) the last upload's mesh normals
 
     def _shapes(self, keys: list[str] | None = None) -> list:
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
@@ -297,7 +301,8 @@ class FaceRenderer:
 
     def _upload(self, world: np.ndarray, head_pose: np.ndarray | None) -> None:
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
-        if CORNEA == "iris_coat" and self._eye_vertices is not None:
+        self._surface_normals = normals.copy()
+        if self._cornea_shaded is not None:
             for idx, n in zip(self._eye_vertices, cornea_normals(eye_rings(self.rig), world, self._eye_vertices)):
                 normals[idx] = n
         for m in self.meshes:
@@ -400,10 +405,13 @@ class FaceRenderer:
         lm_origins = np.broadcast_to(centre, lm.shape).astype(np.float32)
         both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, lm_origins]),
                                          np.concatenate([d_world, lm_dirs]), see_all)
-        out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
-                           self.triangle_class, self.triangle_cornea, self.attached_class)
+        pix = {k: v[:n_pix] for k, v in both.items()}
+        if self._cornea_shaded is not None:
+            surface_normals(pix, self._cornea_shaded, world, self.rig.triangles, self._surface_normals)
+        out = pixel_labels(pix, cam, R, centre, self.triangle_class, self.triangle_cornea, self.attached_class)
         lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        out.update(point_labels(self.rig, world, lm, lm_eps, sizes, lm_hit, self.triangle_cornea, K, R, t, cam))
+        out.update(point_labels(self.rig, world, lm, lm_eps, sizes, lm_hit, self.triangle_cornea, K, R, t, cam,
+                                self.scene.material.pupil_fraction))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
