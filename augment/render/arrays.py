@@ -57,8 +57,9 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
     continuing them through transparent eyelash texels, as the RGB pass sees them, and through every
     eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays). ``triangle_parts``: (F,) part id per
     rig triangle. Up to ``rounds`` layers of lashes are crossed, ``see_all_rounds`` for flagged rays
-    (ICT's upper lashes stack four or more cards in front of the eye corners). Adds ``lash`` (N,) bool:
-    the ray crossed a lash card."""
+    (ICT's upper lashes stack four or more cards in front of the eye corners). Flagged rays pass through
+    hair strands too (records with ``hair``: (N,) class of the hair hit, 0 none). Adds ``lash`` (N,)
+    bool: the ray crossed a lash card."""
     hit = cast(origins, dirs)
     lashes = PART_ID["eyelashes"]
     crossed = np.zeros(len(origins), bool)
@@ -70,7 +71,7 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
             lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
             clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
         if see_all is not None:
-            clear |= on_lash & see_all
+            clear |= (on_lash | (hit["hair"] > 0 if "hair" in hit else False)) & see_all
         if not clear.any():
             break
         crossed |= clear
@@ -88,12 +89,16 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
                  triangle_class: np.ndarray, triangle_cornea: np.ndarray) -> dict[str, np.ndarray]:
     """Per-pixel label images from one hit record per pixel centre (``valid``, ``triangle``, ``p``, ``n``,
     ``uv``; row-major): depth (camera z), camera-space normal, segmentation class, uv, world position.
-    Pixels that hit no rig triangle are 0 everywhere. The hit arrays are overwritten."""
-    ok = hit["valid"]
+    Pixels that hit no rig triangle nor hair (``hit["hair"]``, optional) are 0 everywhere. The hit arrays
+    are overwritten."""
+    on_rig = hit["valid"]
+    hair = hit.get("hair", np.zeros(len(on_rig), np.uint8))
+    ok = on_rig | (hair > 0)
     H, W = cam.height, cam.width
     cls = np.zeros(len(ok), np.uint8)
-    tri = hit["triangle"][ok]
-    cls[ok] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    tri = hit["triangle"][on_rig]
+    cls[on_rig] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    cls[hair > 0] = hair[hair > 0]
     p = hit["p"]
     p[~ok] = 0.0
     depth = portable.matmul(p - centre.astype(np.float32), R[2].astype(np.float32))  # camera z = forward component
@@ -120,19 +125,21 @@ def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tup
 
 
 def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray,
-                    K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera) -> dict[str, np.ndarray]:
+                    K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera,
+                    hair_coverage: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Both 68-point sets, why each point is hidden, the camera and the face box, from the
     ``landmark_targets`` (68 + C, 3) and tolerances (68 + C,), the hit record of each one's ray from the
     camera centre (``cast_through_lashes``) and the rig's (F,) triangle parts.
 
     ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline);
-    ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md)."""
+    ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md).
+    hair_coverage: (68 + C,) fraction of each point's pixel covered by hair in front of it (render.hair)."""
     # the fixed vertices projected on their own, as they always were (same arithmetic, same bits)
     uv, z = (np.concatenate(p) for p in zip(L.project(targets[:N_LANDMARKS], K, R, t),
                                              L.project(targets[N_LANDMARKS:], K, R, t)))
     frame = L.in_frame(uv, z, cam.width, cam.height)
     centre = -R.T @ t
-    code = occluded_by(hit, np.linalg.norm(targets - centre, axis=1), eps, frame, triangle_parts)
+    code = occluded_by(hit, np.linalg.norm(targets - centre, axis=1), eps, frame, triangle_parts, hair_coverage)
     conv = np.arange(N_LANDMARKS)
     conv[list(CONTOUR)] = N_LANDMARKS + np.arange(len(CONTOUR))  # the 2D convention's rows of targets
     lm = targets[:N_LANDMARKS]

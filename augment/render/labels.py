@@ -21,6 +21,9 @@ Segmentation classes (uint8 per pixel) = rig part id + 1, with 0 for background:
  9    eyelashes
  10   (unused)         eye_overlay shells (lacrimal fluid, blend, occlusion) are not rendered at all
  11   other
+ 12   hair             scalp hair strands (``scene.assets.hair``)
+ 13   eyebrows         eyebrow strands (the brows painted in the skin maps stay skin)
+ 14   facial_hair      stubble, moustache and beard strands
 ====  ===============  ===============================================================
 """
 
@@ -33,7 +36,8 @@ from ..io.files import srgb8_to_linear  # noqa: F401  (part of this module's col
 from ..rig.model import PART_ID, PART_NAMES
 
 CLASS_NAMES: dict[int, str] = {0: "background", 1: "skin", 2: "lips", 3: "sclera", 4: "iris_pupil", 6: "teeth",
-                               7: "gums_tongue", 8: "mouth_interior", 9: "eyelashes", 11: "other"}
+                               7: "gums_tongue", 8: "mouth_interior", 9: "eyelashes", 11: "other",
+                               12: "hair", 13: "eyebrows", 14: "facial_hair"}
 NOT_RENDERED_PARTS = ("eye_overlay",)
 EYE_CLASSES = (3, 4)
 

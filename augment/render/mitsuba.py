@@ -19,6 +19,7 @@ from .. import portable
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
+from ..scene.assets.hair import HairGroup, grow_hair
 from ..scene.assets.skin import SkinMaps
 from ..scene.model import Camera, Light, Scene, pattern_spp
 from . import labels as L
@@ -27,9 +28,11 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_label
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
+from .hair import bundle_rays, curve_buffer, curve_file_text, hair_coverage, posed_strands
 from .landmarks_eyes import eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
+from .visibility import OCCLUSION_EPS_M
 from .variant import load_mitsuba
 
 mi, dr = load_mitsuba()
@@ -209,8 +212,9 @@ class FaceRenderer:
 
     def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], anchor: np.ndarray,
                  backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray,
-                 white_balance: np.ndarray | None = None):
+                 white_balance: np.ndarray | None = None, hair: list[tuple[str, HairGroup, np.ndarray]] = ()):
         self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
+        self.hair = list(hair)  # (curve shape key, its group, (S,) strand indices of the group in it)
         self.white_balance = np.ones(3, np.float32) if white_balance is None else white_balance  # (3,) RGB gains
         self.anchor = anchor                  # (3,) rig-space face centre = world origin
         self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
@@ -219,6 +223,10 @@ class FaceRenderer:
         self.params = mi.traverse(mi_scene)
         self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in self._shapes()])
         self.mesh_of_shape = {sid: i for i, sid in enumerate(self.shape_ids)}
+        by_id = {sh.id(): sh for sh in mi_scene.shapes()}
+        self.hair_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(by_id[k]))[0]) for k, _, _ in self.hair],
+                                 np.int64)
+        self.hair_class = np.array([g.seg_class for _, g, _ in self.hair], np.uint8)
         self.timings: dict[str, float] = {}
         # rig triangle of (mesh, primitive): _all_triangles[_mesh_offsets[mesh] + prim]
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
@@ -237,12 +245,21 @@ class FaceRenderer:
             v = portable.matmul(v, np.asarray(head_pose)[:3, :3].T) + np.asarray(head_pose)[:3, 3]
         return v
 
-    def _upload(self, world: np.ndarray) -> None:
+    def _upload(self, world: np.ndarray, head_pose: np.ndarray | None = None) -> None:
+        """Face vertices (V, 3) world and the hair strands rooted on them (rotated by ``head_pose``)."""
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
         for m in self.meshes:
             self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
             self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
+        for key, group, idx in self.hair:
+            self.params[f"{key}.control_points"] = _floats(self._hair_world(group, idx, world, head_pose))
         self.params.update()
+
+    def _hair_world(self, group: HairGroup, idx: np.ndarray, world: np.ndarray, head_pose: np.ndarray | None
+                    ) -> np.ndarray:
+        """(S·K·4,) control points of strands ``idx`` of ``group`` on the (V, 3) ``world`` vertices."""
+        rot = None if head_pose is None else np.asarray(head_pose)[:3, :3]
+        return curve_buffer(posed_strands(group, world, self.rig.triangles, rot)[idx], group.radius)
 
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
         for i, cam in enumerate(cameras):
@@ -308,7 +325,10 @@ class FaceRenderer:
         ok = valid & (mesh >= 0)
         tri = np.full(len(valid), -1)
         tri[ok] = self._all_triangles[self._mesh_offsets[mesh[ok]] + prim[ok]]
-        return {"valid": ok, "any": valid, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
+        hair = np.zeros(len(valid), np.uint8)
+        for sid, cls in zip(self.hair_ids, self.hair_class):
+            hair[valid & (shape == sid)] = cls
+        return {"valid": ok, "any": valid, "hair": hair, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri}
 
@@ -322,16 +342,21 @@ class FaceRenderer:
         lm, lm_eps = landmark_targets(self.rig, world, centre)
         lm_dist = np.linalg.norm(lm - centre, axis=1)
         lm_dirs = ((lm - centre) / lm_dist[:, None]).astype(np.float32)
-        n_pix = len(origins)
-        see_all = np.zeros(n_pix + len(lm), bool)
-        see_all[n_pix:] = True
-        lm_origins = np.broadcast_to(centre, lm.shape).astype(np.float32)
+        n_pix, n_lm = len(origins), len(lm)
+        # with hair: BUNDLE² rays over each landmark's pixel measure how much of it hair covers
+        b_dirs = bundle_rays(L.project(lm, K, R, t)[0], K, R) if self.hair else np.zeros((0, 3), np.float32)
+        see_all = np.zeros(n_pix + n_lm + len(b_dirs), bool)
+        see_all[n_pix:n_pix + n_lm] = True
+        lm_origins = np.broadcast_to(centre, (n_lm + len(b_dirs), 3)).astype(np.float32)
         both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, lm_origins]),
-                                         np.concatenate([d_world, lm_dirs]), see_all)
+                                         np.concatenate([d_world, lm_dirs, b_dirs]), see_all)
         out = pixel_labels({k: v[:n_pix] for k, v in both.items()}, cam, R, centre,
                            self.triangle_class, self.triangle_cornea)
-        lm_hit = {k: v[n_pix:] for k, v in both.items()}
-        out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam))
+        lm_hit = {k: v[n_pix:n_pix + n_lm] for k, v in both.items()}
+        cover = None
+        if self.hair:
+            cover = hair_coverage(both["hair"][n_pix + n_lm:], both["t"][n_pix + n_lm:], lm_dist, OCCLUSION_EPS_M)
+        out.update(landmark_labels(lm, lm_eps, lm_hit, self.rig.triangle_parts, K, R, t, cam, cover))
         out.update(eye_labels(eye_rings(self.rig), world, K, R, t))
         return out
 
@@ -385,18 +410,19 @@ class FaceRenderer:
         return out
 
     def _shutter_substeps(self, world: np.ndarray, vertices: np.ndarray, head_pose: np.ndarray | None,
-                          prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None) -> list[np.ndarray]:
-        """(V, 3) world vertices at each motion-blur sub-step: over the last ``shutter`` fraction of the
-        frame interval when blur is on and a previous frame is given, else just ``world``."""
+                          prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None
+                          ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """((V, 3) world vertices, head pose) at each motion-blur sub-step: over the last ``shutter``
+        fraction of the frame interval when blur is on and a previous frame is given, else just the frame's."""
         scene = self.scene
         if not (scene.shutter > 0 and prev_vertices is not None and scene.blur_steps > 1):
-            return [world]
+            return [(world, head_pose)]
         subs = []
         for k in range(scene.blur_steps):
             s = 1.0 - scene.shutter + scene.shutter * (k + 0.5) / scene.blur_steps
             pose = None if head_pose is None else blend_pose(prev_pose if prev_pose is not None else head_pose,
                                                                head_pose, s)
-            subs.append(self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose))
+            subs.append((self.world_vertices(np.asarray(prev_vertices) * (1 - s) + np.asarray(vertices) * s, pose), pose))
         return subs
 
     def _rgb_passes(self, cameras: tuple[Camera, ...], world: np.ndarray, vertices: np.ndarray,
@@ -412,11 +438,11 @@ class FaceRenderer:
         t_up, t_rgb = 0.0, 0.0
         if not rgb:  # labels only: the frame's end is all they see
             ta = time.perf_counter()
-            self._upload(world)
+            self._upload(world, head_pose)
             return accum, time.perf_counter() - ta, 0.0
-        for k, sub in enumerate(subs):
+        for k, (sub, sub_pose) in enumerate(subs):
             ta = time.perf_counter()
-            self._upload(sub)
+            self._upload(sub, sub_pose)
             t_up += time.perf_counter() - ta
             ta = time.perf_counter()
             for i in range(len(cameras)):
@@ -424,7 +450,7 @@ class FaceRenderer:
                 accum[i] += self._render_rgb(i, spp, seed) / len(subs)
             t_rgb += time.perf_counter() - ta
         if len(subs) > 1:
-            self._upload(world)
+            self._upload(world, head_pose)
         return accum, t_up, t_rgb
 
     def bare_render(self, index: int = 0, seed: int = 0) -> np.ndarray:
@@ -447,6 +473,43 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
     for i, emitter in enumerate(env.emitters()):
         if emitter.get_shape() is None:  # area lights come with their shapes
             sdict[f"xml_emitter_{i}"] = emitter
+
+
+GREY_MELANIN = (0.02, 0.01)
+"""(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
+
+
+def _hair_curves(group: HairGroup, idx: np.ndarray, bsdf: dict, rig: FaceRig, rest_world: np.ndarray) -> "mi.Shape":
+    """One ``linearcurve`` shape holding strands ``idx`` of ``group`` at rest. Mitsuba reads curves
+    only from a file, so a file of the layout is loaded and the control points are set after."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory(prefix="augment-hair-") as tmp:
+        path = Path(tmp) / "curves.txt"
+        path.write_bytes(curve_file_text(len(idx), group.points.shape[1]))
+        shape = mi.load_dict({"type": "linearcurve", "filename": str(path), "bsdf": bsdf})
+    p = mi.traverse(shape)
+    p["control_points"] = _floats(curve_buffer(posed_strands(group, rest_world, rig.triangles)[idx], group.radius))
+    p.update()
+    return shape
+
+
+def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_world: np.ndarray
+              ) -> list[tuple[str, HairGroup, np.ndarray]]:
+    """Add each hair group as up to two curve shapes (pigmented strands, grey strands), each with a
+    ``hair`` BSDF; returns (key, group, strand indices) per shape."""
+    out = []
+    for group in groups:
+        for grey, (eu, pheo) in ((False, (group.eumelanin, group.pheomelanin)), (True, GREY_MELANIN)):
+            idx = np.flatnonzero(group.grey == grey)
+            if len(idx) == 0:
+                continue
+            key = f"hair_{group.name}{'_grey' if grey else ''}"
+            bsdf = {"type": "hair", "eumelanin": float(eu), "pheomelanin": float(pheo)}
+            sdict[key] = _hair_curves(group, idx, bsdf, rig, rest_world)
+            out.append((key, group, idx))
+    return out
 
 
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
@@ -496,6 +559,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
         mesh.add_attribute("vertex_roughness", 1, mi.Float(roughness[m.source]))
         sdict[m.key] = mesh
+    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world)
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:
@@ -510,7 +574,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     tri_class = L.part_to_class()[rig.triangle_parts]
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     return FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
-                        white_balance_gains(scene, tints))
+                        white_balance_gains(scene, tints), hair)
 
 
 def mitsuba_camera_check(renderer: FaceRenderer, index: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

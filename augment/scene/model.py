@@ -29,6 +29,8 @@ _FILE = ConfigDict(extra="forbid")
 LIGHT_KINDS = ("envmap", "sunsky", "area", "point", "spot", "constant")
 SAMPLERS = ("multijitter", "independent")
 BACKGROUND_KINDS = ("color", "gradient", "noise", "image", "env", "photo")
+HAIR_FAMILIES = ("none", "buzz", "short", "medium", "long", "curly", "coily", "tied")
+FACIAL_HAIR = ("none", "stubble", "moustache", "beard")
 
 
 def pattern_spp(sampler: str, spp: int) -> int:
@@ -240,6 +242,63 @@ class Background:
 
 
 @dataclass(frozen=True)
+class HairStyle:
+    """One head's hair as parameters; ``scene.assets.hair.grow_hair`` turns it into strands on the rig."""
+
+    __pydantic_config__ = _FILE
+
+    family: StrictStr = "short"
+    """Scalp style: none, buzz, short, medium, long, curly, coily or tied (pulled back to a bun)."""
+    length_m: Real = 0.05
+    """Scalp strand length (metres) before curl."""
+    coverage: Real = 3.0
+    """Mean number of strand layers over the scalp: strands = coverage x scalp area / (length x width),
+    capped (``scene.assets.hair.MAX_SCALP_STRANDS``; past the cap strands get thicker instead)."""
+    radius_m: Real = 0.00008
+    """Strand radius at the root (metres; tapers to a third at the tip). Thicker than a real hair
+    (~0.04 mm) because each rendered strand stands for several."""
+    curl_radius_m: Real = 0.0
+    """Radius of the helical curl of each strand (0: straight)."""
+    curl_period_m: Real = 0.02
+    """Length along the strand of one curl turn."""
+    clumping: Real = 0.3
+    """How far strand tips are pulled onto their clump's guide strand (0-1)."""
+    parting: Real = 0.3
+    """Side of the parting line as a fraction of the head's half-width (-1 right .. 1 left; 0 centre)."""
+    fringe: Real = 0.0
+    """How much of the front hair falls forward over the forehead (0: combed back, 1: a fringe)."""
+    eumelanin: Real = 1.3
+    """Eumelanin concentration of the hair fibre (Mitsuba ``hair`` BSDF; ~0.3 blond, 1.3 brown, 8 black)."""
+    pheomelanin: Real = 0.2
+    """Pheomelanin concentration (red); auburn and ginger hair have more of it."""
+    grey_fraction: Real = 0.0
+    """Fraction of unpigmented (grey/white) strands; grows with age."""
+    brow_strands: StrictInt = 350
+    """Strands per eyebrow (0: no brow geometry; the painted brow stays in the skin maps)."""
+    facial: StrictStr = "none"
+    """Facial hair: none, stubble, moustache or beard."""
+    facial_length_m: Real = 0.003
+    """Facial hair strand length (metres)."""
+    seed: StrictInt = 0
+    """Seed of the strand placement (roots, directions, curl phases)."""
+
+    def __post_init__(self) -> None:
+        if self.family not in HAIR_FAMILIES:
+            raise InputError(f"hair family {self.family!r}: expected one of {HAIR_FAMILIES}")
+        if self.facial not in FACIAL_HAIR:
+            raise InputError(f"hair facial {self.facial!r}: expected one of {FACIAL_HAIR}")
+        for name, low, high in (("length_m", 0.0, 0.6), ("coverage", 0.0, 20.0), ("radius_m", 1e-6, 0.002),
+                                ("curl_radius_m", 0.0, 0.05),
+                                ("curl_period_m", 0.001, 0.2), ("clumping", 0.0, 1.0), ("parting", -1.0, 1.0),
+                                ("fringe", 0.0, 1.0), ("eumelanin", 0.0, 12.0), ("pheomelanin", 0.0, 12.0),
+                                ("grey_fraction", 0.0, 1.0), ("facial_length_m", 0.0, 0.2)):
+            if not (low <= getattr(self, name) <= high):
+                raise InputError(f"hair {name} must be in [{low}, {high}], got {getattr(self, name)}")
+        if not (0 <= self.brow_strands <= 5000):
+            raise InputError(f"hair brow_strands must be in [0, 5000], got {self.brow_strands}")
+
+
+@dataclass(frozen=True)
 class Scene:
     """Everything the renderer needs besides the per-frame vertices and head pose."""
 
@@ -277,6 +336,8 @@ class Scene:
     integrator are ignored); labels treat its geometry as background that can hide landmarks."""
     name: StrictStr = "scene"
     """Template name."""
+    hair: HairStyle | None = None
+    """Hair strands on the head (scalp, brows, facial hair), or None (bald; brows only painted)."""
 
     def __post_init__(self) -> None:
         if not self.cameras:
