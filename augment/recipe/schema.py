@@ -137,7 +137,8 @@ class SceneSpec(_Section):
     """How far sampled scenes stray from the template (``augment.scene.randomize.SceneRanges``, each
     field documented there): yaw_deg, pitch_deg, distance_scale, fov_scale, principal_jitter_px,
     target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation, exposure_jitter,
-    photo_background, photo_fov_deg, photo_level; unset fields keep its defaults."""
+    photo_background, photo_fov_deg, photo_level, hair (``scene.assets.hair_style.HairRanges``);
+    unset fields keep its defaults."""
     hdri: list[str] = Field(default_factory=list)
     """HDR environment maps (.hdr/.exr paths, globs, or names in $AUGMENT_HDRI_DIR) that replace the
     template's envmap, one drawn per sequence; empty keeps the template's."""

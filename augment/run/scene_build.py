@@ -70,4 +70,5 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
                                  "level": scene.background.photo_level, "blur": scene.background.photo_blur}}
            if scene.background.kind == "photo" else {}),
         "sampler": scene.sampler, "spp_rendered": pattern_spp(scene.sampler, scene.spp),
+        "hair": None if scene.hair is None else dataclasses.asdict(scene.hair),
     }

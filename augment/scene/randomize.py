@@ -9,10 +9,11 @@ import dataclasses
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
 from .. import portable
 from ..errors import InputError
+from .assets.hair_style import HairRanges, sample_hair_style
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
@@ -63,6 +64,9 @@ class SceneRanges(BaseModel):
     """Horizontal field of view of a panorama crop, uniform."""
     photo_level: Pair = (0.03, 0.3)
     """Mean linear luminance of a panorama crop, log-uniform."""
+    hair: HairRanges = Field(default_factory=HairRanges)
+    """Hair geometry (scalp, brows, facial hair): probability, style families, lengths, density,
+    melanin colours, greying (``scene.assets.hair_style.HairRanges``, each field documented there)."""
 
     @model_validator(mode="after")
     def _limits(self) -> "SceneRanges":
@@ -162,7 +166,7 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
     if not isinstance(rng, np.random.Generator):
         raise InputError("randomize_scene needs an explicit numpy.random.Generator")
     r = SceneRanges() if ranges is None else ranges
-    return dataclasses.replace(
+    scene = dataclasses.replace(
         template,
         cameras=tuple(sample_camera(c, rng, r) for c in template.cameras),
         lights=tuple(sample_light(lt, rng, r) for lt in template.lights),
@@ -170,3 +174,6 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
         background=sample_background(template.background, rng, r),
         exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)),
         seed=int(rng.integers(0, 2**31 - 1)))
+    # hair from its own generator (seeded by the drawn seed): what ``rng`` draws next stays the same
+    hair = sample_hair_style(np.random.default_rng([scene.seed, 0x4A12]), r.hair)
+    return scene if hair is None else dataclasses.replace(scene, hair=hair)
