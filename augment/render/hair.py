@@ -1,4 +1,11 @@
-"""Hair strands per frame and in the label pass (pure numpy; render/mitsuba.py builds the curves).
+"""Hair strands per frame and in the label pass (pure numpy; render/mitsuba.py builds the meshes).
+
+Strands are drawn as ribbons: two vertices per control point, spread across the strand by its radius
+and turned to face the first camera, with normals tilted towards the ribbon's edges so the ``hair``
+BSDF sees a round fibre (its offset across the fibre comes from the shading normal; its local y axis,
+the fibre, from the texture's v running along the strand). Mitsuba's own curve shapes cost every ray
+in the scene about twice its time once a single curve is present (Embree traverses curves apart from
+triangles), which made a hair frame 3-7x a bare one; ribbons are plain triangles.
 
 Every strand moves with the skin at its root: its rest control points are shifted by the root's
 displacement (the barycentric mix of its triangle's vertex displacements), then the head pose
@@ -42,18 +49,39 @@ def posed_strands(group: HairGroup, vertices: np.ndarray, rig_triangles: np.ndar
     return shape + root_positions(group, vertices, rig_triangles)[:, None, :]
 
 
-def curve_buffer(world: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """(S·K·4,) float32 flattened [x, y, z, radius] control points of (S, K, 3) world strands."""
-    out = np.empty(world.shape[:2] + (4,), np.float32)
-    out[..., :3] = world
-    out[..., 3] = radius[None, :]
-    return out.ravel()
+EDGE_TILT = 0.9
+"""How far a ribbon's edge normals lean out of its plane (tangent of the lean): the shading normal turns
+across the ribbon as a cylinder's would, up to atan(0.9) = 42 degrees at the edges."""
 
 
-def curve_file_text(strands: int, points: int) -> bytes:
-    """A ``linearcurve`` file of ``strands`` curves of ``points`` control points each, all at the
-    origin: it fixes the curves' layout; the positions are set through the scene parameters."""
-    return (b"0 0 0 0.0001\n" * points + b"\n") * strands
+def ribbon_layout(strands: int, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Faces ((S·(K-1)·2, 3) uint32) and texture coordinates ((S·K·2, 2) float32: u across, v along the
+    strand) of ``strands`` ribbons of ``points`` control points (vertex 2k, 2k+1: the two edges at point k)."""
+    k = np.arange(points - 1)
+    quad = np.stack([2 * k, 2 * k + 1, 2 * k + 2, 2 * k + 2, 2 * k + 1, 2 * k + 3], 1).reshape(-1, 3)
+    faces = (quad[None] + (2 * points * np.arange(strands))[:, None, None]).reshape(-1, 3)
+    v = np.repeat(np.arange(points) / max(points - 1, 1), 2)
+    u = np.tile([0.0, 1.0], points)
+    uv = np.tile(np.stack([u, v], 1), (strands, 1))
+    return faces.astype(np.uint32), uv.astype(np.float32)
+
+
+def ribbon_vertices(world: np.ndarray, radius: np.ndarray, eye: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and unit normals ((S·K·2, 3) float32 each) of ribbons along (S, K, 3) world strands,
+    ``radius`` (K,) wide either side of the strand, facing the point ``eye`` (3,)."""
+    p = np.asarray(world, np.float64)
+    tangent = np.concatenate([p[:, 1:2] - p[:, :1], p[:, 2:] - p[:, :-2], p[:, -1:] - p[:, -2:-1]], axis=1)
+    side = _unit(np.cross(tangent, np.asarray(eye, np.float64) - p))
+    normal = _unit(np.cross(side, tangent))
+    r = np.asarray(radius, np.float64)[None, :, None]
+    pos = np.stack([p - side * r, p + side * r], axis=2)
+    nrm = _unit(np.stack([normal - EDGE_TILT * side, normal + EDGE_TILT * side], axis=2))
+    return pos.reshape(-1, 3).astype(np.float32), nrm.reshape(-1, 3).astype(np.float32)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = portable.norm(v, axis=-1)[..., None]
+    return v / np.where(n < 1e-12, 1.0, n)
 
 
 def bundle_rays(uv: np.ndarray, K: np.ndarray, R: np.ndarray) -> np.ndarray:

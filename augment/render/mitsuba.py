@@ -28,7 +28,7 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, landmark_label
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
-from .hair import bundle_rays, curve_buffer, curve_file_text, hair_coverage, posed_strands
+from .hair import bundle_rays, hair_coverage, posed_strands, ribbon_layout, ribbon_vertices
 from .landmarks_eyes import eye_labels, eye_rings
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
@@ -214,7 +214,8 @@ class FaceRenderer:
                  backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray,
                  white_balance: np.ndarray | None = None, hair: list[tuple[str, HairGroup, np.ndarray]] = ()):
         self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
-        self.hair = list(hair)  # (curve shape key, its group, (S,) strand indices of the group in it)
+        self.hair = list(hair)  # (ribbon mesh key, its group, (S,) strand indices of the group in it)
+        self._eye = np.asarray(scene.cameras[0].position, np.float64)  # hair ribbons face it
         self.white_balance = np.ones(3, np.float32) if white_balance is None else white_balance  # (3,) RGB gains
         self.anchor = anchor                  # (3,) rig-space face centre = world origin
         self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
@@ -251,17 +252,16 @@ class FaceRenderer:
         for m in self.meshes:
             self.params[f"{m.key}.vertex_positions"] = _floats(world[m.source])
             self.params[f"{m.key}.vertex_normals"] = _floats(normals[m.source])
-        for key, group, idx in self.hair:
-            self.params[f"{key}.control_points"] = _floats(self._hair_world(group, idx, world, head_pose))
+        rot = None if head_pose is None else np.asarray(head_pose)[:3, :3]
+        for key, group, idx in self.hair:  # ribbons facing the first camera (``render.hair``)
+            pos, nrm = ribbon_vertices(posed_strands(group, world, self.rig.triangles, rot)[idx], group.radius,
+                                       self._eye)
+            self.params[f"{key}.vertex_positions"] = _floats(pos)
+            self.params[f"{key}.vertex_normals"] = _floats(nrm)
         self.params.update()
 
-    def _hair_world(self, group: HairGroup, idx: np.ndarray, world: np.ndarray, head_pose: np.ndarray | None
-                    ) -> np.ndarray:
-        """(S·K·4,) control points of strands ``idx`` of ``group`` on the (V, 3) ``world`` vertices."""
-        rot = None if head_pose is None else np.asarray(head_pose)[:3, :3]
-        return curve_buffer(posed_strands(group, world, self.rig.triangles, rot)[idx], group.radius)
-
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
+        self._eye = np.asarray(cameras[0].position, np.float64)  # hair ribbons face it
         for i, cam in enumerate(cameras):
             self.params[f"{self.scene.cameras[i].name}.to_world"] = _opaque_transform(cam.position, cam.target, cam.up)
         self.params.update()
@@ -479,25 +479,24 @@ GREY_MELANIN = (0.02, 0.01)
 """(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
 
 
-def _hair_curves(group: HairGroup, idx: np.ndarray, bsdf: dict, rig: FaceRig, rest_world: np.ndarray) -> "mi.Shape":
-    """One ``linearcurve`` shape holding strands ``idx`` of ``group`` at rest. Mitsuba reads curves
-    only from a file, so a file of the layout is loaded and the control points are set after."""
-    import tempfile
-    from pathlib import Path
+def _hair_ribbons(key: str, group: HairGroup, idx: np.ndarray, bsdf: dict, rig: FaceRig, rest_world: np.ndarray,
+                  eye: np.ndarray) -> "mi.Mesh":
+    """One ribbon mesh (``render.hair``) holding strands ``idx`` of ``group`` at rest, facing ``eye`` (3,)."""
+    faces, uv = ribbon_layout(len(idx), group.points.shape[1])
+    pos, nrm = ribbon_vertices(posed_strands(group, rest_world, rig.triangles)[idx], group.radius, eye)
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    mesh = mi.Mesh(key, len(pos), len(faces), props=props, has_vertex_normals=True, has_vertex_texcoords=True)
+    mp = mi.traverse(mesh)
+    mp["vertex_positions"], mp["vertex_normals"] = _floats(pos), _floats(nrm)
+    mp["vertex_texcoords"], mp["faces"] = _floats(uv), mi.UInt32(faces.ravel())
+    mp.update()
+    return mesh
 
-    with tempfile.TemporaryDirectory(prefix="augment-hair-") as tmp:
-        path = Path(tmp) / "curves.txt"
-        path.write_bytes(curve_file_text(len(idx), group.points.shape[1]))
-        shape = mi.load_dict({"type": "linearcurve", "filename": str(path), "bsdf": bsdf})
-    p = mi.traverse(shape)
-    p["control_points"] = _floats(curve_buffer(posed_strands(group, rest_world, rig.triangles)[idx], group.radius))
-    p.update()
-    return shape
 
-
-def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_world: np.ndarray
+def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_world: np.ndarray, eye: np.ndarray
               ) -> list[tuple[str, HairGroup, np.ndarray]]:
-    """Add each hair group as up to two curve shapes (pigmented strands, grey strands), each with a
+    """Add each hair group as up to two ribbon meshes (pigmented strands, grey strands), each with a
     ``hair`` BSDF; returns (key, group, strand indices) per shape."""
     out = []
     for group in groups:
@@ -507,7 +506,7 @@ def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_wor
                 continue
             key = f"hair_{group.name}{'_grey' if grey else ''}"
             bsdf = {"type": "hair", "eumelanin": float(eu), "pheomelanin": float(pheo)}
-            sdict[key] = _hair_curves(group, idx, bsdf, rig, rest_world)
+            sdict[key] = _hair_ribbons(key, group, idx, bsdf, rig, rest_world, eye)
             out.append((key, group, idx))
     return out
 
@@ -559,7 +558,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mesh.add_attribute("vertex_cornea", 1, mi.Float(cornea[m.source]))
         mesh.add_attribute("vertex_roughness", 1, mi.Float(roughness[m.source]))
         sdict[m.key] = mesh
-    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world)
+    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world,
+                     np.asarray(scene.cameras[0].position, np.float64))
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from augment.render import mitsuba as R
-from augment.render.hair import posed_strands
+from augment.render.hair import posed_strands, ribbon_layout, ribbon_vertices
 from augment.render.visibility import HAIR, SELF, VISIBLE, occluded_by, visible
 from augment.scene.assets.hair import BROW_CLASS, HAIR_CLASS, grow_hair
 from augment.scene.model import HairStyle
@@ -108,3 +108,59 @@ def test_every_family_grows_on_both_rigs(render_builtin, family):
     assert g.name == "scalp" and len(g.points) > 1000 and np.isfinite(g.points).all()
     brow_y = rig.canonical[rig.landmarks[17:27], 1].mean()
     assert np.median(g.points[:, 0, 1]) > brow_y  # roots on the scalp, above the brows
+
+
+def test_ribbons_face_the_eye_and_span_the_strand_radius():
+    rng = np.random.default_rng(0)
+    strands = np.cumsum(rng.normal(0, 0.01, (5, 6, 3)), axis=1)
+    radius = np.linspace(3e-4, 1e-4, 6)
+    eye = np.array([0.0, 0.0, 0.6])
+    pos, nrm = ribbon_vertices(strands, radius, eye)
+    faces, uv = ribbon_layout(5, 6)
+    assert pos.shape == nrm.shape == (60, 3) and faces.shape == (50, 3) and uv.shape == (60, 2)
+    assert faces.max() == 59 and np.isin(np.arange(60), faces).all()
+    edges = pos.reshape(5, 6, 2, 3)
+    assert np.allclose(edges.mean(axis=2), strands, atol=1e-6)  # centred on the strand
+    width = np.linalg.norm(edges[:, :, 1] - edges[:, :, 0], axis=-1)
+    assert np.allclose(width, 2 * radius[None], rtol=1e-4)
+    across = (edges[:, :, 1] - edges[:, :, 0]) / width[..., None]
+    view = eye - strands
+    assert np.abs(np.einsum("skc,skc->sk", across, view)).max() < 1e-5  # the ribbon's width is square to the view
+    n = nrm.reshape(5, 6, 2, 3)
+    assert np.allclose(np.linalg.norm(nrm, axis=1), 1, atol=1e-5)
+    assert (np.einsum("skec,skc->ske", n, view) > 0).all()  # both edges' normals face the eye
+    assert (np.einsum("skc,skc->sk", n[:, :, 1] - n[:, :, 0], across) > 0).all()  # and lean outwards like a fibre's
+    assert np.allclose(uv.reshape(5, 6, 2, 2)[..., 0], [0, 1]) and np.allclose(uv.reshape(5, 6, 2, 2)[0, -1, :, 1], 1)
+
+
+def test_hair_moves_with_the_head_through_a_motion_blurred_frame(render_builtin):
+    rig = render_builtin
+    scene = dataclasses.replace(_scene(STYLE, 64), shutter=0.5, blur_steps=3, spp=48)
+    renderer = R.build_renderer(rig, scene)
+    turn = np.radians(16.0)
+    pose = np.eye(4)
+    pose[:3, :3] = [[np.cos(turn), 0, np.sin(turn)], [0, 1, 0], [-np.sin(turn), 0, np.cos(turn)]]
+    key, group, idx = renderer.hair[0]
+    subs = renderer._shutter_substeps(renderer.world_vertices(rig.canonical, pose), rig.canonical, pose,
+                                      rig.canonical, np.eye(4))
+    assert len(subs) == 3
+    yaws = []
+    for world, sub_pose in subs:  # every sub-frame's strands sit on that sub-frame's skin
+        renderer._upload(world, sub_pose)
+        edges = np.array(renderer.params[f"{key}.vertex_positions"]).reshape(len(idx), -1, 2, 3)
+        roots = edges[:, 0].mean(axis=1)
+        corners = world[rig.triangles[group.root_triangle[idx]]]
+        assert np.allclose(roots, np.einsum("nk,nkc->nc", group.root_bary[idx], corners), atol=2e-5)
+        yaws.append(np.degrees(np.arctan2(sub_pose[0, 2], sub_pose[0, 0])))
+    assert 0 < yaws[0] < yaws[1] < yaws[2] < 16.0
+    blurred = renderer.render_frame(rig.canonical, pose, prev_vertices=rig.canonical, prev_pose=np.eye(4))["cam0"]
+    end = np.array(renderer.params[f"{key}.vertex_positions"])
+    sharp = renderer.render_frame(rig.canonical, pose)["cam0"]
+    assert np.array_equal(end, np.array(renderer.params[f"{key}.vertex_positions"]))  # back at the frame's end
+    assert np.array_equal(blurred["seg"], sharp["seg"])  # labels are the frame's end
+    hair = sharp["seg"] == HAIR_CLASS
+    assert hair.sum() > 50 and np.isfinite(blurred["rgb"]).all()
+    other_seed = renderer.render_frame(rig.canonical, pose, frame_index=1)["cam0"]["rgb8"][hair].astype(float)
+    noise = np.abs(other_seed - sharp["rgb8"][hair]).mean()
+    smear = np.abs(blurred["rgb8"][hair].astype(float) - sharp["rgb8"][hair]).mean()
+    assert smear > 1.5 * noise, (smear, noise)  # the hair moved during the shutter, beyond the sampling noise

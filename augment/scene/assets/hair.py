@@ -27,8 +27,14 @@ from ...rig.model import PART_ID, FaceRig
 from ..model import HairStyle
 from .regions import brow_weight, lip_weight, smoothstep
 
-MAX_SCALP_STRANDS = 24000
-"""Most scalp strands per head (render cost); past it strands get thicker to keep the coverage."""
+MAX_SCALP_STRANDS = 6000
+"""Most scalp strands per head: past it strands get thicker to keep the coverage. Ray cost grows with
+the strand count (benchmarks/render/hair_cost.py); at 128-256 px a strand this thick is still under
+a pixel wide."""
+MAX_SEGMENT_M = 0.015
+"""Longest segment of a scalp strand (metres): long straight segments make long, thin, slanted
+ribbon triangles whose bounding boxes overlap and slow every ray (long hair: 2x fewer segments,
+2x the primary-ray cost)."""
 HAIR_CLASS, BROW_CLASS, FACIAL_CLASS = 12, 13, 14
 """Segmentation classes of the three groups (render.labels.CLASS_NAMES)."""
 
@@ -207,6 +213,7 @@ def _scalp(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np.
     lift, gravity, k = _FAMILY_GROWTH[style.family]
     if style.curl_radius_m > 0:
         k = int(min(32, max(k, 4 * style.length_m / style.curl_period_m + 1)))
+    k = int(min(32, max(k, np.ceil(style.length_m / MAX_SEGMENT_M) + 1)))
     _, _, _, _, area = sample_roots(rig, rest, lambda c: scalp_weight(c, f), 0, rng)
     width = 2 * style.radius_m
     wanted = int(style.coverage * area / max(style.length_m * width, 1e-9))
