@@ -4,7 +4,7 @@ memory, with each listed style against a bare head, on both rigs (the studio tem
 a fixed seed). ``--mix N`` adds N styles drawn from the default ``scene.ranges.hair`` (the default
 style mix; its mean ratio is the figure the default probability is set by).
 
-    PYTHONPATH=. nice -n 10 python3 benchmarks/render/hair_cost.py [--styles short,long,beard] [--mix 6] [--frames 2]
+    PYTHONPATH=. nice -n 10 python3 benchmarks/render/hair_cost.py [--styles short,long,beard,mix3] [--mix 6] [--frames 2]
 
 Each style runs in its own child process, which times hair and bare frames alternately (the same
 renderer settings and load, so the ratio holds on a shared machine); the bare renderer is built after
@@ -91,7 +91,9 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "hair_cost.json"))
     args = ap.parse_args()
-    styles = {k: STYLES[k] for k in args.styles.split(",") if k} | mix_styles(args.mix)
+    drawn = mix_styles(max(args.mix, 16))  # mixK in --styles names the K-th drawn style
+    styles = {k: STYLES.get(k) or drawn[k] for k in args.styles.split(",") if k} | {
+        k: drawn[k] for k in list(drawn)[:args.mix]}
     rows = []
     for rig in args.rigs.split(","):
         base = run(rig, args.ict, None, args.frames)

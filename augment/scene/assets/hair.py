@@ -31,6 +31,9 @@ MAX_SCALP_STRANDS = 6000
 """Most scalp strands per head: past it strands get thicker to keep the coverage. Ray cost grows with
 the strand count (benchmarks/render/hair_cost.py); at 128-256 px a strand this thick is still under
 a pixel wide."""
+MAX_FACIAL_STRANDS = 3000
+"""Most facial hair strands (beard, moustache, stubble); past it they get thicker. Every face pixel's
+rays pass through this layer, so its strand count costs more than the scalp's."""
 MAX_SEGMENT_M = 0.015
 """Longest segment of a scalp strand (metres): long straight segments make long, thin, slanted
 ribbon triangles whose bounding boxes overlap and slow every ray (long hair: 2x fewer segments,
@@ -290,12 +293,13 @@ def _facial(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np
     weight = lambda c: beard_weight(c, lm, f, only_moustache)  # noqa: E731
     area = sample_roots(rig, rest, weight, 0, rng)[4]
     length = max(style.facial_length_m, 0.0004)
-    n = int(min(12000, (1.5 if style.facial != "stubble" else 0.8) * area / (length * 0.00012)))
+    wanted = int((1.5 if style.facial != "stubble" else 0.8) * area / (length * 0.00012))
+    n = min(wanted, MAX_FACIAL_STRANDS)
     k = 2 if style.facial == "stubble" else 4
     lift = 1.5 if style.facial == "stubble" else 0.35
     down = lambda p: np.stack([0.3 * np.where(p[:, 0] >= 0, 1.0, -1.0), -np.ones(len(p)), np.zeros(len(p))], 1)  # noqa: E731
     return _short_group("facial", FACIAL_CLASS, rig, rest, f, weight, n, down, (0.7 * length, 1.1 * length),
-                        lift, k, 0.00005, style, rng)
+                        lift, k, 0.00005 * max(1.0, wanted / max(n, 1)), style, rng)
 
 
 def grow_hair(rig: FaceRig, rest: np.ndarray, style: HairStyle | None) -> tuple[HairGroup, ...]:
