@@ -1,4 +1,4 @@
-"""Hair as curves: scalp hair, eyebrows and facial hair grown on a rig's rest mesh (pure numpy).
+"""Hair as strands: scalp hair, eyebrows and facial hair grown on a rig's rest mesh (pure numpy).
 
 ``grow_hair`` turns a ``HairStyle`` into strands: each root is a rig triangle and barycentric
 weights (so it works on every rig and identity), each strand a polyline of control points in rest
@@ -49,7 +49,7 @@ _FAMILY_GROWTH = {"buzz": (3.0, 0.0, 2), "short": (0.25, 0.12, 5), "medium": (0.
 
 @dataclass(frozen=True)
 class HairGroup:
-    """One kind of strand on one head, rendered as one curve shape per pigmentation."""
+    """One kind of strand on one head, rendered as one ribbon mesh per pigmentation (render.hair)."""
 
     name: str
     """scalp, brows or facial."""
