@@ -148,7 +148,8 @@ class SceneSpec(_Section):
     target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation, exposure_jitter,
     photo_background, photo_fov_deg, photo_level, accessories (glasses, headwear, face_mask, occluder
     probabilities and their ranges: ``augment.scene.assets.accessories``), body (a neck, shoulders and torso in a
-    garment: ``scene.assets.garments.BodyRanges``); unset fields keep its defaults."""
+    garment: ``scene.assets.garments.BodyRanges``), hair (``scene.assets.hair_style.HairRanges``); unset fields
+    keep its defaults."""
     hdri: list[str] = Field(default_factory=list)
     """HDR environment maps (.hdr/.exr paths, globs, or names in $AUGMENT_HDRI_DIR) that replace the
     template's envmap, one drawn per sequence; empty keeps the template's."""

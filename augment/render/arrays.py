@@ -60,8 +60,8 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
     eyelash hit for rays flagged in ``see_all`` (N,) (landmark rays). ``triangle_parts``: (F,) part id per
     rig triangle. Up to ``rounds`` layers of lashes are crossed, ``see_all_rounds`` for flagged rays
     (ICT's upper lashes stack four or more cards in front of the eye corners). Flagged rays also cross
-    attached meshes whose hit record says ``see_through`` (clear lenses). Adds ``lash`` (N,) bool:
-    the ray crossed a lash card."""
+    attached meshes whose hit record says ``see_through`` (clear lenses) and hair strands (records with
+    ``hair``: (N,) class of the hair hit, 0 none). Adds ``lash`` (N,) bool: the ray crossed a lash card."""
     hit = cast(origins, dirs)
     lashes = PART_ID["eyelashes"]
     crossed = np.zeros(len(origins), bool)
@@ -73,7 +73,7 @@ def cast_through_lashes(cast: Callable[[np.ndarray, np.ndarray], dict[str, np.nd
             lash_idx = np.flatnonzero(on_lash)  # the opacity texture only where a lash card was hit
             clear[lash_idx] = lash_opacity(hit["uv"][lash_idx]) < 0.5
         if see_all is not None:
-            clear |= (on_lash | hit.get("see_through", False)) & see_all
+            clear |= (on_lash | hit.get("see_through", False) | (hit["hair"] > 0 if "hair" in hit else False)) & see_all
         if not clear.any():
             break
         crossed |= clear & on_lash
@@ -91,20 +91,23 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
                  triangle_class: np.ndarray, triangle_cornea: np.ndarray,
                  attached_class: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Per-pixel label images from one hit record per pixel centre (``valid``, ``triangle``, ``p``, ``n``,
-    ``uv``, optionally ``attached``; row-major): depth (camera z), camera-space normal, segmentation
-    class, uv, world position. A pixel on an attached mesh (``attached`` >= 0) gets that mesh's class
-    from ``attached_class`` (A,) and its surface's depth, normal and position (uv 0). Pixels that hit
-    neither are 0 everywhere. The hit arrays are overwritten."""
-    rig = hit["valid"]
+    ``uv``, optionally ``attached`` and ``hair``; row-major): depth (camera z), camera-space normal,
+    segmentation class, uv, world position. A pixel on an attached mesh (``attached`` >= 0) gets that mesh's
+    class from ``attached_class`` (A,) and its surface's depth, normal and position (uv 0); a pixel on hair
+    (``hair`` > 0) gets the hair class. Pixels that hit none of these are 0 everywhere. The hit arrays are
+    overwritten."""
+    on_rig = hit["valid"]
+    hair = hit.get("hair", np.zeros(len(on_rig), np.uint8))
     H, W = cam.height, cam.width
-    cls = np.zeros(len(rig), np.uint8)
-    tri = hit["triangle"][rig]
-    cls[rig] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
-    ok = rig
+    cls = np.zeros(len(on_rig), np.uint8)
+    tri = hit["triangle"][on_rig]
+    cls[on_rig] = np.where(triangle_cornea[tri], PART_ID["iris"] + 1, triangle_class[tri])
+    ok = on_rig | (hair > 0)
+    cls[hair > 0] = hair[hair > 0]
     if attached_class is not None and len(attached_class):
         on = hit["attached"] >= 0
         cls[on] = attached_class[hit["attached"][on]]
-        ok = rig | on
+        ok = ok | on
     p = hit["p"]
     p[~ok] = 0.0
     depth = portable.matmul(p - centre.astype(np.float32), R[2].astype(np.float32))  # camera z = forward component
@@ -112,7 +115,7 @@ def pixel_labels(hit: dict[str, np.ndarray], cam: Camera, R: np.ndarray, centre:
     normal = portable.matmul(hit["n"], R.T.astype(np.float32))
     normal[~ok] = 0.0
     uv = hit["uv"]
-    uv[~rig] = 0.0
+    uv[~on_rig] = 0.0
     return {"depth": depth.reshape(H, W), "normal": normal.reshape(H, W, 3), "seg": cls.reshape(H, W),
             "uv": uv.reshape(H, W, 2), "position": p.reshape(H, W, 3)}
 
@@ -159,19 +162,21 @@ def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tup
 
 
 def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray,
-                    K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera) -> dict[str, np.ndarray]:
+                    K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera,
+                    hair_coverage: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Both 68-point sets, why each point is hidden, the camera and the face box, from the
     ``landmark_targets`` (68 + C, 3) and tolerances (68 + C,), the hit record of each one's ray from the
     camera centre (``cast_through_lashes``) and the rig's (F,) triangle parts.
 
     ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline);
-    ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md)."""
+    ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md).
+    hair_coverage: (68 + C,) fraction of each point's pixel covered by hair in front of it (render.hair)."""
     # the fixed vertices projected on their own, as they always were (same arithmetic, same bits)
     uv, z = (np.concatenate(p) for p in zip(L.project(targets[:N_LANDMARKS], K, R, t),
                                              L.project(targets[N_LANDMARKS:], K, R, t)))
     frame = L.in_frame(uv, z, cam.width, cam.height)
     centre = -R.T @ t
-    code = occluded_by(hit, np.linalg.norm(targets - centre, axis=1), eps, frame, triangle_parts)
+    code = occluded_by(hit, np.linalg.norm(targets - centre, axis=1), eps, frame, triangle_parts, hair_coverage)
     conv = np.arange(N_LANDMARKS)
     conv[list(CONTOUR)] = N_LANDMARKS + np.arange(len(CONTOUR))  # the 2D convention's rows of targets
     lm = targets[:N_LANDMARKS]
@@ -201,19 +206,22 @@ def point_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray, dense: De
 
 def point_labels(rig: FaceRig, world: np.ndarray, targets: np.ndarray, lm_eps: np.ndarray, sizes: tuple[int, int, int],
                  hit: dict[str, np.ndarray], triangle_cornea: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 cam: Camera, pupil_fraction: float) -> dict[str, np.ndarray]:
+                 cam: Camera, pupil_fraction: float, hair_coverage: np.ndarray | None = None
+                 ) -> dict[str, np.ndarray]:
     """Landmark, eye and (when ``sizes[2]`` > 0) dense labels from the ``point_targets`` and the hit
     record of each target's ray (``cast_through_lashes``); triangle_cornea: (F,) bool; pupil_fraction:
-    the scene material's painted pupil (``eye_labels``)."""
+    the scene material's painted pupil (``eye_labels``); hair_coverage: (M,) per target, or None
+    (no hair): dense hair hides landmarks and dense points (``visibility.occluded_by``)."""
     ends = np.cumsum(sizes)
     group = [{k: v[a:b] for k, v in hit.items()} for a, b in zip((0, *ends[:-1]), ends)]
+    cover = [None] * 3 if hair_coverage is None else np.split(hair_coverage, ends[:-1])
     lm, eyes, dense = np.split(targets, ends[:-1])
     parts = rig.triangle_parts
-    out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam)
+    out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam, cover[0])
     out.update(eye_labels(eye_rings(rig), world, K, R, t, pupil_fraction))
     out.update(eye_centre_labels(eyes, group[1], parts, triangle_cornea, K, R, t, cam))
     if sizes[2]:
-        out.update(dense_labels(dense, group[2], parts, K, R, t, cam))
+        out.update(dense_labels(dense, group[2], parts, K, R, t, cam, cover[2]))
     return out
 
 

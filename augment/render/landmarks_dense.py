@@ -82,16 +82,16 @@ def dense_landmarks(rig: FaceRig, n: int) -> DenseLandmarks:
 
 
 def dense_labels(points: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray, K: np.ndarray,
-                 R: np.ndarray, t: np.ndarray, cam) -> dict[str, np.ndarray]:
+                 R: np.ndarray, t: np.ndarray, cam, hair_coverage: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Per-frame labels of the (N, 3) world dense points, from the hit record of each one's ray from
-    the camera centre (``arrays.cast_through_lashes``): ``dense_landmarks_2d`` (N, 2) px,
+    the camera centre (``arrays.cast_through_lashes``) and (N,) hair coverage (or None): ``dense_landmarks_2d`` (N, 2) px,
     ``dense_landmarks_3d_world`` / ``_3d_camera`` (N, 3) m, ``dense_landmarks_visible`` /
     ``_in_frame`` (N,) bool and ``dense_landmarks_occluded_by`` (N,) int8 (``render.visibility``)."""
     uv, z = L.project(points, K, R, t)
     frame = L.in_frame(uv, z, cam.width, cam.height)
     centre = -R.T @ t
     dist = np.sqrt(_squared_distance(points, centre))
-    code = occluded_by(hit, dist, np.full(len(points), OCCLUSION_EPS_M), frame, triangle_parts)
+    code = occluded_by(hit, dist, np.full(len(points), OCCLUSION_EPS_M), frame, triangle_parts, hair_coverage)
     return {"dense_landmarks_2d": uv.astype(np.float32), "dense_landmarks_visible": visible(code),
             "dense_landmarks_in_frame": frame, "dense_landmarks_occluded_by": code,
             "dense_landmarks_3d_world": points.astype(np.float32),

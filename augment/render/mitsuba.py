@@ -20,6 +20,7 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.eyes import IrisMap
+from ..scene.assets.hair import HairGroup, grow_hair
 from ..scene.assets.skin import SkinMaps
 from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
@@ -31,8 +32,10 @@ from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
 from .landmarks_dense import dense_landmarks as dense_points
 from .landmarks_eyes import cornea_normals, eye_rings
+from .hair import bundle_rays, hair_coverage, posed_strands, ribbon_layout, ribbon_vertices
 from .materials import LUMA as _LUMA, lash_mask, vertex_normals, white_balance_gains
 from .parts import PartMesh, split_parts
+from .visibility import OCCLUSION_EPS_M
 from .variant import load_mitsuba
 from .visibility import ATTACHED_CODES, OCCLUDER
 
@@ -257,8 +260,10 @@ class FaceRenderer:
 
     def __init__(self, rig: FaceRig, scene: Scene, mi_scene, meshes: list[PartMesh], anchor: np.ndarray,
                  backgrounds: dict[str, np.ndarray | None], triangle_class: np.ndarray, triangle_cornea: np.ndarray,
-                 white_balance: np.ndarray | None = None):
+                 white_balance: np.ndarray | None = None, hair: list[tuple[str, HairGroup, np.ndarray]] = ()):
         self.rig, self.scene, self.mi_scene, self.meshes = rig, scene, mi_scene, meshes
+        self.hair = list(hair)  # (ribbon mesh key, its group, (S,) strand indices of the group in it)
+        self._eye = np.asarray(scene.cameras[0].position, np.float64)  # hair ribbons face it
         self.white_balance = np.ones(3, np.float32) if white_balance is None else white_balance  # (3,) RGB gains
         self.anchor = anchor                  # (3,) rig-space face centre = world origin
         self.backgrounds = backgrounds        # camera name → (H, W, 3) or None (visible env)
@@ -267,6 +272,10 @@ class FaceRenderer:
         self.params = mi.traverse(mi_scene)
         self.shape_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in self._shapes()])
         self.mesh_of_shape = {sid: i for i, sid in enumerate(self.shape_ids)}
+        by_id = {sh.id(): sh for sh in mi_scene.shapes()}
+        self.hair_ids = np.array([int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(by_id[k]))[0]) for k, _, _ in self.hair],
+                                 np.int64)
+        self.hair_class = np.array([g.seg_class for _, g, _ in self.hair], np.uint8)
         self.timings: dict[str, float] = {}
         # rig triangle of (mesh, primitive): _all_triangles[_mesh_offsets[mesh] + prim]
         self._all_triangles = np.concatenate([m.triangles for m in meshes])
@@ -299,7 +308,8 @@ class FaceRenderer:
             v = portable.matmul(v, np.asarray(head_pose)[:3, :3].T) + np.asarray(head_pose)[:3, 3]
         return v
 
-    def _upload(self, world: np.ndarray, head_pose: np.ndarray | None) -> None:
+    def _upload(self, world: np.ndarray, head_pose: np.ndarray | None = None) -> None:
+        """Face vertices (V, 3) world and the hair strands rooted on them (rotated by ``head_pose``)."""
         normals = vertex_normals(world.astype(np.float32), self.rig.triangles)
         self._surface_normals = normals.copy()
         if self._cornea_shaded is not None:
@@ -313,9 +323,16 @@ class FaceRenderer:
                 v = attached_world(att, self.anchor, world, self.rig.triangles, head_pose)
                 self.params[f"{key}.vertex_positions"] = _floats(v)
                 self.params[f"{key}.vertex_normals"] = _floats(vertex_normals(v.astype(np.float32), att.faces))
+        rot = None if head_pose is None else np.asarray(head_pose)[:3, :3]
+        for key, group, idx in self.hair:  # ribbons facing the first camera (``render.hair``)
+            pos, nrm = ribbon_vertices(posed_strands(group, world, self.rig.triangles, rot)[idx], group.radius,
+                                       self._eye)
+            self.params[f"{key}.vertex_positions"] = _floats(pos)
+            self.params[f"{key}.vertex_normals"] = _floats(nrm)
         self.params.update()
 
     def _set_cameras(self, cameras: tuple[Camera, ...]) -> None:
+        self._eye = np.asarray(cameras[0].position, np.float64)  # hair ribbons face it
         for i, cam in enumerate(cameras):
             self.params[f"{self.scene.cameras[i].name}.to_world"] = _opaque_transform(cam.position, cam.target, cam.up)
         self.params.update()
@@ -383,7 +400,10 @@ class FaceRenderer:
         ok = valid & (mesh >= 0)
         tri = np.full(len(valid), -1)
         tri[ok] = self._all_triangles[self._mesh_offsets[mesh[ok]] + prim[ok]]
-        return {"valid": ok, "any": valid, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
+        hair = np.zeros(len(valid), np.uint8)
+        for sid, cls in zip(self.hair_ids, self.hair_class):
+            hair[valid & (shape == sid)] = cls
+        return {"valid": ok, "any": valid, "hair": hair, "t": np.where(valid, np.array(fields[3], dtype=np.float64), np.inf),
                 "p": np.array(fields[4], dtype=np.float32).T, "n": np.array(fields[5], dtype=np.float32).T,
                 "uv": np.array(fields[6], dtype=np.float32).T, "triangle": tri, "attached": attached,
                 # index -1 (no attached mesh) picks the tables' last entry: not clear, code 0
@@ -399,19 +419,24 @@ class FaceRenderer:
         lm, lm_eps, sizes = point_targets(self.rig, world, centre, self.dense)
         lm_dist = np.linalg.norm(lm - centre, axis=1)
         lm_dirs = ((lm - centre) / lm_dist[:, None]).astype(np.float32)
-        n_pix = len(origins)
-        see_all = np.zeros(n_pix + len(lm), bool)
-        see_all[n_pix:] = True
-        lm_origins = np.broadcast_to(centre, lm.shape).astype(np.float32)
+        n_pix, n_lm = len(origins), len(lm)
+        # with hair: BUNDLE² rays over each landmark's pixel measure how much of it hair covers
+        b_dirs = bundle_rays(L.project(lm, K, R, t)[0], K, R) if self.hair else np.zeros((0, 3), np.float32)
+        see_all = np.zeros(n_pix + n_lm + len(b_dirs), bool)
+        see_all[n_pix:n_pix + n_lm] = True
+        lm_origins = np.broadcast_to(centre, (n_lm + len(b_dirs), 3)).astype(np.float32)
         both = cast_through_lashes(self._cast, self.rig.triangle_parts, np.concatenate([origins, lm_origins]),
-                                         np.concatenate([d_world, lm_dirs]), see_all)
+                                         np.concatenate([d_world, lm_dirs, b_dirs]), see_all)
         pix = {k: v[:n_pix] for k, v in both.items()}
         if self._cornea_shaded is not None:
             surface_normals(pix, self._cornea_shaded, world, self.rig.triangles, self._surface_normals)
         out = pixel_labels(pix, cam, R, centre, self.triangle_class, self.triangle_cornea, self.attached_class)
-        lm_hit = {k: v[n_pix:] for k, v in both.items()}
+        lm_hit = {k: v[n_pix:n_pix + n_lm] for k, v in both.items()}
+        cover = None
+        if self.hair:
+            cover = hair_coverage(both["hair"][n_pix + n_lm:], both["t"][n_pix + n_lm:], lm_dist, OCCLUSION_EPS_M)
         out.update(point_labels(self.rig, world, lm, lm_eps, sizes, lm_hit, self.triangle_cornea, K, R, t, cam,
-                                self.scene.material.pupil_fraction))
+                                self.scene.material.pupil_fraction, cover))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray
@@ -494,9 +519,9 @@ class FaceRenderer:
             ta = time.perf_counter()
             self._upload(world, head_pose)
             return accum, time.perf_counter() - ta, 0.0
-        for k, (sub, pose) in enumerate(subs):
+        for k, (sub, sub_pose) in enumerate(subs):
             ta = time.perf_counter()
-            self._upload(sub, pose)
+            self._upload(sub, sub_pose)
             t_up += time.perf_counter() - ta
             ta = time.perf_counter()
             for i in range(len(cameras)):
@@ -541,6 +566,42 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
     for i, emitter in enumerate(env.emitters()):
         if emitter.get_shape() is None:  # area lights come with their shapes
             sdict[f"xml_emitter_{i}"] = emitter
+
+
+GREY_MELANIN = (0.02, 0.01)
+"""(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
+
+
+def _hair_ribbons(key: str, group: HairGroup, idx: np.ndarray, bsdf: dict, rig: FaceRig, rest_world: np.ndarray,
+                  eye: np.ndarray) -> "mi.Mesh":
+    """One ribbon mesh (``render.hair``) holding strands ``idx`` of ``group`` at rest, facing ``eye`` (3,)."""
+    faces, uv = ribbon_layout(len(idx), group.points.shape[1])
+    pos, nrm = ribbon_vertices(posed_strands(group, rest_world, rig.triangles)[idx], group.radius, eye)
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf)
+    mesh = mi.Mesh(key, len(pos), len(faces), props=props, has_vertex_normals=True, has_vertex_texcoords=True)
+    mp = mi.traverse(mesh)
+    mp["vertex_positions"], mp["vertex_normals"] = _floats(pos), _floats(nrm)
+    mp["vertex_texcoords"], mp["faces"] = _floats(uv), mi.UInt32(faces.ravel())
+    mp.update()
+    return mesh
+
+
+def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_world: np.ndarray, eye: np.ndarray
+              ) -> list[tuple[str, HairGroup, np.ndarray]]:
+    """Add each hair group as up to two ribbon meshes (pigmented strands, grey strands), each with a
+    ``hair`` BSDF; returns (key, group, strand indices) per shape."""
+    out = []
+    for group in groups:
+        for grey, (eu, pheo) in ((False, (group.eumelanin, group.pheomelanin)), (True, GREY_MELANIN)):
+            idx = np.flatnonzero(group.grey == grey)
+            if len(idx) == 0:
+                continue
+            key = f"hair_{group.name}{'_grey' if grey else ''}"
+            bsdf = {"type": "hair", "eumelanin": float(eu), "pheomelanin": float(pheo)}
+            sdict[key] = _hair_ribbons(key, group, idx, bsdf, rig, rest_world, eye)
+            out.append((key, group, idx))
+    return out
 
 
 def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
@@ -598,6 +659,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         sdict[m.key] = mesh
     for key, att in zip(attached_keys(scene), scene.attachments):
         sdict[key] = _attached_mesh(att, key, attached_world(att, anchor, rest_world, rig.triangles, None))
+    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world,
+                     np.asarray(scene.cameras[0].position, np.float64))
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
     try:
@@ -611,7 +674,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     renderer = FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
-                            white_balance_gains(scene, tints))
+                            white_balance_gains(scene, tints), hair)
     renderer.dense = dense_points(rig, dense_landmarks) if dense_landmarks else None
     return renderer
 

@@ -16,6 +16,7 @@ from ..errors import InputError
 from .assets.accessories import AccessoryRanges
 from .assets.garments import BodyRanges
 from .assets.eyes import sample_iris
+from .assets.hair_style import HairRanges, sample_hair_style
 from .assets.panoramas import sample_photo_background
 from .model import Background, Camera, Light, Material, Real, Scene
 
@@ -70,6 +71,9 @@ class SceneRanges(BaseModel):
     body: BodyRanges = Field(default_factory=BodyRanges)
     """Neck, shoulders and torso in a garment (``scene.assets.garments.BodyRanges``, each field documented
     there): probability, garments, patterns, colors, color_jitter, shoulder_width, neck_length."""
+    hair: HairRanges = Field(default_factory=HairRanges)
+    """Hair geometry (scalp, brows, facial hair): probability, style families, lengths, density,
+    melanin colours, greying (``scene.assets.hair_style.HairRanges``, each field documented there)."""
 
     @model_validator(mode="after")
     def _limits(self) -> "SceneRanges":
@@ -170,7 +174,7 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
     if not isinstance(rng, np.random.Generator):
         raise InputError("randomize_scene needs an explicit numpy.random.Generator")
     r = SceneRanges() if ranges is None else ranges
-    return dataclasses.replace(
+    scene = dataclasses.replace(
         template,
         cameras=tuple(sample_camera(c, rng, r) for c in template.cameras),
         lights=tuple(sample_light(lt, rng, r) for lt in template.lights),
@@ -178,3 +182,6 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
         background=sample_background(template.background, rng, r),
         exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)),
         seed=int(rng.integers(0, 2**31 - 1)))
+    # hair from its own generator (seeded by the drawn seed): what ``rng`` draws next stays the same
+    hair = sample_hair_style(np.random.default_rng([scene.seed, 0x4A12]), r.hair)
+    return scene if hair is None else dataclasses.replace(scene, hair=hair)
