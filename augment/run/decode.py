@@ -82,14 +82,12 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
 def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: np.ndarray, starts: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
     """(z_id (D,), z_perf (S, D)) projected onto the take on this identity, seen only at every k-th
-    frame (``motion.apps.project_portable``: the same codes on every CPU; the ``simple`` baseline
-    projects through torch, ``edit_project.project``). Segments after the first keep the first
-    one's z_id, so the sequence has one identity code."""
+    frame (``motion.apps.project_portable``: the same codes on every CPU, for either model kind).
+    Segments after the first keep the first one's z_id, so the sequence has one identity code."""
     from dataclasses import replace
 
-    from ..motion.apps.edit_project import ProjectionConfig, initial_codes, keyframe_mask, project
+    from ..motion.apps.edit_project import ProjectionConfig, initial_codes, keyframe_mask
     from ..motion.apps.project_portable import project_portable
-    from ..motion.network.model import MotionModel
     from ..sampling.segments import segment_frames
 
     perf = plan.performance
@@ -98,19 +96,18 @@ def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: 
     target[~mask] = np.nan  # only the key-frames are observed
     observed = np.where(mask[:, None], weights, np.nan)
     config = ProjectionConfig(steps=perf.projection_steps)
-    portable = isinstance(checkpoint.model, MotionModel)  # the portable gradient covers the paper's model
-    model, project_fn = (checkpoint.inference, project_portable) if portable else (checkpoint.model, project)
+    model = checkpoint.inference
     z_id, z_perfs = None, []
     for frames in segment_frames(plan.times, starts, checkpoint.window_s):
         args = (model, rig, target[frames], plan.times[frames], mask[frames])
         if z_id is None:
-            found = project_fn(*args, latents=checkpoint.latents, config=config, identity_weights=plan.identity_weights,
-                            weights=observed[frames])
+            found = project_portable(*args, latents=checkpoint.latents, config=config,
+                                     identity_weights=plan.identity_weights, weights=observed[frames])
             z_id = found.z_id
         else:
             _, z_perf0 = initial_codes(*args, np.ones(rig.n_vertices, bool), plan.identity_weights, observed[frames])
-            found = project_fn(*args, latents=checkpoint.latents, config=replace(config, optimise_identity=False),
-                            init=(z_id, z_perf0))
+            found = project_portable(*args, latents=checkpoint.latents, config=replace(config, optimise_identity=False),
+                                     init=(z_id, z_perf0))
         z_perfs.append(found.z_perf)
     return z_id, np.stack(z_perfs)
 

@@ -1,7 +1,8 @@
 """``edit_project.project`` with ``augment.portable`` arithmetic: the same codes on every CPU.
 
 The objective, initialisation, best-iterate rule and Adam settings are ``edit_project``'s; here the
-loss and its gradient come from ``network.portable_backward.DecodeGradient`` (float64, exact
+loss and its gradient come from ``network.portable_backward.DecodeGradient`` (or, for the
+``simple`` baseline, ``network.portable_simple_backward.SimpleDecodeGradient``; float64, exact
 fixed-point products) and Adam runs in numpy on elementwise IEEE operations, each correctly
 rounded, so a key-frame dataset is the same bits whatever CPU, thread count or BLAS made it. The
 prior's precision is ``Gaussian.precision`` (Jacobi, portable) and the learning-rate schedule
@@ -19,6 +20,8 @@ from ... import portable as P
 from ...rig.model import FaceRig
 from ..network.portable_backward import DecodeGradient
 from ..network.portable_forward import PortableForward
+from ..network.portable_simple import SimplePortableForward
+from ..network.portable_simple_backward import SimpleDecodeGradient
 from ..training.latents import Gaussian
 from .edit import decode
 from .edit_project import ProjectionConfig, ProjectionResult, _checked_masks, initial_codes
@@ -34,7 +37,8 @@ class _Objective:
         space = fwd.space
         if space.mode != "basis":
             raise ValueError("the portable projection covers output mode 'basis'")
-        self.grad_net, self.obs_f = DecodeGradient(fwd), obs_f
+        gradient = SimpleDecodeGradient if isinstance(fwd, SimplePortableForward) else DecodeGradient
+        self.grad_net, self.obs_f = gradient(fwd), obs_f
         self.gamma = self.grad_net.time_encoding(t_in)
         cols = (3 * obs_v[:, None] + np.arange(3)).ravel()
         basis = space.basis.double().numpy()[:, cols] * (space.offset_scale / space.coeff_gain)  # (C, n*3)

@@ -35,9 +35,14 @@ class _Weights:
         self._fixed: dict[str, tuple[np.ndarray, float]] = {}
 
     def back(self, name: str) -> tuple[np.ndarray, float]:
-        if name not in self._fixed:
-            self._fixed[name] = P.fixed_right_operand(self.p[f"{name}.weight"])
-        return self._fixed[name]
+        return self.rows(f"{name}.weight", slice(None))
+
+    def rows(self, key: str, rows: slice) -> tuple[np.ndarray, float]:
+        """``p[key][rows]`` (out, in) as a right operand of ``dy @ W``, rounded once."""
+        tag = f"{key}[{rows.start}:{rows.stop}]"
+        if tag not in self._fixed:
+            self._fixed[tag] = P.fixed_right_operand(self.p[key][rows])
+        return self._fixed[tag]
 
 
 def _linear_f(w: _Weights, name: str, x: np.ndarray) -> tuple[np.ndarray, Back]:
