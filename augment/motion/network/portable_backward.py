@@ -70,23 +70,32 @@ def _gelu_f(x: np.ndarray) -> tuple[np.ndarray, Back]:
     return _gelu(x), lambda dy: dy * slope
 
 
+def _sdpa_f(q: np.ndarray, k: np.ndarray, v: np.ndarray
+            ) -> tuple[np.ndarray, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """Unmasked softmax(q kᵀ / √Dh) v per head: q (1, H, T, Dh), k and v (1, H, M, Dh) → (1, H, T, Dh);
+    its back gives (d q, d k, d v)."""
+    scale = math.sqrt(q.shape[-1])
+    attn = _softmax_last(P.exact_matmul(q, np.swapaxes(k, -1, -2)) / scale)  # (1, H, T, M)
+
+    def back(dy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        dv = P.exact_matmul(np.swapaxes(attn, -1, -2), dy)
+        da = P.exact_matmul(dy, np.swapaxes(v, -1, -2))
+        ds = attn * (da - P.sum_axis(da * attn, -1)[..., None]) / scale
+        return P.exact_matmul(ds, k), P.exact_matmul(np.swapaxes(ds, -1, -2), q), dv
+    return P.exact_matmul(attn, v), back
+
+
 def _attention_f(w: _Weights, name: str, x: np.ndarray, n_heads: int) -> tuple[np.ndarray, Back]:
     """Unmasked self-attention (``layers.SelfAttention``): x (1, T, D) → (1, T, D)."""
     b, n, d = x.shape
     dh = d // n_heads
     qkv, back_qkv = _linear_f(w, f"{name}.qkv", x)
     qkv = qkv.reshape(b, n, 3, n_heads, dh).transpose(2, 0, 3, 1, 4)
-    q, k, v = qkv[0], qkv[1], qkv[2]                                          # (1, H, T, Dh)
-    attn = _softmax_last(P.exact_matmul(q, np.swapaxes(k, -1, -2)) / math.sqrt(dh))
-    y = P.exact_matmul(attn, v)
+    y, back_sdpa = _sdpa_f(qkv[0], qkv[1], qkv[2])                           # (1, H, T, Dh)
     out, back_out = _linear_f(w, f"{name}.out", y.transpose(0, 2, 1, 3).reshape(b, n, d))
 
     def back(dout: np.ndarray) -> np.ndarray:
-        dy = back_out(dout).reshape(b, n, n_heads, dh).transpose(0, 2, 1, 3)  # (1, H, T, Dh)
-        dv = P.exact_matmul(np.swapaxes(attn, -1, -2), dy)
-        da = P.exact_matmul(dy, np.swapaxes(v, -1, -2))
-        ds = attn * (da - P.sum_axis(da * attn, -1)[..., None]) / math.sqrt(dh)
-        dq, dk = P.exact_matmul(ds, k), P.exact_matmul(np.swapaxes(ds, -1, -2), q)
+        dq, dk, dv = back_sdpa(back_out(dout).reshape(b, n, n_heads, dh).transpose(0, 2, 1, 3))
         dqkv = np.stack([dq, dk, dv]).transpose(1, 3, 0, 2, 4).reshape(b, n, 3 * d)
         return back_qkv(dqkv)
     return out, back

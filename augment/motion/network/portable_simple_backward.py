@@ -13,14 +13,12 @@ Shapes: T frames, M memory tokens (2), D width, C coefficients, H heads; a batch
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import numpy as np
 
 from ... import portable as P
-from .portable_backward import Back, _gelu_f, _layer_norm_f, _linear_f, _residual_mlp_f, _Weights
-from .portable_forward import _softmax_last
+from .portable_backward import Back, _gelu_f, _layer_norm_f, _linear_f, _residual_mlp_f, _sdpa_f, _Weights
 from .portable_simple import SimplePortableForward, _sinusoidal
 
 PairBack = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -35,18 +33,12 @@ def _mha_f(w: _Weights, name: str, x: np.ndarray, memory: np.ndarray, n_heads: i
     kv = P.exact_matmul(memory, w.p[f"{name}.in_kv.T"]) + w.p[f"{name}.in_proj_bias"][d:]
     q = q.reshape(b, t, n_heads, dh).transpose(0, 2, 1, 3)                           # (1, H, T, Dh)
     kv = kv.reshape(b, m, 2, n_heads, dh).transpose(2, 0, 3, 1, 4)                     # (2, 1, H, M, Dh)
-    k, v = kv[0], kv[1]
-    attn = _softmax_last(P.exact_matmul(q, np.swapaxes(k, -1, -2)) / math.sqrt(dh))  # (1, H, T, M)
-    y = P.exact_matmul(attn, v).transpose(0, 2, 1, 3).reshape(b, t, d)
-    out, back_out = _linear_f(w, f"{name}.out_proj", y)
+    y, back_sdpa = _sdpa_f(q, kv[0], kv[1])
+    out, back_out = _linear_f(w, f"{name}.out_proj", y.transpose(0, 2, 1, 3).reshape(b, t, d))
 
     def back(dout: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        dy = back_out(dout).reshape(b, t, n_heads, dh).transpose(0, 2, 1, 3)          # (1, H, T, Dh)
-        dv = P.exact_matmul(np.swapaxes(attn, -1, -2), dy)
-        da = P.exact_matmul(dy, np.swapaxes(v, -1, -2))
-        ds = attn * (da - P.sum_axis(da * attn, -1)[..., None]) / math.sqrt(dh)
-        dq = P.exact_matmul(ds, k).transpose(0, 2, 1, 3).reshape(b, t, d)
-        dk = P.exact_matmul(np.swapaxes(ds, -1, -2), q)
+        dq, dk, dv = back_sdpa(back_out(dout).reshape(b, t, n_heads, dh).transpose(0, 2, 1, 3))
+        dq = dq.transpose(0, 2, 1, 3).reshape(b, t, d)
         dkv = np.stack([dk, dv]).transpose(1, 3, 0, 2, 4).reshape(b, m, 2 * d)
         key = f"{name}.in_proj_weight"
         return P.exact_matmul(dq, w.rows(key, slice(0, d))), P.exact_matmul(dkv, w.rows(key, slice(d, None)))
