@@ -7,8 +7,8 @@ vertices that differ in the last bits between machines. ``PortableForward`` eval
 products (``portable.exact_matmul``) and portable transcendental functions, then rounds once to
 float32. It matches the torch forward to
 float32 precision (tested) and is what dataset generation decodes with; training stays in torch,
-and the key-frame projection's gradient is ``portable_backward``. ``portable_simple`` does the
-same for the ``simple`` baseline.
+and the key-frame projection's gradient is ``portable_backward``. ``portable_simple`` and
+``portable_simple_backward`` do the same for the ``simple`` baseline.
 
 Shapes: B batch, T frames, N tokens, H heads, D width, C output coefficients, V vertices.
 """
