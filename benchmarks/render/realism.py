@@ -61,10 +61,10 @@ def _expressions(rig, n: int) -> np.ndarray:
     return w[np.linspace(0, len(w) - 1, n).astype(int)]
 
 
-def _sequence_scene(template: str, rng: np.random.Generator, size: int, spp: int):
+def _sequence_scene(template: str, rng: np.random.Generator, size: int, spp: int, ranges):
     """The template with its cameras turned to yaw 0 (the head turns instead), randomised, resized."""
     from augment.scene.model import Camera
-    from augment.scene.randomize import SceneRanges, randomize_scene
+    from augment.scene.randomize import randomize_scene
     from augment.scene.templates import load_scene
 
     sc = load_scene(template)
@@ -74,27 +74,44 @@ def _sequence_scene(template: str, rng: np.random.Generator, size: int, spp: int
     pitch = float(np.degrees(np.arcsin(d[1] / dist)))
     front = dataclasses.replace(cam, position=Camera.orbit(dist, 0.0, pitch, cam.target).position)
     sc = dataclasses.replace(sc, cameras=(front,))
-    sc = randomize_scene(sc, rng, SceneRanges(yaw_deg=(0.0, 0.0)))
+    sc = randomize_scene(sc, rng, ranges)
     cams = tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras)
     return dataclasses.replace(sc, cameras=cams, spp=spp)
 
 
-def render_set(out: Path, size: int, spp: int) -> list[dict]:
-    """Render every frame of the set into ``out``; returns one record per frame."""
+def _dress(scene, rig, rest: np.ndarray, ranges, seeds: list[int]):
+    """Accessories then body, as the dataset pipeline adds them (``augment/run/pipeline.py``); returns the
+    scene and what was worn."""
+    from augment.scene.assets.accessories import sample_accessories
+    from augment.scene.assets.body import dress_scene
+
+    worn, what = sample_accessories(rig, rest, np.asarray(scene.cameras[0].position), scene.material.skin_tone,
+                                    ranges.accessories, np.random.default_rng(seeds + [2]))
+    scene = dataclasses.replace(scene, attachments=worn) if worn else scene
+    scene, body = dress_scene(scene, rig, rest, ranges.body, np.random.default_rng(seeds + [3]))
+    return scene, {"accessories": what if worn else None, "body": body is not None}
+
+
+def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict) -> list[dict]:
+    """Render every frame of the set into ``out`` with the default ``scene.ranges`` updated by ``overrides``
+    (e.g. ``{"body": {"probability": 0}}``); returns one record per frame."""
     from augment.io.files import write_png
     from augment.render import mitsuba as R
     from augment.render.labels import euler_to_matrix
+    from augment.scene.randomize import SceneRanges
     from augment.scene.templates import template_names
 
+    ranges = SceneRanges.model_validate({**overrides, "yaw_deg": (0.0, 0.0)})
     records = []
     for rig_name, rig in _rigs().items():
-        expr = _expressions(rig, len(YAWS) * SEQUENCES)
+        expr = _expressions(rig, len(YAWS) * SEQUENCES)  # the same frames whatever ``sequences``
         for t_i, template in enumerate(template_names()):
-            for s in range(SEQUENCES):
+            for s in range(sequences):
                 rng = np.random.default_rng([23, t_i, s, len(rig_name)])
-                scene = _sequence_scene(template, rng, size, spp)
+                scene = _sequence_scene(template, rng, size, spp, ranges)
                 ident = rng.normal(0, 0.8, rig.n_identity).astype(np.float32)
                 rest = rig.evaluate(ident, None)
+                scene, worn = _dress(scene, rig, rest, ranges, [23, t_i, s])
                 renderer = R.build_renderer(rig, scene, rest_vertices=rest, rng=np.random.default_rng([23, t_i, s, 1]))
                 for k, yaw in enumerate(YAWS):
                     signed = yaw * (1 if (k + s) % 2 == 0 else -1)
@@ -105,7 +122,7 @@ def render_set(out: Path, size: int, spp: int) -> list[dict]:
                     view = renderer.render_frame(verts, pose, frame_index=k)[scene.cameras[0].name]
                     name = f"{rig_name}_{template}_s{s}_y{signed:+03.0f}.png"
                     write_png(out / name, view["rgb8"])
-                    records.append({"file": name, "rig": rig_name, "template": template, "sequence": s, "yaw": signed,
+                    records.append({"file": name, "rig": rig_name, "template": template, "sequence": s, "yaw": signed, **worn,
                                     "face_box": [float(x) for x in view["face_bbox"]],
                                     "seconds": time.perf_counter() - t0})
                 R.release_caches()
@@ -165,6 +182,10 @@ def main() -> None:
     ap.add_argument("--frames-dir", default="/tmp/augment-realism", help="where the PNGs go (<dir>/<label>/)")
     ap.add_argument("--size", type=int, default=160)
     ap.add_argument("--spp", type=int, default=8)
+    ap.add_argument("--sequences", type=int, default=SEQUENCES, choices=(1, 2),
+                    help="1: only the first sequence of every cell (the same frames as in a full run), half the set")
+    ap.add_argument("--ranges", default="{}", help='JSON overrides of scene.ranges for ablations, e.g. '
+                    '\'{"body": {"probability": 0}}\'')
     ap.add_argument("--table", action="store_true", help="print the ablation table of the saved labels and exit")
     ap.add_argument("--detect-only", action="store_true", help="detect on the label's rendered frames again")
     args = ap.parse_args()
@@ -178,13 +199,14 @@ def main() -> None:
     if args.detect_only:
         render_s = json.loads(saved.read_text())["render_s"] if saved.exists() else None
     else:
-        records = render_set(frames, args.size, args.spp)
+        records = render_set(frames, args.size, args.spp, args.sequences, json.loads(args.ranges))
         render_s = time.perf_counter() - t0
         (frames / "frames.json").write_text(json.dumps(records))
     py = Path(args.venv) / "bin" / "python"
     subprocess.run([str(py), str(HERE / "realism_detect.py"), str(frames / "frames.json")], check=True)
     records = json.loads((frames / "frames.json").read_text())
     result = {"label": args.label, "created": time.time(), "size": args.size, "spp": args.spp, "frames": len(records),
+              "sequences": args.sequences, "ranges": json.loads(args.ranges),
               "render_s": render_s, "rates": rates(records),
               "missed": [r["file"] for r in records if not r["detected"]["short"]]}
     from augment.io.paths import atomic_path
