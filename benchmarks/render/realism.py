@@ -92,9 +92,11 @@ def _dress(scene, rig, rest: np.ndarray, ranges, seeds: list[int]):
     return scene, {"accessories": what if worn else None, "body": body is not None}
 
 
-def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict) -> list[dict]:
+def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict, only: dict | None = None) -> list[dict]:
     """Render every frame of the set into ``out`` with the default ``scene.ranges`` updated by ``overrides``
-    (e.g. ``{"body": {"probability": 0}}``); returns one record per frame."""
+    (e.g. ``{"body": {"probability": 0}}``); returns one record per frame. ``only`` (keys ``rigs``,
+    ``templates``: name lists, ``max_yaw``: degrees) keeps a subset; seeds stay those of the full set, so
+    the kept frames are the same frames as in a full run."""
     from augment.io.files import write_png
     from augment.render import mitsuba as R
     from augment.render.labels import euler_to_matrix
@@ -102,10 +104,15 @@ def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict) 
     from augment.scene.templates import template_names
 
     ranges = SceneRanges.model_validate({**overrides, "yaw_deg": (0.0, 0.0)})
+    only = only or {}
     records = []
     for rig_name, rig in _rigs().items():
+        if only.get("rigs") and rig_name not in only["rigs"]:
+            continue
         expr = _expressions(rig, len(YAWS) * SEQUENCES)  # the same frames whatever ``sequences``
         for t_i, template in enumerate(template_names()):
+            if only.get("templates") and template not in only["templates"]:
+                continue
             for s in range(sequences):
                 rng = np.random.default_rng([23, t_i, s, len(rig_name)])
                 scene = _sequence_scene(template, rng, size, spp, ranges)
@@ -114,6 +121,8 @@ def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict) 
                 scene, worn = _dress(scene, rig, rest, ranges, [23, t_i, s])
                 renderer = R.build_renderer(rig, scene, rest_vertices=rest, rng=np.random.default_rng([23, t_i, s, 1]))
                 for k, yaw in enumerate(YAWS):
+                    if yaw > only.get("max_yaw", 90.0):
+                        continue
                     signed = yaw * (1 if (k + s) % 2 == 0 else -1)
                     pose = np.eye(4)
                     pose[:3, :3] = euler_to_matrix(signed, 0.0, 0.0)
@@ -186,6 +195,10 @@ def main() -> None:
                     help="1: only the first sequence of every cell (the same frames as in a full run), half the set")
     ap.add_argument("--ranges", default="{}", help='JSON overrides of scene.ranges for ablations, e.g. '
                     '\'{"body": {"probability": 0}}\'')
+    ap.add_argument("--rigs", default="", help="comma-separated rigs to render (default all), e.g. ict")
+    ap.add_argument("--templates", default="", help="comma-separated templates to render (default all); the "
+                    "kept frames keep the full set's seeds")
+    ap.add_argument("--max-yaw", type=float, default=90.0, help="render only frames with |yaw| <= this (degrees)")
     ap.add_argument("--table", action="store_true", help="print the ablation table of the saved labels and exit")
     ap.add_argument("--detect-only", action="store_true", help="detect on the label's rendered frames again")
     args = ap.parse_args()
@@ -199,7 +212,9 @@ def main() -> None:
     if args.detect_only:
         render_s = json.loads(saved.read_text())["render_s"] if saved.exists() else None
     else:
-        records = render_set(frames, args.size, args.spp, args.sequences, json.loads(args.ranges))
+        only = {"rigs": [r for r in args.rigs.split(",") if r], "max_yaw": args.max_yaw,
+                "templates": [t for t in args.templates.split(",") if t]}
+        records = render_set(frames, args.size, args.spp, args.sequences, json.loads(args.ranges), only)
         render_s = time.perf_counter() - t0
         (frames / "frames.json").write_text(json.dumps(records))
     py = Path(args.venv) / "bin" / "python"
