@@ -135,7 +135,7 @@ def test_ribbons_face_the_eye_and_span_the_strand_radius():
 
 def test_hair_moves_with_the_head_through_a_motion_blurred_frame(render_builtin):
     rig = render_builtin
-    scene = dataclasses.replace(_scene(STYLE, 64), shutter=0.5, blur_steps=3, spp=48)
+    scene = dataclasses.replace(_scene(STYLE, 64), shutter=0.5, blur_steps=3, spp=128)  # noise well under the smear
     renderer = R.build_renderer(rig, scene)
     turn = np.radians(16.0)
     pose = np.eye(4)
