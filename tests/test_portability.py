@@ -284,13 +284,11 @@ def test_portable_decoder_gradient_matches_torch_autograd(builtin_checkpoint):
         np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-5 * float(np.abs(theirs).max()))
 
 
-def test_portable_projection_matches_the_torch_projection(builtin_checkpoint):
-    """Key-frames of a rig sequence projected both ways land within 1e-3 mm of each other (vertices)
-    with the same loss curve to 1e-6 relative; the fit itself is a millimetre or so."""
-    from augment.motion.apps.edit_project import ProjectionConfig, keyframe_mask, project
-    from augment.motion.apps.project_portable import project_portable
+def keyframe_problem(rig, latents, steps: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """A 21-frame rig sequence (random identity, smooth weights on 30 % of the channels) seen every 5th
+    frame: the (T, V, 3) target with NaN between keys, (T,) times and ``project``'s keyword arguments."""
+    from augment.motion.apps.edit_project import ProjectionConfig, keyframe_mask
 
-    rig, ck = builtin_rig(), builtin_checkpoint
     rng = np.random.default_rng(0)
     n = 21
     ident = (0.5 * rng.normal(size=rig.n_identity)).astype(np.float32)
@@ -300,8 +298,19 @@ def test_portable_projection_matches_the_torch_projection(builtin_checkpoint):
     mask = keyframe_mask(n, 5)
     target = rig.evaluate(ident, w.astype(np.float32))
     target[~mask] = np.nan
-    kw = dict(frame_mask=mask, latents=ck.latents, config=ProjectionConfig(steps=25), identity_weights=ident,
+    kw = dict(frame_mask=mask, latents=latents, config=ProjectionConfig(steps=steps), identity_weights=ident,
               weights=np.where(mask[:, None], w, np.nan).astype(np.float32))
+    return target, times, kw
+
+
+def test_portable_projection_matches_the_torch_projection(builtin_checkpoint):
+    """Key-frames of a rig sequence projected both ways land within 1e-3 mm of each other (vertices)
+    with the same loss curve to 1e-6 relative; the fit itself is a millimetre or so."""
+    from augment.motion.apps.edit_project import project
+    from augment.motion.apps.project_portable import project_portable
+
+    rig, ck = builtin_rig(), builtin_checkpoint
+    target, times, kw = keyframe_problem(rig, ck.latents, steps=25)
     ref = project(ck.model, rig, target, times, **kw)
     ours = project_portable(ck.inference, rig, target, times, **kw)
     assert ours.losses[-1] < 0.95 * ours.losses[0] and ours.observed_rms_mm < 3.0

@@ -17,7 +17,7 @@ import yaml
 
 from augment.cli import main
 from augment.rig.builtin import builtin_rig
-from test_portability import REPO, _arrays, _recipe, _run_elsewhere, _simple_checkpoint, other_cpu_env
+from test_portability import REPO, _arrays, _recipe, _run_elsewhere, _simple_checkpoint, keyframe_problem, other_cpu_env
 
 
 @pytest.fixture(scope="module")
@@ -67,21 +67,11 @@ def test_simple_decoder_gradient_matches_torch_autograd(simple_checkpoint):
 def test_simple_portable_projection_matches_the_torch_projection(simple_checkpoint):
     """Key-frames of a rig sequence projected both ways: vertices within 1e-3 mm (measured 1.6e-4 mm),
     the loss curve to 1e-6 relative (measured 2e-7), and the loss falls."""
-    from augment.motion.apps.edit_project import ProjectionConfig, keyframe_mask, project
+    from augment.motion.apps.edit_project import project
     from augment.motion.apps.project_portable import project_portable
 
     rig, ck = builtin_rig(), simple_checkpoint
-    rng = np.random.default_rng(0)
-    n = 21
-    ident = (0.5 * rng.normal(size=rig.n_identity)).astype(np.float32)
-    phase = rng.uniform(0, 6, rig.n_expressions)
-    w = np.clip(0.4 + 0.3 * np.sin(np.arange(n)[:, None] / 5 + phase), 0, 1) * (rng.random(rig.n_expressions) < 0.3)
-    times = (np.arange(n) / 30).astype(np.float32)
-    mask = keyframe_mask(n, 5)
-    target = rig.evaluate(ident, w.astype(np.float32))
-    target[~mask] = np.nan
-    kw = dict(frame_mask=mask, latents=ck.latents, config=ProjectionConfig(steps=12), identity_weights=ident,
-              weights=np.where(mask[:, None], w, np.nan).astype(np.float32))
+    target, times, kw = keyframe_problem(rig, ck.latents, steps=12)
     ref = project(ck.model, rig, target, times, **kw)
     ours = project_portable(ck.inference, rig, target, times, **kw)
     assert ours.losses[-1] < 0.95 * ours.losses[0]
