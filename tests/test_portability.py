@@ -254,6 +254,22 @@ def builtin_checkpoint():
     return load_checkpoint(resolve_checkpoint("builtin"), builtin_rig())
 
 
+def pulled_back(gradient_class, fwd):
+    """A portable decoder gradient on random codes and 24 frames: (24, dim) time encoding, the decoded
+    coefficients (checked to be ``fwd``'s bit for bit), a random cotangent, its pull-back onto both codes
+    and the codes."""
+    grad = gradient_class(fwd)
+    rng = np.random.default_rng(2)
+    z_id, z_perf = rng.normal(size=(2, fwd.config.dim))
+    times = (np.arange(24) / 30).astype(np.float32)
+    gamma = grad.time_encoding(times)
+    coeffs, back = grad.coeffs(z_id, z_perf, gamma)
+    assert np.array_equal(coeffs, fwd._decode_coeffs(z_id[None], z_perf[None], times.astype(np.float64)[None])[0])
+    cot = rng.normal(size=coeffs.shape)
+    d_id, d_perf = back(cot)
+    return gamma, coeffs, cot, d_id, d_perf, (z_id, z_perf)
+
+
 def test_portable_decoder_gradient_matches_torch_autograd(builtin_checkpoint):
     """``DecodeGradient``: its forward is ``PortableForward``'s (same bits), its pull-back of a random
     cotangent onto both codes equals torch float64 autograd within 1e-5 of the largest entry."""
@@ -263,16 +279,7 @@ def test_portable_decoder_gradient_matches_torch_autograd(builtin_checkpoint):
 
     from augment.motion.network.portable_backward import DecodeGradient
 
-    fwd = builtin_checkpoint.inference
-    grad = DecodeGradient(fwd)
-    rng = np.random.default_rng(2)
-    z_id, z_perf = rng.normal(size=(2, fwd.config.dim))
-    times = (np.arange(24) / 30).astype(np.float32)
-    gamma = grad.time_encoding(times)
-    coeffs, back = grad.coeffs(z_id, z_perf, gamma)
-    assert np.array_equal(coeffs, fwd._decode_coeffs(z_id[None], z_perf[None], times.astype(np.float64)[None])[0])
-    cot = rng.normal(size=coeffs.shape)
-    d_id, d_perf = back(cot)
+    gamma, coeffs, cot, d_id, d_perf, (z_id, z_perf) = pulled_back(DecodeGradient, builtin_checkpoint.inference)
     model = copy.deepcopy(builtin_checkpoint.model).double()
     zi, zp = (torch.tensor(z[None], requires_grad=True) for z in (z_id, z_perf))
     g = torch.from_numpy(gamma)

@@ -17,7 +17,8 @@ import yaml
 
 from augment.cli import main
 from augment.rig.builtin import builtin_rig
-from test_portability import REPO, _arrays, _recipe, _run_elsewhere, _simple_checkpoint, keyframe_problem, other_cpu_env
+from test_portability import (REPO, _arrays, _recipe, _run_elsewhere, _simple_checkpoint, keyframe_problem, other_cpu_env,
+                              pulled_back)
 
 
 @pytest.fixture(scope="module")
@@ -41,16 +42,7 @@ def test_simple_decoder_gradient_matches_torch_autograd(simple_checkpoint):
 
     from augment.motion.network.portable_simple_backward import SimpleDecodeGradient
 
-    fwd = simple_checkpoint.inference
-    grad = SimpleDecodeGradient(fwd)
-    rng = np.random.default_rng(2)
-    z_id, z_perf = rng.normal(size=(2, fwd.config.dim))
-    times = (np.arange(24) / 30).astype(np.float32)
-    gamma = grad.time_encoding(times)
-    coeffs, back = grad.coeffs(z_id, z_perf, gamma)
-    assert np.array_equal(coeffs, fwd._decode_coeffs(z_id[None], z_perf[None], times.astype(np.float64)[None])[0])
-    cot = rng.normal(size=coeffs.shape)
-    d_id, d_perf = back(cot)
+    gamma, coeffs, cot, d_id, d_perf, (z_id, z_perf) = pulled_back(SimpleDecodeGradient, simple_checkpoint.inference)
     model = copy.deepcopy(simple_checkpoint.model).double()
     zi, zp = (torch.tensor(z[None], requires_grad=True) for z in (z_id, z_perf))
     h, memory = torch.from_numpy(gamma), torch.stack([zi, zp], dim=1)  # the queries as the portable path makes them
