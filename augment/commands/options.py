@@ -211,6 +211,16 @@ class Sim2RealOptions:
     size: int = arg("--size", type=int, default=128, help="network input side in pixels (multiple of 32)")
     batch: int = arg("--batch", type=int, default=32, help="samples per step")
     every: int = arg("--every", type=int, default=1, help="use every N-th frame of each sequence")
+    max_frames: int | None = arg("--max-frames", type=int, default=None,
+                                 help="train on N synthetic frames (camera images) of all --dataset frames: a fixed "
+                                 "subset, the same whatever --seed, nested (500 within 1000); all when fewer")
+    box: str = arg("--box", default="landmarks", choices=["landmarks", "detector"],
+                   help="crop box of the evaluated photographs: from their landmarks (300-W) or from "
+                   "--detector-boxes, mapped onto the landmark box by a map fitted on --box-fit")
+    detector_boxes: str | None = arg("--detector-boxes", help="JSON of face boxes per folder and image "
+                                     "(benchmarks/eval/detect_boxes.py), for --box detector")
+    box_fit: str | None = arg("--box-fit", help="annotated photographs whose detector boxes fit the "
+                              "detector -> landmark box map (default --real-train)")
     device: str = arg("--device", default="auto", choices=["auto", "cpu", "cuda"], help="where to train")
     seed: int = arg("--seed", type=int, default=0, help="seeds weights, batches and augmentations")
     no_progress: bool = arg("--no-progress", action="store_true", help="no progress bar")

@@ -19,6 +19,8 @@ from .realfaces import list_faces, load_rgb
 
 MIN_IN_FRAME = 0.8
 """Synthetic frames with fewer of their 68 landmarks inside the image are left out."""
+SUBSET_SEED = 0
+"""Seed of the permutation that picks a ``--max-frames`` subset."""
 
 
 @dataclass
@@ -63,13 +65,15 @@ def _labels_of(path: Path, key: str) -> dict[str, np.ndarray]:
         return out
 
 
-def load_synthetic(root: Path | str, size: int, labels: str = "landmarks_2d", every: int = 1) -> Samples:
-    """Every ``every``-th frame of every sequence and camera of the dataset at ``root``, with the
-    ``labels`` array of its labels.npz (``cam0.landmarks_2d`` and so on)."""
+def synthetic_frames(root: Path | str, labels: str = "landmarks_2d", every: int = 1
+                     ) -> list[tuple[Path, str, np.ndarray]]:
+    """``(image path, name, (68, 2) points)`` of every ``every``-th frame of every sequence and camera
+    of the dataset at ``root`` with enough landmarks in the image, with the ``labels`` array of its
+    labels.npz (``cam0.landmarks_2d`` and so on)."""
     root = Path(root)
     if not (root / "manifest.jsonl").is_file():
         raise InputError(f"--dataset {root}: not a dataset folder (no manifest.jsonl)")
-    images, points, names = [], [], []
+    frames = []
     for row in DatasetLayout(root).read_manifest():
         seq = f"seq_{int(row['id']):06d}"
         for cam in row["cameras"]:
@@ -77,12 +81,34 @@ def load_synthetic(root: Path | str, size: int, labels: str = "landmarks_2d", ev
             for f in range(0, len(lab["points"]), every):
                 if "in_frame" in lab and lab["in_frame"][f].mean() < MIN_IN_FRAME:
                     continue
-                rgb, _ = read_image(root / seq / cam / f"rgb_{f:05d}.png")
-                img, pts = _loose(np.asarray(rgb)[..., :3], lab["points"][f], size)
-                images.append(img), points.append(pts), names.append(f"{seq}/{cam}/{f}")
-    if not names:
+                frames.append((root / seq / cam / f"rgb_{f:05d}.png", f"{seq}/{cam}/{f}", lab["points"][f]))
+    if not frames:
         raise InputError(f"--dataset {root}: no frames with {MIN_IN_FRAME:.0%} of the landmarks in the image")
+    return frames
+
+
+def subset(frames: list, n: int | None) -> list:
+    """``n`` of ``frames``, the first ``n`` of a fixed permutation (``SUBSET_SEED``) kept in their
+    order: the same for a given list whatever the training seed, and nested (500 within 1000)."""
+    if n is None or n >= len(frames):
+        return frames
+    keep = np.sort(np.random.default_rng(SUBSET_SEED).permutation(len(frames))[:n])
+    return [frames[i] for i in keep]
+
+
+def load_frames(frames: list[tuple[Path, str, np.ndarray]], size: int) -> Samples:
+    """Loose crops of ``synthetic_frames`` entries."""
+    images, points, names = [], [], []
+    for path, name, pts in frames:
+        rgb, _ = read_image(path)
+        img, p = _loose(np.asarray(rgb)[..., :3], pts, size)
+        images.append(img), points.append(p), names.append(name)
     return Samples(np.stack(images), np.stack(points), names)
+
+
+def load_synthetic(root: Path | str, size: int, labels: str = "landmarks_2d", every: int = 1) -> Samples:
+    """Loose crops of every ``synthetic_frames`` frame of the dataset at ``root``."""
+    return load_frames(synthetic_frames(root, labels, every), size)
 
 
 def load_real(folder: Path | str, size: int) -> Samples:

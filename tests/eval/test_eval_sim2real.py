@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-import yaml
 from safetensors.torch import load_file
 
 from augment.cli import main
@@ -19,30 +18,7 @@ from augment.eval.augmentations import AugmentConfig
 from augment.eval.data import load_real, load_synthetic
 from augment.eval.network import NetConfig
 
-REGRESSION = Path(__file__).resolve().parents[2] / "recipes" / "regression.yaml"
 METRICS = ("nme_inter_ocular", "nme_inter_pupil", "nme_box_diagonal", "failure_rate_10", "auc_8", "auc_10")
-
-
-@pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory, perf_dir) -> Path:
-    """Two sequences of 4 frames, 64², the built-in head (recipes/regression.yaml, smaller)."""
-    tmp = tmp_path_factory.mktemp("s2r_data")
-    data = yaml.safe_load(REGRESSION.read_text())
-    data.update(name="s2r", sequences=2, render={"width": 64, "height": 64, "spp": 2, "denoise": False})
-    data["performance"]["takes"] = [str(perf_dir / "livelinkface-alexdjulin" / "apfel.csv")]
-    (tmp / "recipe.yaml").write_text(yaml.safe_dump(data))
-    assert main(["run", str(tmp / "recipe.yaml"), "--out", str(tmp / "out"), "--no-progress"]) == 0
-    return tmp / "out" / "s2r"
-
-
-@pytest.fixture(scope="module")
-def real5(tmp_path_factory, real_faces) -> Path:
-    """Links to the first 5 HELEN-test photographs and their annotations."""
-    out = tmp_path_factory.mktemp("real5")
-    for img in sorted(real_faces.glob("*.jpg"))[:5]:
-        for f in (img, img.with_suffix(".pts")):
-            (out / f.name).symlink_to(f)
-    return out
 
 
 def _args(dataset: Path, real: Path, out: Path, *extra: str) -> list[str]:
