@@ -4,6 +4,7 @@ kept in memory as uint8, from which every training step draws its augmented inpu
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -36,6 +37,13 @@ class Samples:
 
     def __len__(self) -> int:
         return len(self.names)
+
+    def digest(self) -> str:
+        """Which samples, with which landmarks: a resumed run must train on the same ones (a different
+        ``--labels`` set or ``--max-frames`` subset of the same size changes it)."""
+        h = hashlib.sha256("\n".join(self.names).encode())
+        h.update(np.ascontiguousarray(self.points, dtype="<f4").tobytes())
+        return h.hexdigest()[:16]
 
     @staticmethod
     def concat(parts: Sequence["Samples"]) -> "Samples":

@@ -165,9 +165,9 @@ def train(run: Run) -> LandmarkNet:
     """Train (or resume, or return an already finished run from) ``run.out/checkpoint``."""
     folder = run.out / "checkpoint"
     state = read_state(folder)
-    extra = {"samples": len(run.samples), "init": str(run.init) if run.init else None}
+    extra = {"samples": len(run.samples), "data": run.samples.digest(), "init": str(run.init) if run.init else None}
     want = json.loads(json.dumps(_state(run.cfg, run.net, 0, 0, extra)))  # tuples as JSON lists
-    if state is not None and (state["train"] != want["train"] or state["network"] != want["network"]):
+    if state is not None and any(state.get(k) != want[k] for k in ("train", "network", "data")):
         raise InputError(f"{folder}: a checkpoint of another configuration is there; choose another --out")
     model = LandmarkNet(run.net)
     if state is not None:

@@ -13,6 +13,7 @@ import torch
 from safetensors.torch import load_file
 
 from augment.cli import main
+from augment.errors import InputError
 from augment.eval import train as train_mod
 from augment.eval.augmentations import AugmentConfig
 from augment.eval.data import load_real, load_synthetic
@@ -84,6 +85,15 @@ def test_resume_equals_uninterrupted(tiny_dataset, tmp_path, monkeypatch):
     assert wa.keys() == wb.keys()
     for k in wa:
         assert torch.allclose(wa[k].float(), wb[k].float(), atol=1e-6), k
+
+
+def test_resume_refuses_other_labels_of_the_same_size(tiny_dataset, tmp_path):
+    cfg = train_mod.TrainConfig(steps=2, batch=2, checkpoint_every=2, seed=3)
+    two_d, fixed = load_synthetic(tiny_dataset, 64), load_synthetic(tiny_dataset, 64, "landmarks_2d_fixed")
+    assert len(two_d) == len(fixed) and not np.array_equal(two_d.points, fixed.points)
+    train_mod.train(train_mod.Run(two_d, cfg, NetConfig(size=64), tmp_path, AugmentConfig(), progress=False))
+    with pytest.raises(InputError, match="another configuration"):
+        train_mod.train(train_mod.Run(fixed, cfg, NetConfig(size=64), tmp_path, AugmentConfig(), progress=False))
 
 
 def test_training_lowers_the_loss(real5, tmp_path):
