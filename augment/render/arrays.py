@@ -24,6 +24,7 @@ from .visibility import OCCLUSION_EPS_M, occluded_by, visible
 from .landmarks_contour import CONTOUR, ON_SILHOUETTE, contour_lines, march
 from .landmarks_dense import DenseLandmarks, dense_labels
 from .landmarks_eyes import eye_centre_labels, eye_centres, eye_labels, eye_rings
+from .structures import on_structures
 
 GRAZING_EPS_M = 0.02       # occlusion tolerance of contour points on a silhouette edge (see landmark_targets)
 
@@ -163,12 +164,13 @@ def landmark_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray) -> tup
 
 def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndarray], triangle_parts: np.ndarray,
                     K: np.ndarray, R: np.ndarray, t: np.ndarray, cam: Camera,
-                    hair_coverage: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                    hair_coverage: np.ndarray | None = None, seg: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Both 68-point sets, why each point is hidden, the camera and the face box, from the
     ``landmark_targets`` (68 + C, 3) and tolerances (68 + C,), the hit record of each one's ray from the
     camera centre (``cast_through_lashes``) and the rig's (F,) triangle parts.
 
-    ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline);
+    ``landmarks_2d`` follows the 2D annotation convention (contour points on the outline; with the
+    frame's (H, W) segmentation ``seg``, brows and inner lips on what it shows: ``structures.on_structures``);
     ``landmarks_2d_fixed`` and the 3D points are the fixed vertices (see docs/labels.md).
     hair_coverage: (68 + C,) fraction of each point's pixel covered by hair in front of it (render.hair)."""
     # the fixed vertices projected on their own, as they always were (same arithmetic, same bits)
@@ -182,7 +184,10 @@ def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndar
     lm = targets[:N_LANDMARKS]
     ext = np.eye(4)
     ext[:3, :3], ext[:3, 3] = R, t
-    return {"landmarks_2d": uv[conv].astype(np.float32), "landmarks_visible": visible(code[conv]),
+    uv2d = uv[conv].astype(np.float32)
+    if seg is not None:
+        uv2d = on_structures(uv2d, uv[:N_LANDMARKS], seg)
+    return {"landmarks_2d": uv2d, "landmarks_visible": visible(code[conv]),
             "landmarks_in_frame": frame[conv], "landmarks_occluded_by": code[conv],
             "landmarks_2d_fixed": uv[:N_LANDMARKS].astype(np.float32),
             "landmarks_visible_fixed": visible(code[:N_LANDMARKS]), "landmarks_in_frame_fixed": frame[:N_LANDMARKS],
@@ -190,7 +195,7 @@ def landmark_labels(targets: np.ndarray, eps: np.ndarray, hit: dict[str, np.ndar
             "landmarks_3d_world": lm.astype(np.float32), "landmarks_3d_camera": L.to_camera(lm, R, t).astype(np.float32),
             "K": K, "R": R, "t": t, "extrinsics": ext,
             "face_bbox": L.bbox(uv[:N_LANDMARKS][z[:N_LANDMARKS] > 0], cam.width, cam.height),
-            **face_boxes(uv[conv], z[conv], cam.width, cam.height), **openness(lm)}
+            **face_boxes(uv2d, z[conv], cam.width, cam.height), **openness(lm)}
 
 
 def point_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray, dense: DenseLandmarks | None
@@ -206,18 +211,19 @@ def point_targets(rig: FaceRig, world: np.ndarray, centre: np.ndarray, dense: De
 
 def point_labels(rig: FaceRig, world: np.ndarray, targets: np.ndarray, lm_eps: np.ndarray, sizes: tuple[int, int, int],
                  hit: dict[str, np.ndarray], triangle_cornea: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 cam: Camera, pupil_fraction: float, hair_coverage: np.ndarray | None = None
-                 ) -> dict[str, np.ndarray]:
+                 cam: Camera, pupil_fraction: float, hair_coverage: np.ndarray | None = None,
+                 seg: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Landmark, eye and (when ``sizes[2]`` > 0) dense labels from the ``point_targets`` and the hit
     record of each target's ray (``cast_through_lashes``); triangle_cornea: (F,) bool; pupil_fraction:
     the scene material's painted pupil (``eye_labels``); hair_coverage: (M,) per target, or None
-    (no hair): dense hair hides landmarks and dense points (``visibility.occluded_by``)."""
+    (no hair): dense hair hides landmarks and dense points (``visibility.occluded_by``); seg: the
+    frame's (H, W) segmentation, for the 2D convention's brows and inner lips (``landmark_labels``)."""
     ends = np.cumsum(sizes)
     group = [{k: v[a:b] for k, v in hit.items()} for a, b in zip((0, *ends[:-1]), ends)]
     cover = [None] * 3 if hair_coverage is None else np.split(hair_coverage, ends[:-1])
     lm, eyes, dense = np.split(targets, ends[:-1])
     parts = rig.triangle_parts
-    out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam, cover[0])
+    out = landmark_labels(lm, lm_eps, group[0], parts, K, R, t, cam, cover[0], seg)
     out.update(eye_labels(eye_rings(rig), world, K, R, t, pupil_fraction))
     out.update(eye_centre_labels(eyes, group[1], parts, triangle_cornea, K, R, t, cam))
     if sizes[2]:

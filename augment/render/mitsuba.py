@@ -436,7 +436,7 @@ class FaceRenderer:
         if self.hair:
             cover = hair_coverage(both["hair"][n_pix + n_lm:], both["t"][n_pix + n_lm:], lm_dist, OCCLUSION_EPS_M)
         out.update(point_labels(self.rig, world, lm, lm_eps, sizes, lm_hit, self.triangle_cornea, K, R, t, cam,
-                                self.scene.material.pupil_fraction, cover))
+                                self.scene.material.pupil_fraction, cover, out["seg"]))
         return out
 
     def _rays_through_pixel_centres(self, cam: Camera, K: np.ndarray, R: np.ndarray, centre: np.ndarray

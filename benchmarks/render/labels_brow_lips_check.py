@@ -11,7 +11,9 @@ and outer up) and brows lowered (browDown). Measured per visible point, in pixel
 (``render.structures``):
 
 - brow: vertical distance to the brow's centre line (the middle of the strand-brow run in the point's
-  pixel column); ``brow_signed`` the same, positive where the point lies below the line;
+  pixel column; what ``landmarks_2d`` snaps to, so 0 there by construction); ``brow_signed`` the
+  same, positive where the point lies below the line; ``brow_centroid`` to a second definition, the
+  mean row of the brow pixels in the point's column and the two beside it;
 - inner lip where the mouth is open (mouth pixels in the point's column between the outer lips 51
   and 57): distance to the nearest pixel edge between lips and mouth;
 - inner lip where it is closed: distance between the upper and lower inner lip points 61/67, 62/66,
@@ -30,7 +32,7 @@ import numpy as np
 
 from augment.io.paths import atomic_path
 from augment.render import mitsuba as R
-from augment.render.structures import MOUTH, brow_centre_rows, lip_edge_points
+from augment.render.structures import BROW, brow_centre_rows, lip_edge_points, opening_columns
 from augment.scene.model import Camera, HairStyle, Light, Scene
 
 ICT = Path(__file__).resolve().parents[3] / "shared" / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz"
@@ -58,7 +60,9 @@ def measure(view: dict, key: str) -> dict[str, list[float]]:
     iod = float(np.linalg.norm(view["landmarks_2d_fixed"][36] - view["landmarks_2d_fixed"][45]))
     centre = brow_centre_rows(seg, uv[BROWS], 0.2 * iod)
     brow = [float(v - c) for v, c, s in zip(uv[BROWS, 1], centre, seen[BROWS]) if s and np.isfinite(c)]
-    out = {"brow": [abs(x) for x in brow], "brow_signed": brow}
+    out = {"brow": [abs(x) for x in brow], "brow_signed": brow,
+           "brow_centroid": [abs(x) for x, s in zip(brow_centroid_offsets(seg, uv[BROWS], 0.2 * iod), seen[BROWS])
+                             if s and np.isfinite(x)]}
     edge = lip_edge_points(seg)
     open_at = opening_columns(seg, uv)
     on_edge = [i for i in range(8) if seen[INNER[i]] and open_at[i] and len(edge)]
@@ -69,13 +73,17 @@ def measure(view: dict, key: str) -> dict[str, list[float]]:
     return out
 
 
-def opening_columns(seg: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """(8,) bool: the pixel column of inner-lip point 60 + i holds mouth pixels (6, 7, 8) between the
-    outer lips' top (51) and bottom (57) rows, i.e. the mouth is open there."""
-    top, bottom = int(np.floor(uv[51, 1])), int(np.ceil(uv[57, 1])) + 1
-    cols = np.floor(uv[INNER, 0]).astype(int)
-    band = np.isin(seg[max(top, 0):max(bottom, 0)], MOUTH)
-    return np.array([0 <= c < seg.shape[1] and bool(band[:, c].any()) for c in cols])
+def brow_centroid_offsets(seg: np.ndarray, pts: np.ndarray, reach: float) -> np.ndarray:
+    """(N,) row of each point minus the mean row of the strand-brow pixels within ``reach`` rows of it
+    in its column and the two beside it (a second definition of the centre line); NaN where none."""
+    out = np.full(len(pts), np.nan)
+    for i, (u, v) in enumerate(pts):
+        c = int(np.floor(u))
+        ys, _ = np.nonzero(seg[:, max(c - 1, 0):c + 2] == BROW)
+        ys = ys[np.abs(ys + 0.5 - v) <= reach] + 0.5
+        if len(ys):
+            out[i] = v - ys.mean()
+    return out
 
 
 def _stat(fn, d: list[float]) -> float | None:

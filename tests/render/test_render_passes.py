@@ -98,9 +98,10 @@ def test_intrinsics_and_extrinsics_reproject_onto_2d_landmarks_and_match_mitsuba
         # Mitsuba's own camera (sample_direction) puts the landmarks at the same pixels
         _, mi_uv = R.mitsuba_camera_check(renderer, index, view["landmarks_3d_world"].astype(np.float64))
         assert np.abs(mi_uv - view["landmarks_2d_fixed"]).max() < 0.01
-        # the 2D convention moves only the contour points off the fixed vertices
+        # the 2D convention moves only the contour points and the inner lips (onto the mouth's edge) off
+        # the fixed vertices; brows move only onto strand brows (there are none here)
         moved = np.abs(view["landmarks_2d"] - view["landmarks_2d_fixed"]).max(axis=1) > 0
-        assert not moved[17:].any()
+        assert not moved[17:60].any()
 
 
 def test_segmentation_covers_exactly_the_pixels_where_mitsubas_camera_rays_hit(renderer, render_ict, talking_frames):
