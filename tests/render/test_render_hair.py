@@ -56,7 +56,8 @@ def test_brows_follow_the_skin_through_an_expression(render_ict):
     for verts in (rig.canonical, raised):
         v = renderer.render_frame(verts, rgb=False)["cam0"]
         brow_px = np.nonzero(v["seg"] == BROW_CLASS)[0]
-        rows.append((float(np.median(brow_px)), float(v["landmarks_2d"][17:27, 1].mean()), len(brow_px)))
+        # the fixed vertices: landmarks_2d's brows sit on the strands themselves (render.structures)
+        rows.append((float(np.median(brow_px)), float(v["landmarks_2d_fixed"][17:27, 1].mean()), len(brow_px)))
     (hair0, lm0, n0), (hair1, lm1, n1) = rows
     assert n0 > 20 and n1 > 20
     assert lm0 - lm1 > 1.5  # the brows went up by pixels
