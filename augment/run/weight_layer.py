@@ -3,8 +3,9 @@ real takes' per-channel dynamics (``performance.dynamics``).
 
 Each decoded frame is read back as expression weights by least squares about the identity's rest face
 (``e_ls``); ``sampling.dynamics.DynamicsFilter`` may reshape those trajectories; the result is then
-projected onto the box [0, 1] in the metric of the rig's shapes (``e_b``: the bounded weights whose
-mesh is nearest to the target's, a box QP solved by coordinate descent), and the mesh is moved by
+projected onto the box [0, 1] in the metric of the rig's shapes plus a weight-space term
+(``e_b``: the bounded weights whose mesh is nearest to the target's, with ``BOX_RIDGE``; a box QP
+solved by coordinate descent), and the mesh is moved by
 ``A (e_b - e_ls)``. What the decode holds outside the expression space (the least-squares residual,
 orthogonal to every shape) is kept, so a fit of the result gives ``e_b`` back.
 
@@ -30,6 +31,11 @@ SWEEPS = 200
 """Coordinate-descent sweeps over all shapes of the box QP (started from the clipped target)."""
 RIDGE = 1e-9
 """Relative ridge of the normal equations: the built-in head's eyeLookIn/Out are exact opposites."""
+BOX_RIDGE = 1.0
+"""Weight-space term of the box QP, × the mean diagonal of H. Without it the projection makes up for
+a clipped shape with correlated ones frame by frame (jawLeft/jawRight then jitter at 2-4x the real
+velocity, issue 25); with it a clipped channel mostly stays clipped (0.02 mm more mesh change on an
+ICT sample)."""
 CHUNK = 256
 """Frames per pass over the meshes (memory stays bounded on long sequences)."""
 
@@ -46,6 +52,8 @@ class WeightLayerResult:
     """(T, E) float64 weights of the output meshes (bounded when the layer bounds)."""
     change_mm: np.ndarray
     """(T,) mean per-vertex distance between decoded and output meshes, millimetres."""
+    gains: np.ndarray | None = None
+    """(B, E) the dynamics filter's overall band gains (``DynamicsFilter.filter``), None without it."""
 
 
 def normal_matrix(rig: FaceRig) -> np.ndarray:
@@ -53,6 +61,11 @@ def normal_matrix(rig: FaceRig) -> np.ndarray:
     a = np.asarray(rig.expression_basis, np.float64).reshape(rig.n_expressions, -1)
     h = portable.exact_matmul(a, a.T)
     return h + RIDGE * float(portable.mean_axis(np.diag(h))) * np.eye(len(h))
+
+
+def box_matrix(h: np.ndarray) -> np.ndarray:
+    """(E, E) metric of the box QP: ``h`` plus ``BOX_RIDGE`` × its mean diagonal."""
+    return h + BOX_RIDGE * float(portable.mean_axis(np.diag(h))) * np.eye(len(h))
 
 
 def projections(rig: FaceRig, vertices: np.ndarray, rest: np.ndarray) -> np.ndarray:
@@ -129,10 +142,10 @@ def apply_weight_layer(rig: FaceRig, vertices: np.ndarray, rest: np.ndarray, bou
     ``sampling.dynamics.DynamicsFilter``, or None to keep the decoded trajectories); see the module."""
     h = normal_matrix(rig)
     decoded = solve_normal(h, projections(rig, vertices, rest))
-    target = decoded if dynamics is None else dynamics.apply(decoded, fps)
-    weights = box_project(h, target) if bounded else target
+    target, gains = (decoded, None) if dynamics is None else dynamics.filter(decoded, fps)
+    weights = box_project(box_matrix(h), target) if bounded else target
     out, moved = move_meshes(rig, vertices, weights - decoded)
-    return WeightLayerResult(out, decoded, weights, moved)
+    return WeightLayerResult(out, decoded, weights, moved, gains)
 
 
 def dynamics_filter(rig: FaceRig) -> DynamicsFilter:
@@ -151,7 +164,7 @@ def weight_summary(result: WeightLayerResult | None, bounded: bool, dynamics: Dy
     if result is None:
         return None
     w = result.decoded_weights
-    return {"bounded": bounded, "dynamics": None if dynamics is None else dynamics.summary(),
+    return {"bounded": bounded, "dynamics": None if dynamics is None else dynamics.summary(result.gains),
             "decoded_inside_m0_02_1_02": round(float(np.mean((w >= -0.02) & (w <= 1.02))), 6),
             "change_mm_mean": round(float(portable.mean_axis(result.change_mm)), 5),
             "change_mm_max": round(float(np.max(result.change_mm)), 5)}

@@ -1,6 +1,6 @@
 """The weight layer on real decodes (``performance.bounded`` / ``dynamics``): what it writes fits to
-bounded weights, it moves the mesh by fractions of a millimetre, it reaches the real RMS velocity, the
-switches off leave the decode as it was, and meta.json records it."""
+bounded weights, it moves the mesh by fractions of a millimetre, it reaches the real per-band RMS (and
+so the real RMS velocity), the switches off leave the decode as it was, and meta.json records it."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from augment.run import weight_layer as wl
 from augment.run.blink_layer import apply_blinks
 from augment.run.decode import decode_plan
 from augment.run.plan import plan_sequence
+from augment.sampling import dynamics
 from augment.sampling.dynamics import SKIP, load_dynamics_statistics
 
 
@@ -90,7 +91,20 @@ def test_the_layer_keeps_what_lies_outside_the_expression_space(builtin):
     np.testing.assert_allclose(resid_out, resid_in, rtol=0, atol=2e-6)
 
 
-def test_dynamics_reach_the_real_velocity_and_leave_the_eyelids(builtin):
+def test_the_box_ridge_keeps_unclipped_channels_near_their_target(builtin):
+    """Without ``BOX_RIDGE`` the box QP moves channels inside the box to make up for clipped ones."""
+    rig, _ = builtin
+    rng = np.random.default_rng(1)
+    target = rng.normal(0.2, 0.4, (40, rig.n_expressions))
+    h = wl.normal_matrix(rig)
+    inside = (target > 0.0) & (target < 1.0)
+    moved = {name: float(np.abs(wl.box_project(m, target) - target)[inside].mean())
+             for name, m in (("plain", h), ("ridge", wl.box_matrix(h)))}
+    assert moved["ridge"] < 0.5 * moved["plain"], moved
+    np.testing.assert_allclose(wl.box_matrix(h) - h, wl.BOX_RIDGE * np.mean(np.diag(h)) * np.eye(len(h)), rtol=1e-12)
+
+
+def test_dynamics_reach_the_real_band_rms_and_leave_the_eyelids(builtin):
     rig, ck = builtin
     names = list(rig.expression_names)
     stats = load_dynamics_statistics()
@@ -98,15 +112,22 @@ def test_dynamics_reach_the_real_velocity_and_leave_the_eyelids(builtin):
     seq = decode_plan(plan, rig, ck)
     filt = wl.dynamics_filter(rig)
     out = wl.apply_weight_layer(rig, seq.vertices, seq.rest, False, filt, plan.fps)
-    gains, _ = filt.gains(out.decoded_weights, plan.fps)
-    vel = np.sqrt(np.mean((np.diff(out.weights, axis=0) * plan.fps) ** 2, axis=0))
-    before = np.sqrt(np.mean((np.diff(out.decoded_weights, axis=0) * plan.fps) ** 2, axis=0))
-    reached = [i for i, n in enumerate(names) if n not in SKIP and -1.0 < gains[i] < 5.0]
-    assert len(reached) >= 10
-    for i in reached:
-        assert vel[i] == pytest.approx(stats.velocity_rms[names[i]], rel=1e-6), names[i]
-    slow = [i for i in range(len(names)) if names[i] not in SKIP and before[i] < 0.5 * stats.velocity_rms[names[i]]]
-    assert slow and all(vel[i] > before[i] for i in slow)
+    target, active = filt.targets()
+    caps = np.array([dynamics.MAX_GAIN] * len(dynamics.BANDS_S) + [dynamics.MAX_SLOW_GAIN])[:, None]
+    assert out.gains.shape == target.shape and np.all(out.gains[:, active] >= 0)
+    assert np.all(out.gains <= caps + 1e-12)
+    ratio = dynamics.band_rms(dynamics.split_bands(out.weights, plan.fps)[0]) / target
+    before = dynamics.band_rms(dynamics.split_bands(out.decoded_weights, plan.fps)[0]) / target
+    free = active[None, :] & (out.gains > 0) & (out.gains < 0.9 * caps)  # no gain at its cap
+    assert free.sum() >= 150
+    assert np.median(ratio[free]) == pytest.approx(1.0, abs=0.03)
+    assert 0.6 < ratio[free].min() and ratio[free].max() < 1.4, (ratio[free].min(), ratio[free].max())
+    assert np.median(np.abs(np.log(before[free]))) > 3 * np.median(np.abs(np.log(ratio[free])))
+    vel_real = np.array([stats.velocity_rms[n] for n in names])
+    vel = np.sqrt(np.mean((np.diff(out.weights, axis=0) * plan.fps) ** 2, axis=0)) / vel_real
+    vel_before = np.sqrt(np.mean((np.diff(out.decoded_weights, axis=0) * plan.fps) ** 2, axis=0)) / vel_real
+    assert np.median(vel_before[active]) < 0.7 and 0.9 < np.median(vel[active]) < 1.1
+    assert np.mean((vel[active] > 1 / 1.5) & (vel[active] < 1.5)) >= 0.9
     for n in SKIP:
         assert np.array_equal(out.weights[:, names.index(n)], out.decoded_weights[:, names.index(n)])
 
@@ -141,6 +162,11 @@ def test_take_is_kept_and_meta_json_records_the_layer(tmp_path, builtin, perf_di
         meta = json.loads((tmp_path / str(on) / "m" / "seq_000000" / "meta.json").read_text())
         layer = meta["performance"]["weights"]
         if on:
-            assert layer["bounded"] is True and layer["dynamics"]["smooth_s"] == 0.1 and layer["change_mm_mean"] > 0
+            assert layer["bounded"] is True and layer["change_mm_mean"] > 0
+            assert layer["dynamics"]["bands_s"] == list(dynamics.BANDS_S)
+            gains = layer["dynamics"]["gains"]
+            assert set(gains) == set(rig.expression_names) - set(SKIP)
+            assert all(len(g) == len(dynamics.BANDS_S) + 1 and min(g) >= 0 for g in gains.values())
+            assert len({tuple(g) for g in gains.values()}) > 10  # per channel, not one setting
         else:
             assert layer is None
