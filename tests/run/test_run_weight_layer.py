@@ -23,7 +23,7 @@ from augment.run import weight_layer as wl
 from augment.run.blink_layer import apply_blinks
 from augment.run.decode import decode_plan
 from augment.run.plan import plan_sequence
-from augment.sampling import dynamics
+from augment.sampling import dynamics as sd
 from augment.sampling.dynamics import SKIP, load_dynamics_statistics
 
 
@@ -113,11 +113,11 @@ def test_dynamics_reach_the_real_band_rms_and_leave_the_eyelids(builtin):
     filt = wl.dynamics_filter(rig)
     out = wl.apply_weight_layer(rig, seq.vertices, seq.rest, False, filt, plan.fps)
     target, active = filt.targets()
-    caps = np.array([dynamics.MAX_GAIN] * len(dynamics.BANDS_S) + [dynamics.MAX_SLOW_GAIN])[:, None]
+    caps = np.array([sd.MAX_GAIN] * len(sd.BANDS_S) + [sd.MAX_SLOW_GAIN])[:, None]
     assert out.gains.shape == target.shape and np.all(out.gains[:, active] >= 0)
     assert np.all(out.gains <= caps + 1e-12)
-    ratio = dynamics.band_rms(dynamics.split_bands(out.weights, plan.fps)[0]) / target
-    before = dynamics.band_rms(dynamics.split_bands(out.decoded_weights, plan.fps)[0]) / target
+    ratio = sd.band_rms(sd.split_bands(out.weights, plan.fps)[0]) / target
+    before = sd.band_rms(sd.split_bands(out.decoded_weights, plan.fps)[0]) / target
     free = active[None, :] & (out.gains > 0) & (out.gains < 0.9 * caps)  # no gain at its cap
     assert free.sum() >= 150
     assert np.median(ratio[free]) == pytest.approx(1.0, abs=0.03)
@@ -163,10 +163,10 @@ def test_take_is_kept_and_meta_json_records_the_layer(tmp_path, builtin, perf_di
         layer = meta["performance"]["weights"]
         if on:
             assert layer["bounded"] is True and layer["change_mm_mean"] > 0
-            assert layer["dynamics"]["bands_s"] == list(dynamics.BANDS_S)
+            assert layer["dynamics"]["bands_s"] == list(sd.BANDS_S)
             gains = layer["dynamics"]["gains"]
             assert set(gains) == set(rig.expression_names) - set(SKIP)
-            assert all(len(g) == len(dynamics.BANDS_S) + 1 and min(g) >= 0 for g in gains.values())
+            assert all(len(g) == len(sd.BANDS_S) + 1 and min(g) >= 0 for g in gains.values())
             assert len({tuple(g) for g in gains.values()}) > 10  # per channel, not one setting
         else:
             assert layer is None
