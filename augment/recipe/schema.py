@@ -76,12 +76,13 @@ class PerformanceSpec(_Section):
     The rig must have eyeBlink_L and eyeBlink_R shapes."""
     bounded: bool = True
     """Fit each decoded frame of generated motion to the rig's expression weights bounded to [0, 1]
-    (a box QP in the metric of the rig's shapes, ``augment.run.weight_layer``) and move the mesh
-    to them, keeping what the decode holds outside the expression space. ``take`` is kept as decoded."""
+    (a box QP in the metric of the rig's shapes plus a weight-space ridge, ``augment.run.weight_layer``)
+    and move the mesh to them, keeping what the decode holds outside the expression space. ``take`` is kept as decoded."""
     dynamics: bool = True
-    """Bring each expression channel of generated motion to the real takes' RMS velocity before the
-    bound: its detail beyond a 0.1 s Gaussian is scaled by one factor per channel and sequence
-    (``augment.sampling.dynamics``, ``assets/motion_dynamics.json``); the eyelids are left to ``blinks``."""
+    """Bring each expression channel of generated motion to the real takes' dynamics before the bound:
+    its frequency bands (differences of Gaussians of 0.025-0.4 s, and the slow drift) are scaled to the
+    real per-band RMS, per channel and sequence (``augment.sampling.dynamics``,
+    ``assets/motion_dynamics.json``); the eyelids are left to ``blinks``."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 
