@@ -77,9 +77,12 @@ def test_dataset_layout_and_labels(reference_run):
         assert g["vertices"].shape[0] == t and g["vertices"].shape[2] == 3
         assert g["weights"].shape == (t, 53)
         assert lab["cam0.landmarks_2d"].shape == (t, 68, 2)
-        # both sets: only the contour points (0-16) differ between the 2D convention and the fixed vertices
+        # both sets: the 2D convention moves only the contour points (0-16) onto the outline and, with no strand
+        # brows here, the inner lips (60-67) onto the lips' edge in the segmentation, by at most a pixel or two
         assert lab["cam0.landmarks_2d_fixed"].shape == (t, 68, 2) and lab["cam0.landmarks_visible_fixed"].shape == (t, 68)
-        assert np.array_equal(lab["cam0.landmarks_2d"][:, 17:], lab["cam0.landmarks_2d_fixed"][:, 17:])
+        two_d, fixed = lab["cam0.landmarks_2d"], lab["cam0.landmarks_2d_fixed"]
+        assert np.array_equal(two_d[:, 17:60], fixed[:, 17:60])
+        assert np.abs(two_d[:, 60:] - fixed[:, 60:]).max() < 2.0
         assert lab["cam0.K"].shape == (t, 3, 3)
     exr, names = read_image(seq / "cam0" / "frame_00000.exr")
     assert names[:5] == ("R", "G", "B", "A", "depth") and exr.shape[:2] == (48, 48)
