@@ -13,11 +13,12 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "augment"
-LEAF = {"errors", "portable", "process", "io"}
+LEAF = {"errors", "portable", "process", "progress", "io"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "portable": set(),
     "process": set(),
+    "progress": set(),
     "io": {"errors"},
     "rig": LEAF,
     "perf": LEAF | {"rig"},

@@ -24,6 +24,7 @@ from safetensors.torch import load_file, save_file
 
 from ..errors import InputError
 from ..io.paths import atomic_path
+from ..progress import progress
 from .augmentations import AugmentConfig, augment
 from .data import Samples
 from .network import LandmarkNet, NetConfig, count_parameters
@@ -193,7 +194,7 @@ def _loop(run: Run, model: LandmarkNet, opt: torch.optim.Optimizer, start: int, 
     cfg, k = run.cfg, run.net.size / 128.0
     losses: list[float] = []
     model.train()
-    with _progress(run.progress, run.label, cfg.steps, start) as advance:
+    with progress(run.label, cfg.steps, start, fields=("loss",), enabled=run.progress) as shown:
         for step, (x, y) in zip(range(start, cfg.steps), _batches(run, start), strict=True):
             for g in opt.param_groups:
                 g["lr"] = learning_rate(cfg, step)
@@ -205,7 +206,7 @@ def _loop(run: Run, model: LandmarkNet, opt: torch.optim.Optimizer, start: int, 
             done = step + 1
             if done % cfg.checkpoint_every == 0 or done == cfg.steps:
                 save_checkpoint(folder, model, opt, _state(cfg, run.net, done, count_parameters(model), extra))
-            advance(losses[-1])
+            shown.update(done, loss=losses[-1])
     return losses
 
 
@@ -250,28 +251,6 @@ def _batches(run: Run, start: int) -> Iterator[tuple[torch.Tensor, torch.Tensor]
     finally:
         stop.set()
         worker.join()
-
-
-class _progress:
-    """Context yielding ``advance(loss)``; a rich bar with steps, loss and ETA when enabled."""
-
-    def __init__(self, enabled: bool, label: str, total: int, start: int) -> None:
-        self.enabled, self.label, self.total, self.start = enabled, label, total, start
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda loss: None
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self.bar = Progress(TextColumn(f"[bold]{self.label}"), BarColumn(), MofNCompleteColumn(),
-                            TextColumn("loss {task.fields[loss]:.3f}"), TimeRemainingColumn())
-        self.bar.start()
-        task = self.bar.add_task(self.label, total=self.total, completed=self.start, loss=float("nan"))
-        return lambda loss: self.bar.update(task, advance=1, loss=loss)
-
-    def __exit__(self, *exc) -> None:
-        if self.enabled:
-            self.bar.stop()
 
 
 def predict(model: LandmarkNet, images: np.ndarray, device: str = "cpu", batch: int = 64) -> np.ndarray:

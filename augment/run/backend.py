@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol, Sequence, runtime_checkable
 
 from ..dataset.layout import DatasetLayout
+from ..progress import progress
 from ..recipe.schema import Recipe
 
 if TYPE_CHECKING:
@@ -85,13 +86,11 @@ def open_backend(name: str, settings: BackendSettings) -> AbstractContextManager
 
 @contextmanager
 def progress_bar(total_frames: int, enabled: bool) -> Iterator[Callable[[int], None]]:
-    """Yields ``advance(frames)``; a rich bar with frames done, rate and ETA when ``enabled``."""
-    if not enabled:
-        yield lambda n: None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    with Progress(TextColumn("[bold]rendering"), BarColumn(), MofNCompleteColumn(), TextColumn("frames"),
-                  TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn()) as bar:
-        task = bar.add_task("frames", total=total_frames)
-        yield lambda n: bar.advance(task, n)
+    """Yields ``advance(frames)``; frames done, rate and ETA (``augment.progress``) when ``enabled``."""
+    done = 0
+    with progress("rendering", total_frames, unit="frames", enabled=enabled) as shown:
+        def advance(n: int) -> None:
+            nonlocal done
+            done += n
+            shown.update(done)
+        yield advance

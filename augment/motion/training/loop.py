@@ -15,6 +15,7 @@ from ...errors import InputError
 from ...io.paths import atomic_path
 from ...rig.torch_rig import RigLayer
 from ...io.files import write_json
+from ...progress import progress as show_progress
 from .checkpoint import load_checkpoint, read_config, resolve_checkpoint, save_checkpoint
 from .latents import fit_latents
 from ..network.model import MotionBase
@@ -129,14 +130,6 @@ def plot_curves(curves: dict[str, list[dict[str, float]]], path: Path, key: str 
     return path
 
 
-def _progress(enabled: bool):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    return Progress(TextColumn("[bold]train"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("loss {task.fields[loss]}"), TextColumn("val {task.fields[val]}"),
-                    TextColumn("ETA"), TimeRemainingColumn(), disable=not enabled)
-
-
 def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: RunData | None = None,
               on_validate: Callable[[dict[str, float]], None] | None = None) -> dict[str, Any]:
     """Train (or resume) into ``out`` up to ``cfg.steps``; fit the latent Gaussians; returns a summary."""
@@ -156,8 +149,7 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
     metric = None if data.vertex_weights is None else model.space.vertex_metric(data.vertex_weights)
     started, first_step, losses = time.perf_counter(), step, []
     seconds_before = curve[-1]["seconds"] if curve else 0.0  # curve times add up over resumed sessions
-    with _progress(progress) as bar:
-        task = bar.add_task("train", total=cfg.steps, completed=step, loss="-", val="-")
+    with show_progress("train", cfg.steps, step, fields=("loss", "val"), enabled=progress) as bar:
         while step < cfg.steps:
             elapsed = seconds_before + time.perf_counter() - started
             budget_used = elapsed / (60.0 * cfg.time_budget_min) if cfg.time_budget_min else 0.0
@@ -165,14 +157,14 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
                 group["lr"] = cfg.lr * lr_factor(step, cfg, budget_used)
             losses.append(train_step(cfg, data, model, opt, rng, device, metric))
             step += 1
-            bar.update(task, completed=step, loss=f"{np.mean(losses[-20:]):.4f}")
+            bar.update(step, loss=f"{np.mean(losses[-20:]):.4f}")
             out_of_time = budget_used >= 1.0
             if step % cfg.val_every == 0 or step == cfg.steps or out_of_time:
                 val = evaluate_mm(model, rig_layer, data.validation, face, device)
                 entry = {"step": step, "loss": float(np.mean(losses[-cfg.val_every:])), **val,
                          "seconds": seconds_before + time.perf_counter() - started}
                 curve.append(entry)
-                bar.update(task, val=f"{val['face_mm']:.3f} mm face / {val['all_mm']:.3f} mm all")
+                bar.update(step, val=f"{val['face_mm']:.3f} mm face / {val['all_mm']:.3f} mm all")
                 save_checkpoint(out, model, data.rig, step, config_to_json(cfg))
                 save_train_state(out, model, opt, step, rng, curve)
                 if on_validate:
