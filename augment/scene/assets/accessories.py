@@ -53,9 +53,10 @@ class AccessoryRanges(BaseModel):
     """Probability of a prop between the first camera and the face (class 18)."""
     occluder_kinds: tuple[str, ...] = OCCLUDER_KINDS
     """Props drawn from, uniformly: hand, cup, phone, microphone."""
-    occluder_distance: tuple[Real, Real] = (0.25, 0.6)
+    occluder_distance: tuple[Real, Real] = (0.05, 0.25)
     """Where the prop sits on the line from a face point to the camera, as a fraction of that distance
-    (0: at the face, 1: at the camera), uniform."""
+    (0: at the face, 1: at the camera), uniform. Held props and hands sit at or near the face; farther
+    out a prop is magnified and hides most of it (benchmarks/render/occluder_coverage.py)."""
 
     @model_validator(mode="after")
     def _check(self) -> "AccessoryRanges":
