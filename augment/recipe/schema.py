@@ -84,6 +84,12 @@ class PerformanceSpec(_Section):
     real per-band RMS, per channel and sequence (``augment.sampling.dynamics``,
     ``assets/motion_dynamics.json``); the eyelids are left to ``blinks``."""
 
+    eye_rotation: bool = True
+    """Turn the eyeballs by each frame's eyeLook weights (yaw 0.60 rad per unit of out − in, pitch 0.53
+    rad per unit of up − down: Live Link's own eye tracking) on rigs whose eyeLook shapes move only the
+    lids (ICT; ``augment.rig.eye_rotation``), every source; the gaze and iris labels follow. Rigs whose
+    shapes turn the eyes (the built-in head) are left as they are."""
+
     _validate_source = field_validator("source", mode="before")(_dist)
 
     @model_validator(mode="after")

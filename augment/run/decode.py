@@ -9,6 +9,7 @@ import numpy as np
 
 from ..rig.model import FaceRig
 from .blink_layer import apply_blinks
+from .eye_layer import apply_eye_rotation
 from .plan import SequencePlan
 from .weight_layer import apply_weight_layer, dynamics_filter, weight_summary
 
@@ -29,6 +30,8 @@ class DecodedSequence:
     """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None."""
     weight_layer: dict[str, Any] | None = None
     """What ``performance.bounded``/``dynamics`` did (``weight_layer.weight_summary``), None when off."""
+    eye_rotation: dict[str, Any] | None = None
+    """How ``performance.eye_rotation`` turned the eyes (``rig.eye_rotation.turn_eyes``), None when it did not."""
 
 
 def source_weights(plan: SequencePlan) -> np.ndarray | None:
@@ -67,16 +70,30 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
         codes = [segment_codes(model, w.weights, plan.times, starts, checkpoint.window_s) for w in perf.windows]
         z_perf = codes[0] if len(codes) == 1 else (1 - perf.alpha) * codes[0] + perf.alpha * codes[1]
     vertices = decode_segments(model, z_id, z_perf, plan.times, starts, checkpoint.window_s, perf.segment_overlap_s)
+    vertices, layer, eyes = _layers(plan, rig, vertices, rest)
+    return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
+                           z_perf=np.asarray(z_perf, np.float32),
+                           weights=None if weights is None else np.asarray(weights, np.float32), weight_layer=layer,
+                           eye_rotation=eyes)
+
+
+def _layers(plan: SequencePlan, rig: FaceRig, vertices: np.ndarray, rest: np.ndarray
+            ) -> tuple[np.ndarray, dict[str, Any] | None, dict[str, Any] | None]:
+    """(T, V, 3) decoded meshes through the blink, weight and eye layers, with the latter two's records.
+    The eyes turn by the weight layer's weights, or by a fit of the meshes when it is off (the
+    take's weights describe the take, not the model's reconstruction of it)."""
+    perf = plan.performance
     if perf.blinks is not None:
         vertices = apply_blinks(rig, vertices, rest, plan.times, perf.blinks)
-    layer = None
+    layer, fitted = None, None
     if perf.bounded or perf.dynamics:
         dyn = dynamics_filter(rig) if perf.dynamics else None
         result = apply_weight_layer(rig, vertices, rest, perf.bounded, dyn, plan.fps)
-        vertices, layer = result.vertices, weight_summary(result, perf.bounded, dyn)
-    return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
-                           z_perf=np.asarray(z_perf, np.float32),
-                           weights=None if weights is None else np.asarray(weights, np.float32), weight_layer=layer)
+        vertices, layer, fitted = result.vertices, weight_summary(result, perf.bounded, dyn), result.weights
+    eyes = None
+    if perf.eye_rotation:
+        vertices, eyes = apply_eye_rotation(rig, vertices, rest, fitted, "weight_layer")
+    return vertices, layer, eyes
 
 
 def _keyframe_codes(plan: SequencePlan, rig: FaceRig, checkpoint: Any, weights: np.ndarray, starts: np.ndarray
@@ -118,5 +135,9 @@ def evaluate_plan(plan: SequencePlan, rig: FaceRig) -> DecodedSequence:
     if weights is None or plan.identity_weights is None:
         raise ValueError("rig evaluation needs take weights and prior identity weights")
     vertices = rig.evaluate(plan.identity_weights[None], weights)  # (T, V, 3)
-    return DecodedSequence(vertices=vertices, rest=rig.evaluate(plan.identity_weights, None), z_id=None, z_perf=None,
-                           weights=np.asarray(weights, np.float32))
+    rest = rig.evaluate(plan.identity_weights, None)
+    eyes = None
+    if plan.performance.eye_rotation:
+        vertices, eyes = apply_eye_rotation(rig, vertices, rest, weights, "source")
+    return DecodedSequence(vertices=vertices, rest=rest, z_id=None, z_perf=None,
+                           weights=np.asarray(weights, np.float32), eye_rotation=eyes)

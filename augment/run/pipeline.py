@@ -105,6 +105,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
         meta = seq.summary()
         meta["scene"] = scene_params
         meta["performance"]["weights"] = decoded.weight_layer
+        meta["performance"]["eye_rotation"] = decoded.eye_rotation
         meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}
         meta["cameras"] = [c.name for c in scene.cameras]
         meta["rendered_by"] = {"host": platform.node(), "pid": os.getpid()}  # which worker, for a failing sequence

@@ -58,6 +58,8 @@ class PerformanceChoice:
     """Generated motion fitted to bounded expression weights after decoding (``performance.bounded``)."""
     dynamics: bool = False
     """Generated motion brought to the real per-channel dynamics after decoding (``performance.dynamics``)."""
+    eye_rotation: bool = False
+    """Eyeballs turned by the eyeLook weights after decoding, on rigs that need it (``performance.eye_rotation``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,6 +209,8 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
         perf = replace(perf, blinks=sample_blinks(_blink_statistics(), sequence_rng(seed, index, "blinks"), times))
     if window_s is not None and source in GENERATED:
         perf = replace(perf, bounded=recipe.performance.bounded, dynamics=recipe.performance.dynamics)
+    if recipe.performance.eye_rotation:
+        perf = replace(perf, eye_rotation=True)
     hp = recipe.head_pose
     rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,
                                  hp.timescale_s).sample(sequence_rng(seed, index, "head_pose"), times)
