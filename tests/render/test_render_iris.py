@@ -125,3 +125,46 @@ def test_iris_centre_label_follows_eye_look_on_the_builtin_head(render_builtin):
         assert (err < LOOK_TOL).all() and (inside > 0.95).all(), (w, err, inside)
         centres.append(v["iris_center_2d"])
     assert np.ptp(np.array(centres)[:, :, 0], axis=0).min() > 2.0  # the irises did move in the image
+
+
+def _iris_centroids(view) -> np.ndarray:
+    """(2, 2) centroid of the rendered iris (class 4) pixels on each eye's side, in the label's eye order."""
+    seg, centre = view["seg"], view["iris_center_2d"]
+    ys, xs = np.nonzero(seg == 4)
+    half = centre[:, 0].mean()
+    out = []
+    for e in range(2):
+        mine = (xs + 0.5 < half) if centre[e, 0] < half else (xs + 0.5 >= half)
+        out.append([xs[mine].mean() + 0.5, ys[mine].mean() + 0.5])
+    return np.array(out)
+
+
+def test_ict_eyes_turned_by_eye_look_move_the_rendered_iris_and_its_label(render_ict):
+    """ICT's eyeLook shapes move only the lids; ``rig.eye_rotation`` turns the eyeballs. On renders the
+    iris moves the way each look says (the subject's left is the image's right, up is up), by more than
+    2 px, and the label stays on the rendered iris within the tolerance of the built-in head's test."""
+    from augment.rig.eye_rotation import turn_eyes
+
+    rig = render_ict
+    sc = Scene(cameras=(_eyes_camera(rig),), lights=(Light(kind="constant"),), spp=1)
+    looks = [({}, (0, 0)), ({"eyeLookOut_L": 1.0, "eyeLookIn_R": 1.0}, (1, 0)),
+             ({"eyeLookIn_L": 0.6, "eyeLookOut_R": 0.6}, (-1, 0)),
+             ({"eyeLookUp_L": 0.7, "eyeLookUp_R": 0.7}, (0, -1)), ({"eyeLookDown_L": 0.8, "eyeLookDown_R": 0.8}, (0, 1))]
+    w = np.zeros((len(looks), rig.n_expressions), np.float32)
+    for t, (look, _) in enumerate(looks):
+        for name, value in look.items():
+            w[t, rig.expression_index(name)] = value
+    meshes, _ = turn_eyes(rig, rig.evaluate(None, w), w, "test")
+    r = R.build_renderer(rig, sc, rng=np.random.default_rng(7))
+    labels, rendered = [], []
+    for t, (look, _) in enumerate(looks):
+        v = r.render_frame(meshes[t], rgb=False)["cam0"]
+        err, inside = _centroid_errors(v)
+        assert (err < LOOK_TOL).all() and (inside > 0.95).all(), (look, err, inside)
+        labels.append(v["iris_center_2d"])
+        rendered.append(_iris_centroids(v))
+    for t, (look, (dx, dy)) in enumerate(looks[1:], start=1):
+        for name, track in (("label", labels), ("render", rendered)):
+            move = track[t] - track[0]  # (2 eyes, 2)
+            axis, sign = (0, dx) if dx else (1, dy)
+            assert (sign * move[:, axis] > 2.0).all(), (look, name, move)
