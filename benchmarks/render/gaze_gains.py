@@ -3,12 +3,12 @@
 
     PYTHONPATH=. python3 benchmarks/render/gaze_gains.py
 
-Per take and eye: the least-squares slope of the recorded eye yaw on
-(eyeLookOut − eyeLookIn) and of the eye pitch on (eyeLookUp − eyeLookDown), with their correlation,
-and the same over all takes pooled. The slope is that of a line with an intercept (the tracker's rest
-gaze: about 3.6° outwards for both eyes), reported with the slope of a line through the origin. Live Link's yaw > 0 looks to the subject's right and its pitch
-> 0 looks down, so the rig's outward yaw is −yaw for the left eye and +yaw for the right, and its
-upward pitch is −pitch.
+Per take and eye: the least-squares slope of the recorded eye yaw on (eyeLookOut − eyeLookIn) and of
+the eye pitch on (eyeLookUp − eyeLookDown), with their correlation, and the same over all takes
+pooled. The slope is that of a line with an intercept (the tracker's rest gaze: about 3.6° outwards
+for both eyes), reported with the slope of a line through the origin. Live Link's yaw > 0 looks to
+the subject's right and its pitch > 0 looks down, so the rig's outward yaw is −yaw for the left eye
+and +yaw for the right, and its upward pitch is −pitch.
 """
 
 from __future__ import annotations
