@@ -118,3 +118,21 @@ def test_eye_rotations_are_rotations_with_the_stated_directions():
     gaze = r[:, :, 2]  # the rest gaze +z
     want = np.stack([np.sin(yaw) * np.cos(pitch), np.sin(pitch), np.cos(yaw) * np.cos(pitch)], axis=1)
     assert np.abs(gaze - want).max() < 1e-15
+
+
+def test_a_rig_whose_eye_looks_leave_the_eyes_still_is_detected_and_turned():
+    """The built-in head with its eyeLook shapes' eyeball deltas removed (an OBJ-folder rig made like
+    ICT's): detected from the shapes alone, and turned by the stated yaw without the ICT archive."""
+    rig = builtin_rig()
+    basis = rig.expression_basis.copy()
+    eyes = np.concatenate(E.eye_vertices(rig))
+    looks = [i for i, n in enumerate(rig.expression_names) if n.startswith("eyeLook")]
+    basis[np.ix_(looks, eyes)] = 0.0
+    still = dataclasses.replace(rig, expression_basis=basis)
+    assert E.needs_eye_rotation(still) and not E.needs_eye_rotation(rig)
+    w, v = _posed(still, [{"eyeLookOut_R": 1.0}])
+    out, _ = E.turn_eyes(still, v, w, "test")
+    az0, _ = _azimuth_elevation(_gaze(still, v[0]))
+    az1, _ = _azimuth_elevation(_gaze(still, out[0]))
+    assert az1[1] - az0[1] == pytest.approx(-np.degrees(E.YAW_PER_UNIT), abs=GAZE_TOL_DEG)
+    assert az1[0] == az0[0]
