@@ -43,6 +43,8 @@ EYE_PARTS = ("sclera", "iris", "pupil")
 """Parts that make up an eyeball and turn with it (the lids' overlays and lashes stay with the lids)."""
 STILL_M = 1e-7
 """An eyeLook shape whose largest delta on the eyeball vertices is below this (metres) leaves the eyes still."""
+CHUNK = 256
+"""Frames turned at a time (memory stays bounded on long sequences; each frame is its own computation)."""
 LOOK = ("eyeLookUp", "eyeLookDown", "eyeLookIn", "eyeLookOut")
 METADATA_KEY = "eyelook_turns_eyes"
 """Rig metadata flag (bool): whether the rig's eyeLook shapes already turn the eyeballs; when absent
@@ -165,12 +167,14 @@ def rotate_eyes(vertices: np.ndarray, pivots: EyePivots, yaw: np.ndarray, pitch:
     """(T, V, 3) float32: each eyeball of the (T, V, 3) meshes turned by its (T, 2) yaw and pitch
     (radians; eye 0 = left) about its fitted centre; every other vertex is copied bit for bit."""
     out = np.array(vertices, np.float32, copy=True)
-    for e in range(2):
-        src = out[:, pivots.vertices[e]].astype(np.float64)
-        centre = sphere_centres(out[:, pivots.back[e]])[:, None, :]  # (T, 1, 3)
-        rot = eye_rotations(yaw[:, e], pitch[:, e])  # (T, 3, 3)
-        turned = centre + P.matmul(src - centre, np.swapaxes(rot, -1, -2))
-        out[:, pivots.vertices[e]] = turned.astype(np.float32)
+    for s in range(0, len(out), CHUNK):
+        frames = slice(s, s + CHUNK)
+        for e in range(2):
+            src = out[frames, pivots.vertices[e]].astype(np.float64)
+            centre = sphere_centres(out[frames, pivots.back[e]])[:, None, :]  # (t, 1, 3)
+            rot = eye_rotations(yaw[frames, e], pitch[frames, e])  # (t, 3, 3)
+            turned = centre + P.matmul(src - centre, np.swapaxes(rot, -1, -2))
+            out[frames, pivots.vertices[e]] = turned.astype(np.float32)
     return out
 
 
