@@ -126,6 +126,36 @@ def test_the_weight_layer_is_the_same_bits_on_another_cpu_and_thread_count():
     assert len(set(runs.values())) == 1, runs
 
 
+_EYE_ROTATION_PROBE = """
+import dataclasses, hashlib, numpy as np
+from augment.rig.builtin import builtin_rig
+from augment.rig.eye_rotation import eye_vertices, turn_eyes
+from augment.run.eye_layer import apply_eye_rotation
+rig = builtin_rig()
+basis = rig.expression_basis.copy()  # eyeLook shapes that leave the eyes still, as ICT's
+looks = [i for i, n in enumerate(rig.expression_names) if n.startswith("eyeLook")]
+basis[np.ix_(looks, np.concatenate(eye_vertices(rig)))] = 0.0
+rig = dataclasses.replace(rig, expression_basis=basis)
+rng = np.random.default_rng(5)
+w = rng.uniform(0.0, 1.0, (40, rig.n_expressions))
+rest = rig.evaluate(rng.standard_normal(rig.n_identity), None)
+verts = rig.evaluate(None, w) + rng.normal(scale=2e-4, size=(40, rig.n_vertices, 3)).astype(np.float32)
+given, _ = turn_eyes(rig, verts, w, "probe")
+fitted, _ = apply_eye_rotation(rig, verts, rest, None, "probe")
+print(" ".join(hashlib.sha256(np.ascontiguousarray(o).tobytes()).hexdigest()[:8] for o in (given, fitted)))
+"""
+
+
+def test_eye_rotation_is_the_same_bits_on_another_cpu_and_thread_count():
+    """``rig.eye_rotation`` (sphere fits, rotations) and the eye layer's weight fit, here, on an
+    emulated plainer CPU, and with two BLAS threads."""
+    runs = {name: subprocess.run([sys.executable, "-c", _EYE_ROTATION_PROBE], env=env, capture_output=True, text=True,
+                                 check=True).stdout.strip()
+            for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)),
+                              ("two threads", other_cpu_env(2)))}
+    assert len(set(runs.values())) == 1, runs
+
+
 _DENSE_PROBE = """
 import hashlib, numpy as np
 from augment.rig.builtin import builtin_rig
