@@ -179,3 +179,32 @@ def test_accessory_ranges_refuse_bad_values():
         AccessoryRanges(occluder_kinds=("piano",))
     with pytest.raises(ValidationError, match="extra"):
         AccessoryRanges(hats=0.3)
+    with pytest.raises(ValidationError, match="occluder_offset"):
+        AccessoryRanges(occluder_offset=(0.5, 1.5))
+
+
+def test_a_prop_moves_outwards_across_the_line_of_sight():
+    from augment.scene.assets.occluders import outward
+
+    view = np.array([0.1, 0.05, 0.6])
+    d = view / np.linalg.norm(view)
+    for point in (np.array([0.04, -0.03, 0.02]), np.array([-0.05, 0.0, 0.01]), np.array([0.0, -0.07, 0.03])):
+        out = outward(point, view, 0.3)
+        assert abs(np.linalg.norm(out) - 1.0) < 1e-12 and abs(out @ d) < 1e-12   # a unit step across the view
+        across = point - (point @ d) * d
+        assert out @ across > 0.99 * np.linalg.norm(across)                       # away from the face centre
+    on_axis = outward(0.02 * d, view, 1.0)                                         # the nose tip seen head-on
+    assert abs(np.linalg.norm(on_axis) - 1.0) < 1e-12 and abs(on_axis @ d) < 1e-12
+    assert not np.allclose(on_axis, outward(0.02 * d, view, 2.5))                 # its way round is the drawn angle
+
+
+def test_an_offset_prop_hides_fewer_points_than_a_centred_one(render_builtin):
+    rig = render_builtin
+    fit = HeadFit.of(rig, rig.canonical)
+    cam = Camera.orbit(0.5, 10.0, 0.0, width=96, height=96, fov_deg=30.0)
+    hidden = []
+    for offset in ((0.0, 0.0), (0.9, 0.9)):
+        hand = make_occluder(fit, np.array(cam.position), np.random.default_rng(5), "hand", (0.5, 0.3, 0.2),
+                             (0.1, 0.1), offset)
+        hidden.append(int((_view(rig, (hand,), cam)["landmarks_occluded_by_fixed"] == OCCLUDER).sum()))
+    assert hidden[1] < hidden[0] and hidden[1] >= 1, hidden                     # still over part of the face

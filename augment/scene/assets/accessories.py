@@ -57,6 +57,10 @@ class AccessoryRanges(BaseModel):
     """Where the prop sits on the line from a face point to the camera, as a fraction of that distance
     (0: at the face, 1: at the camera), uniform. Held props and hands sit at or near the face; farther
     out a prop is magnified and hides most of it (benchmarks/render/occluder_coverage.py)."""
+    occluder_offset: tuple[Real, Real] = (0.3, 0.9)
+    """How far the prop's centre moves off its face point, outwards from the face centre across the
+    line of sight, as a fraction of the prop's half-size, uniform: it covers that side of the face and
+    reaches past its outline rather than the whole face (0: centred on the point)."""
 
     @model_validator(mode="after")
     def _check(self) -> "AccessoryRanges":
@@ -72,6 +76,9 @@ class AccessoryRanges(BaseModel):
         low, high = self.occluder_distance
         if not (0.05 <= low <= high <= 0.95):
             raise ValueError(f"occluder_distance: expected 0.05 <= low <= high <= 0.95, got {[low, high]}")
+        low, high = self.occluder_offset
+        if not (0.0 <= low <= high <= 1.0):
+            raise ValueError(f"occluder_offset: expected 0 <= low <= high <= 1, got {[low, high]}")
         return self
 
     @staticmethod
@@ -116,6 +123,7 @@ def sample_accessories(rig: FaceRig, rest: np.ndarray, camera_position: np.ndarr
     if fit is not None and draws[3] < ranges.occluder:
         g = np.random.default_rng(seeds[3])
         kind = ranges.occluder_kinds[int(g.integers(len(ranges.occluder_kinds)))]
-        out.append(make_occluder(fit, camera_position, g, kind, tuple(skin_tone), ranges.occluder_distance))
+        out.append(make_occluder(fit, camera_position, g, kind, tuple(skin_tone), ranges.occluder_distance,
+                                   ranges.occluder_offset))
         record["occluder"] = kind
     return tuple(out), record

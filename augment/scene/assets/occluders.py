@@ -13,6 +13,7 @@ import numpy as np
 
 from ... import portable
 from ..attached import AttachedMaterial, AttachedMesh
+from ..attached import unit_rows
 from . import meshgen as G
 from .headfit import HeadFit
 
@@ -20,6 +21,20 @@ OCCLUDER_CLASS = 18
 OCCLUDER_KINDS = ("hand", "cup", "phone", "microphone")
 FACE_POINTS = (30, 8, 62, 3, 13, 37, 44)
 """Landmarks an occluder is put in front of: nose tip, chin, mouth, jaw sides, eyes."""
+
+
+def outward(point: np.ndarray, view: np.ndarray, angle: float) -> np.ndarray:
+    """(3,) unit direction across the line of sight ``view`` (3,) away from the face centre (the origin)
+    through ``point`` (3,): a prop moved this way covers the point's side of the face and reaches
+    past its outline, as a hand or held object does, instead of sitting over the middle of the face.
+    Points on the line of sight through the centre (the nose tip seen head-on) go ``angle`` round it."""
+    d = unit_rows(view[None, :])[0]
+    along = point[0] * d[0] + point[1] * d[1] + point[2] * d[2]
+    across = point - along * d
+    if float(np.sqrt(across[0] * across[0] + across[1] * across[1] + across[2] * across[2])) > 0.01:
+        return unit_rows(across[None, :])[0]
+    basis = G.frame_towards(d, angle)
+    return basis[:, 0]
 
 
 def _hand(rng: np.random.Generator) -> G.Mesh:
@@ -60,13 +75,18 @@ def _microphone(rng: np.random.Generator) -> G.Mesh:
 
 
 def make_occluder(fit: HeadFit, camera_position: np.ndarray, rng: np.random.Generator, kind: str,
-                  skin_tone: tuple[float, float, float], fraction: tuple[float, float]) -> AttachedMesh:
-    """One prop of ``kind`` placed ``fraction`` (low, high) of the way from a face point to the camera."""
+                  skin_tone: tuple[float, float, float], fraction: tuple[float, float],
+                  offset: tuple[float, float] = (0.0, 0.0)) -> AttachedMesh:
+    """One prop of ``kind`` placed ``fraction`` (low, high) of the way from a face point to the camera,
+    its centre moved ``offset`` (low, high) of its half-size off that point (``outward``)."""
     v, f = {"hand": _hand, "cup": _cup, "phone": _phone, "microphone": _microphone}[kind](rng)
     face = fit.landmarks[FACE_POINTS[int(rng.integers(len(FACE_POINTS)))]] - fit.anchor
     cam = np.asarray(camera_position, np.float64)
-    at = face + rng.uniform(*fraction) * (cam - face) + rng.normal(0.0, 0.01, 3)
-    rot = G.frame_towards(cam - at, float(rng.uniform(-0.6, 0.6)))
+    along, jitter, roll = rng.uniform(*fraction), rng.normal(0.0, 0.01, 3), float(rng.uniform(-0.6, 0.6))
+    off, turn = float(rng.uniform(*offset)), float(rng.uniform(0.0, 2 * np.pi))
+    half_size = 0.5 * float(max(np.ptp(v[:, 0]), np.ptp(v[:, 1])))
+    at = face + along * (cam - face) + off * half_size * outward(face, cam - face, turn) + jitter
+    rot = G.frame_towards(cam - at, roll)
     v, f = G.place((v, f), rot, at)
     if kind == "hand":
         mat = AttachedMaterial(color=tuple(float(c) for c in skin_tone), roughness=0.5, specular=0.35, sheen=0.1)
