@@ -67,12 +67,13 @@ def window_pca(takes, frames: int, stride: int = 5) -> tuple[np.ndarray, np.ndar
     return mean, np.linalg.svd(flat - mean, full_matrices=False)[2]
 
 
-def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, dims: int, frames: int = 120
-                   ) -> dict[str, float]:
+def linear_code_mm(rig_layer: RigLayer, train_takes, batches, face: np.ndarray, dims: int, frames: int = 120,
+                   pca: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, float]:
     """Error of the best *linear* code of ``dims`` numbers per window: PCA of the weights of every
     ``frames``-frame training window (stride 5), applied to the held-out windows (identity exact).
-    A reference for what a 128-D z_perf can carry, not a model the package offers."""
-    mean, modes = window_pca(train_takes, frames)
+    A reference for what a 128-D z_perf can carry, not a model the package offers. ``pca``: the
+    ``window_pca`` of ``train_takes``, when already computed."""
+    mean, modes = pca if pca is not None else window_pca(train_takes, frames)
     modes, mean_t = torch.from_numpy(modes[:dims]), torch.from_numpy(mean)
 
     def linear(ident: torch.Tensor, w: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
@@ -126,6 +127,26 @@ def all_frames_mm(model, layer: RigLayer, rig, takes, face: np.ndarray, identiti
     return {"per_take": per_take, **{f"every_frame_{k}": v / total for k, v in sums.items()}}
 
 
+def balanced_per_take(model, layer: RigLayer, rig, train_takes, val_takes, face: np.ndarray, seed: int, windows: int,
+                      identities: int, dims: int) -> dict[str, dict[str, float]]:
+    """The balanced windows of each held-out take alone (the same windows and identities as the
+    balanced set, which draws identities from ``[seed, 1]`` and alternates takes window by window):
+    model, still face and linear code side by side, face / whole mm and the model's motion error."""
+    pca = window_pca(train_takes, 120)
+    per_take = {}
+    for take in val_takes:
+        rng = np.random.default_rng([seed, 1])
+        mine = len(range(val_takes.index(take), windows, len(val_takes)))
+        batches = validation_set([take], rng, mine, identities, 120, rig.n_identity)
+        res = evaluate_mm(model, layer, batches, face, torch.device("cpu"))
+        res["motion_face_mm"] = evaluate_mm(model, layer, batches, face, torch.device("cpu"),
+                                            within_window=True)["face_mm"]
+        res.update(static_baseline_mm(layer, batches, face))
+        res.update(linear_code_mm(layer, train_takes, batches, face, dims, pca=pca))
+        per_take[take.source.split("/")[-1]] = {"windows": mine, **res}
+    return per_take
+
+
 def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     meta = read_config(folder)
     train_cfg = TrainConfig.model_validate(meta["train"])
@@ -149,12 +170,16 @@ def evaluate_run(folder: Path, windows: int, identities: int) -> dict:
     res["training_takes_face_mm"] = evaluate_mm(ckpt.model, layer, train_batches, face, torch.device("cpu"))["face_mm"]
     _, val_takes = split_takes(takes, train_cfg.validation_takes, train_cfg.min_frames)
     res.update(all_frames_mm(ckpt.model, layer, rig, val_takes, face, identities, train_cfg.seed + 3000))
+    res["balanced_per_take"] = balanced_per_take(ckpt.model, layer, rig, data.train, val_takes, face, eval_cfg.seed,
+                                                 windows, identities, ckpt.config.dim)
     return {"run": str(folder), "rig": rig.name, "kind": ckpt.config.kind, "output": ckpt.config.output,
             "step": ckpt.step, "parameters": meta["parameters"], "windows": windows, "identities": identities,
             "validation_takes": train_cfg.validation_takes, **res}
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    if args.threads:
+        torch.set_num_threads(args.threads)
     rows = [evaluate_run(Path(f), args.windows, args.identities) for f in args.runs]
     print("face / whole mm over every frame; 'motion' scores only the motion inside each window (each window's "
           "mean mesh removed). still face: every frame gets its window's mean weights; linear code: PCA of "
@@ -173,6 +198,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
                           for name, t in r["per_take"].items())
         print(f"{Path(r['run']).name:28} all frames {r['every_frame_face_mm']:.3f} / {r['every_frame_all_mm']:.3f}  "
               f"| {takes} | training takes (16 windows x 4 identities) {r['training_takes_face_mm']:.3f}")
+    print("balanced windows of each held-out take alone, face mm: model (motion) | still face | linear code")
+    for r in rows:
+        takes = "  ".join(f"{name} ({t['windows']} windows) {t['face_mm']:.3f} ({t['motion_face_mm']:.3f}) | "
+                          f"{t['static_face_mm']:.3f} | {t['linear_face_mm']:.3f}"
+                          for name, t in r["balanced_per_take"].items())
+        print(f"{Path(r['run']).name:28} {takes}")
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
@@ -240,6 +271,7 @@ def main() -> int:
     ev.add_argument("runs", nargs="+")
     ev.add_argument("--windows", type=int, default=16)
     ev.add_argument("--identities", type=int, default=8)
+    ev.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     ev.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_reconstruction.json"))
     ab = sub.add_parser("ablation")
     ab.add_argument("--rig", default="builtin")

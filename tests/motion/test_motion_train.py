@@ -15,8 +15,8 @@ from augment.commands.motion import build_config
 from augment.motion.training.data import pad_windows, sample_batch, split_takes
 from augment.motion.training.loop import train_run
 from augment.motion.network.simple import build_model
-from augment.motion.training.train import (TrainConfig, evaluate_mm, mean_errors_mm, prepare_data, reconstruction_loss,
-                                  still_face)
+from augment.motion.training.train import (TrainConfig, draw_batch, evaluate_mm, mean_errors_mm, prepare_data,
+                                           reconstruction_loss, still_face)
 from augment.rig.torch_rig import RigLayer
 
 OVERFIT_FACE_MM = 0.15  # two 60-frame windows, 300 Adam steps with the learning rate decayed linearly to 0
@@ -110,6 +110,21 @@ def test_smoke_train_simple_baseline(tmp_path, perf_dir, motion_rig, motion_take
     summary = train_run(cfg, tmp_path / "simple", progress=False, data=data)
     assert summary["step"] == 2 and 0 < summary["validation"]["face_mm"] < 50
     assert np.isfinite(summary["validation"]["loss"])
+
+
+def test_smoke_train_with_pose_offsets(tmp_path, perf_dir, motion_rig, motion_takes):
+    cfg = _smoke_config(perf_dir, 2).model_copy(update={"pose_offset_max": 0.5})
+    data = prepare_data(cfg, rig=motion_rig, takes=list(motion_takes.values()))
+    plain_cfg = cfg.model_copy(update={"pose_offset_max": 0.0})
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    means = [(draw_batch(cfg, data, rng_a), draw_batch(plain_cfg, data, rng_b)) for _ in range(20)]
+    offset_mean = np.mean([b.weights[~b.padding].mean() for b, _ in means])
+    plain_mean = np.mean([p.weights[~p.padding].mean() for _, p in means])
+    assert offset_mean > plain_mean + 0.02  # a held pose adds weight to every frame
+    assert all(0.0 <= b.weights.min() and b.weights.max() <= 1.0 for b, _ in means)
+    summary = train_run(cfg, tmp_path / "offset", progress=False, data=data)
+    assert summary["step"] == 2 and 0 < summary["validation"]["face_mm"] < 50
+    assert json.loads((tmp_path / "offset" / "config.json").read_text())["train"]["pose_offset_max"] == 0.5
 
 
 def test_resume_refuses_another_config(tmp_path, perf_dir, motion_rig, motion_takes):

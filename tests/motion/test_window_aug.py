@@ -1,4 +1,4 @@
-"""Training-window augmentation on the real takes: mirroring, playback speed, gain, and the config."""
+"""Training-window augmentation on the real takes: mirroring, playback speed, gain, pose offset, and the config."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from augment.errors import InputError
 from augment.motion.training.data import sample_batch
 from augment.motion.training.train import TrainConfig
 from augment.motion.training.window_aug import (WindowAugmentation, augmented_window, mirror_permutation,
-                                       window_at_speed)
+                                                pose_offset, window_at_speed)
 
 
 def test_mirror_pairs_every_left_channel_with_its_right_twin(motion_rig):
@@ -73,6 +73,27 @@ def test_augmented_window_mirrors_and_gains_within_bounds(motion_takes):
     assert gained.weights.dtype == np.float32
 
 
+def test_pose_offset_adds_a_share_of_one_real_frame_to_every_frame(motion_takes):
+    takes = [motion_takes["apfel"], motion_takes["alex_rom_3"]]
+    aug = WindowAugmentation(pose_offset_max=0.6)
+    rng_a, rng_b = np.random.default_rng(11), np.random.default_rng(11)
+    offset_win = augmented_window(takes[1], rng_a, 60, 60, aug, pose_takes=takes)
+    plain = augmented_window(takes[1], rng_b, 60, 60, WindowAugmentation())
+    offset = pose_offset(takes, rng_b, 0.6)  # the draws that follow the window's
+    np.testing.assert_allclose(offset_win.weights, np.clip(plain.weights + offset, 0, 1), atol=1e-6)
+    assert (offset_win.weights >= plain.weights - 1e-7).all() and offset_win.weights.max() <= 1.0
+    # the offset is u × one frame of the takes, u in [0, 0.6]
+    frames = np.concatenate([t.weights for t in takes]).astype(np.float64)
+    share = frames @ offset / np.maximum((frames * frames).sum(1), 1e-12)
+    residual = np.abs(frames * share[:, None] - offset).max(1)
+    best = int(np.argmin(residual))
+    assert residual[best] < 1e-6 and 0.0 <= share[best] <= 0.6 and np.abs(offset).max() > 0
+    shares = [float(np.abs(pose_offset(takes, np.random.default_rng(s), 0.6)).max()) for s in range(200)]
+    assert max(shares) <= 0.6 * frames.max() + 1e-6 and np.median(shares) > 0.05
+    with pytest.raises(InputError, match="pose_offset_max"):
+        augmented_window(takes[0], np.random.default_rng(0), 60, 60, aug)
+
+
 def test_inactive_augmentation_draws_the_same_batches_as_none(motion_takes):
     takes = [motion_takes["apfel"], motion_takes["alex_rom_3"]]
     a = sample_batch(takes, np.random.default_rng(5), 4, 30, 120, 100)
@@ -94,3 +115,6 @@ def test_config_checks_the_speed_range():
             TrainConfig(speed_range=bad)
     with pytest.raises(pydantic.ValidationError, match="mirror_prob"):
         TrainConfig(mirror_prob=1.5)
+    assert TrainConfig(pose_offset_max=0.5).window_augmentation().pose_offset_max == 0.5
+    with pytest.raises(pydantic.ValidationError, match="pose_offset_max"):
+        TrainConfig(pose_offset_max=-0.1)

@@ -108,7 +108,7 @@ def sample_batch(takes: Sequence[Performance], rng: np.random.Generator, batch_s
     picks = rng.choice(len(takes), size=batch_size, p=frames / frames.sum())
     if aug is not None and aug.active:
         mirror = mirror_permutation(takes[0].names)
-        windows = [augmented_window(takes[i], rng, min_frames, max_frames, aug, mirror) for i in picks]
+        windows = [augmented_window(takes[i], rng, min_frames, max_frames, aug, mirror, takes) for i in picks]
     else:
         windows = [random_window(takes[i], rng, min_frames, max_frames) for i in picks]
     batch = pad_windows(windows, identity_scale * rng.standard_normal((batch_size, n_identity)))

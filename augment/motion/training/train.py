@@ -71,6 +71,10 @@ class TrainConfig(BaseModel):
     gain_std: float = Field(0.2, ge=0)
     """σ of a log-normal gain per training window and channel (weights clipped to [0, 1]): other
     performers' ranges of each blend shape. 0: off."""
+    pose_offset_max: float = Field(0.0, ge=0, le=1)
+    """Each training window gets a held pose added to every frame, ``u`` × the weights of one frame
+    drawn uniformly from the training takes, u ~ U(0, this) per window (sum clipped to [0, 1];
+    ``motion.window_aug``): the same motion over another performer's resting face. 0: off."""
     loss_emphasis: dict[str, float] = {}
     """Expression shapes whose region weighs more in the training loss, as {shape name: weight ≥ 1},
     e.g. ``{eyeBlink_L: 10, eyeBlink_R: 10}``. Every vertex that a named shape moves by more than 5 % of
@@ -146,7 +150,7 @@ class TrainConfig(BaseModel):
         return value
 
     def window_augmentation(self) -> WindowAugmentation:
-        return WindowAugmentation(self.mirror_prob, tuple(self.speed_range), self.gain_std)
+        return WindowAugmentation(self.mirror_prob, tuple(self.speed_range), self.gain_std, self.pose_offset_max)
 
 
 def resolve_training_rig(spec: str) -> FaceRig:

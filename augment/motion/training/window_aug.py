@@ -1,4 +1,4 @@
-"""Training-window augmentation: left/right mirroring, playback speed and per-channel gain.
+"""Training-window augmentation: left/right mirroring, playback speed, per-channel gain and a held pose.
 
 Why: a model trained on a few takes of one performer fits its training windows far better than
 held-out ones, worst on another performer (BENCHMARKS.md, Motion model). Each augmentation makes a
@@ -9,7 +9,12 @@ plausible performance the takes do not contain:
 - speed: the window is read from the take at ``speed`` source frames per output frame (linear
   interpolation), i.e. the same motion played faster or slower;
 - gain: each channel is scaled by ``exp(σ n)``, n ~ N(0, 1) per window and channel, and clipped to
-  [0, 1]: another performer's (or another calibration's) range of each blend shape.
+  [0, 1]: another performer's (or another calibration's) range of each blend shape;
+- pose offset: ``u`` times the weights of one frame drawn uniformly from the training takes, u ~
+  U(0, ``pose_offset_max``) per window, is added to every frame and the sum clipped to [0, 1]: the same
+  motion over another resting face. Another performer's neutral can read as a held expression (the
+  unseen performer's take holds browDown ≈ 0.3-0.5 and noseSneer ≈ 0.3 throughout, where the training
+  performer rests near 0; BENCHMARKS.md), and a real frame gives an offset whose channels co-occur.
 
 Pure numpy; every draw comes from the caller's generator.
 """
@@ -38,10 +43,13 @@ class WindowAugmentation:
     """Playback speed drawn log-uniformly from this range (1: as captured)."""
     gain_std: float = 0.0
     """σ of the log-normal per-channel gain (0: none)."""
+    pose_offset_max: float = 0.0
+    """Largest share of a random training frame's weights added to a window as a held pose (0: none)."""
 
     @property
     def active(self) -> bool:
-        return self.mirror_prob > 0 or self.speed_range != (1.0, 1.0) or self.gain_std > 0
+        return (self.mirror_prob > 0 or self.speed_range != (1.0, 1.0) or self.gain_std > 0
+                or self.pose_offset_max > 0)
 
 
 def mirror_permutation(names: Sequence[str]) -> np.ndarray:
@@ -90,11 +98,22 @@ def window_at_speed(perf: Performance, rng: np.random.Generator, min_frames: int
                                head_rotation=None, eye_rotation=None)
 
 
-def augmented_window(perf: Performance, rng: np.random.Generator, min_frames: int, max_frames: int,
-                     aug: WindowAugmentation, mirror: np.ndarray | None = None) -> Performance:
-    """One training window of ``perf`` with ``aug`` applied; ``mirror``: ``mirror_permutation(perf.names)``.
+def pose_offset(takes: Sequence[Performance], rng: np.random.Generator, scale: float) -> np.ndarray:
+    """(E,) ``u`` × the weights of one frame drawn uniformly from all frames of ``takes`` (a take in
+    proportion to its length, then a frame in it), u ~ U(0, ``scale``)."""
+    frames = np.array([p.n_frames for p in takes], float)
+    take = takes[int(rng.choice(len(takes), p=frames / frames.sum()))]
+    frame = take.weights[int(rng.integers(take.n_frames))]
+    return (rng.uniform(0.0, scale) * frame).astype(np.float32)
 
-    Draws, in order: speed, window, mirror coin, gains (each only when that augmentation is on).
+
+def augmented_window(perf: Performance, rng: np.random.Generator, min_frames: int, max_frames: int,
+                     aug: WindowAugmentation, mirror: np.ndarray | None = None,
+                     pose_takes: Sequence[Performance] | None = None) -> Performance:
+    """One training window of ``perf`` with ``aug`` applied; ``mirror``: ``mirror_permutation(perf.names)``;
+    ``pose_takes``: the takes the pose offset's frames are drawn from (needed when ``aug.pose_offset_max`` > 0).
+
+    Draws, in order: speed, window, mirror coin, gains, pose offset (each only when that augmentation is on).
     """
     lo, hi = aug.speed_range
     speed = float(np.exp(rng.uniform(np.log(lo), np.log(hi)))) if hi > lo else lo
@@ -108,4 +127,8 @@ def augmented_window(perf: Performance, rng: np.random.Generator, min_frames: in
     if aug.gain_std > 0:
         gain = np.exp(aug.gain_std * rng.standard_normal(weights.shape[1])).astype(np.float32)
         weights = np.clip(weights * gain, 0.0, 1.0)
+    if aug.pose_offset_max > 0:
+        if not pose_takes:
+            raise InputError("augmented_window: pose_offset_max > 0 needs the takes to draw pose offsets from")
+        weights = np.clip(weights + pose_offset(pose_takes, rng, aug.pose_offset_max), 0.0, 1.0)
     return dataclasses.replace(window, weights=np.ascontiguousarray(weights, np.float32))
