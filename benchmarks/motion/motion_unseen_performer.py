@@ -1,7 +1,8 @@
 """Why the motion model does worse on a performer it never saw: cheap diagnostics on held-out windows.
 
     export AUGMENT_ICT_PATH=../shared/ict-facekit/ICT-FaceKit-FaceXModel.tar.xz
-    python benchmarks/motion/motion_unseen_performer.py augment/assets/ict_motion [RUN ...] [--identities 8 --threads 1]
+    python benchmarks/motion/motion_unseen_performer.py augment/assets/ict_motion [RUN ...] \
+        [--identities 8 --threads 1 --every-frame --variants 'as is,re-centred']
 
 For each checkpoint, on the balanced windows of each held-out take (the windows and identities of
 ``motion_reconstruction.py eval``: 8 windows of 120 frames per take × 8 prior identities), face mm:
@@ -15,7 +16,8 @@ For each checkpoint, on the balanced windows of each held-out take (the windows 
 - ``half speed`` / ``double speed``: the take read at 0.5× / 2× (linear interpolation), same protocol;
 - still face and linear code (128 numbers) on the same windows, for scale.
 
-Also weight statistics per performer (mean weight, speed per frame at 30 fps, share of values outside
+``--every-frame``: also each held-out frame once, model and still face (the protocol of eval's
+"every frame" figures). Also weight statistics per performer (mean weight, speed per frame at 30 fps, share of values outside
 the training takes' per-channel range, the channels whose mean differs most from the training takes').
 Writes benchmarks/motion/motion_unseen_performer.json (``--json``).
 """
@@ -35,10 +37,11 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks" / "motion"))
 
-from motion_reconstruction import linear_code_mm, static_baseline_mm, window_pca  # noqa: E402
+from motion_reconstruction import (linear_code_mm, static_baseline_mm, tiling_windows,  # noqa: E402
+                                   window_pca)
 from augment.io.paths import atomic_path  # noqa: E402
 from augment.motion.training.checkpoint import load_checkpoint, read_config  # noqa: E402
-from augment.motion.training.data import load_takes, split_takes, validation_set  # noqa: E402
+from augment.motion.training.data import identity_batches, load_takes, split_takes, validation_set  # noqa: E402
 from augment.motion.training.train import TrainConfig, evaluate_mm, resolve_training_rig  # noqa: E402
 from augment.rig.torch_rig import RigLayer  # noqa: E402
 
@@ -82,23 +85,27 @@ def weight_stats(train_w: np.ndarray, takes: dict[str, np.ndarray], names: list[
     return out
 
 
-def variants(take, other, train_rest: np.ndarray) -> dict:
+VARIANTS = ("as is", "re-centred", "other's offset", "half speed", "double speed")
+
+
+def variants(take, other, train_rest: np.ndarray, labels) -> dict:
     rest = rest_pose(take.weights)
-    return {"as is": take,
-            "re-centred": with_weights(take, np.clip(take.weights - rest + train_rest, 0, 1)),
-            "other's offset": with_weights(take, np.clip(take.weights - rest + rest_pose(other.weights), 0, 1)),
-            "half speed": at_speed(take, 0.5), "double speed": at_speed(take, 2.0)}
+    make = {"as is": lambda: take,
+            "re-centred": lambda: with_weights(take, np.clip(take.weights - rest + train_rest, 0, 1)),
+            "other's offset": lambda: with_weights(take, np.clip(take.weights - rest + rest_pose(other.weights), 0, 1)),
+            "half speed": lambda: at_speed(take, 0.5), "double speed": lambda: at_speed(take, 2.0)}
+    return {label: make[label]() for label in labels}
 
 
 def diagnose(model, layer, rig, train_takes, val_takes, face, seed: int, windows: int, identities: int,
-             pca) -> dict:
+             pca, labels=VARIANTS) -> dict:
     cpu = torch.device("cpu")
     train_rest = rest_pose(np.concatenate([t.weights for t in train_takes]))
     out = {}
     for k, take in enumerate(val_takes):
         other = val_takes[(k + 1) % len(val_takes)]
         rows = {}
-        for label, variant in variants(take, other, train_rest).items():
+        for label, variant in variants(take, other, train_rest, labels).items():
             batches = validation_set([variant], np.random.default_rng([seed, 1]), windows, identities, 120,
                                      rig.n_identity)
             row = evaluate_mm(model, layer, batches, face, cpu)
@@ -111,14 +118,34 @@ def diagnose(model, layer, rig, train_takes, val_takes, face, seed: int, windows
     return out
 
 
+def every_frame(model, layer, rig, val_takes, face, seed: int, identities: int = 8) -> dict:
+    """Each held-out frame once (``motion_reconstruction.py eval``'s tiling and identities, seed
+    training seed + 3000): the model and the still face, face / whole mm per take."""
+    idents = np.random.default_rng(seed).standard_normal((identities, rig.n_identity))
+    out = {}
+    for take in val_takes:
+        batches = identity_batches(tiling_windows(take, 120), idents)
+        row = evaluate_mm(model, layer, batches, face, torch.device("cpu"))
+        out[take_name(take)] = {**row, **static_baseline_mm(layer, batches, face)}
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--windows", type=int, default=8, help="windows per held-out take")
     ap.add_argument("--identities", type=int, default=8)
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help=f"comma-separated, of {', '.join(VARIANTS)} ('as is' always runs)")
+    ap.add_argument("--every-frame", action="store_true",
+                    help="also score every frame of each held-out take once (× 8 identities), model and still face")
     ap.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_unseen_performer.json"))
     args = ap.parse_args()
+    labels = ["as is"] + [v for v in args.variants.split(",") if v and v != "as is"]
+    unknown = sorted(set(labels) - set(VARIANTS))
+    if unknown:
+        raise SystemExit(f"--variants: unknown {unknown}; known: {list(VARIANTS)}")
     torch.set_num_threads(args.threads)
     first = TrainConfig.model_validate(read_config(Path(args.runs[0]))["train"])
     rig = resolve_training_rig(first.rig)
@@ -135,7 +162,9 @@ def main() -> int:
         model = load_checkpoint(Path(run), rig).model
         # the seed of motion_reconstruction.py eval's balanced set: the same windows and identities
         result["runs"][run] = diagnose(model, layer, rig, train_takes, val_takes, face, cfg.seed + 1000,
-                                       args.windows, args.identities, pca)
+                                       args.windows, args.identities, pca, labels)
+        if args.every_frame:
+            result["runs"][run]["every frame"] = every_frame(model, layer, rig, val_takes, face, cfg.seed + 3000)
     print_tables(result)
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(result, indent=2) + "\n")
@@ -150,7 +179,12 @@ def print_tables(result: dict) -> None:
               f"{s['rest_pose_mean']:.3f} | {shifts}")
     print("face mm on each held-out take's balanced windows (motion: window means removed)")
     for run, per_take in result["runs"].items():
+        for take, row in per_take.get("every frame", {}).items():
+            print(f"  {Path(run).name:16} {take:32} every frame once (x 8 identities): model {row['face_mm']:.3f} / "
+                  f"{row['all_mm']:.3f}, still face {row['static_face_mm']:.3f} / {row['static_all_mm']:.3f}")
         for take, rows in per_take.items():
+            if take == "every frame":
+                continue
             base = rows["as is"]
             cells = "  ".join(f"{label} {r['face_mm']:.3f} ({r['motion_face_mm']:.3f})" for label, r in rows.items())
             print(f"  {Path(run).name:16} {take:32} {cells} | still {base['static_face_mm']:.3f} "
