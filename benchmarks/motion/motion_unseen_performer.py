@@ -98,7 +98,10 @@ def variants(take, other, train_rest: np.ndarray, labels) -> dict:
 
 
 def diagnose(model, layer, rig, train_takes, val_takes, face, seed: int, windows: int, identities: int,
-             pca, labels=VARIANTS) -> dict:
+             pca, labels=VARIANTS, baselines: bool = True) -> dict:
+    """Face / whole / motion mm of the model on each variant of each held-out take's balanced windows;
+    ``baselines``: also the still face and linear code on the takes as they are (the same for every
+    run that shares the windows and identities, so computed once)."""
     cpu = torch.device("cpu")
     train_rest = rest_pose(np.concatenate([t.weights for t in train_takes]))
     out = {}
@@ -110,7 +113,7 @@ def diagnose(model, layer, rig, train_takes, val_takes, face, seed: int, windows
                                      rig.n_identity)
             row = evaluate_mm(model, layer, batches, face, cpu)
             row["motion_face_mm"] = evaluate_mm(model, layer, batches, face, cpu, within_window=True)["face_mm"]
-            if label == "as is":
+            if label == "as is" and baselines:
                 row.update(static_baseline_mm(layer, batches, face))
                 row.update(linear_code_mm(layer, train_takes, batches, face, 128, pca=pca))
             rows[label] = row
@@ -118,15 +121,15 @@ def diagnose(model, layer, rig, train_takes, val_takes, face, seed: int, windows
     return out
 
 
-def every_frame(model, layer, rig, val_takes, face, seed: int, identities: int = 8) -> dict:
+def every_frame(model, layer, rig, val_takes, face, seed: int, identities: int = 8, baselines: bool = True) -> dict:
     """Each held-out frame once (``motion_reconstruction.py eval``'s tiling and identities, seed
-    training seed + 3000): the model and the still face, face / whole mm per take."""
+    training seed + 3000): the model and (``baselines``) the still face, face / whole mm per take."""
     idents = np.random.default_rng(seed).standard_normal((identities, rig.n_identity))
     out = {}
     for take in val_takes:
         batches = identity_batches(tiling_windows(take, 120), idents)
         row = evaluate_mm(model, layer, batches, face, torch.device("cpu"))
-        out[take_name(take)] = {**row, **static_baseline_mm(layer, batches, face)}
+        out[take_name(take)] = {**row, **(static_baseline_mm(layer, batches, face) if baselines else {})}
     return out
 
 
@@ -157,14 +160,17 @@ def main() -> int:
     result = {"weight_stats": stats, "runs": {}}
     for run in args.runs:
         cfg = TrainConfig.model_validate(read_config(Path(run))["train"])
-        if list(cfg.validation_takes) != list(first.validation_takes) or cfg.rig != first.rig:
-            raise SystemExit(f"{run}: held out {cfg.validation_takes} on rig {cfg.rig!r}, not as {args.runs[0]}")
+        if list(cfg.validation_takes) != list(first.validation_takes) or cfg.rig != first.rig or cfg.seed != first.seed:
+            raise SystemExit(f"{run}: held out {cfg.validation_takes} on rig {cfg.rig!r} with seed {cfg.seed}, "
+                             f"not as {args.runs[0]}")
+        baselines = run == args.runs[0]  # the same windows and identities for every run
         model = load_checkpoint(Path(run), rig).model
         # the seed of motion_reconstruction.py eval's balanced set: the same windows and identities
         result["runs"][run] = diagnose(model, layer, rig, train_takes, val_takes, face, cfg.seed + 1000,
-                                       args.windows, args.identities, pca, labels)
+                                       args.windows, args.identities, pca, labels, baselines)
         if args.every_frame:
-            result["runs"][run]["every frame"] = every_frame(model, layer, rig, val_takes, face, cfg.seed + 3000)
+            result["runs"][run]["every frame"] = every_frame(model, layer, rig, val_takes, face, cfg.seed + 3000,
+                                                             baselines=baselines)
     print_tables(result)
     with atomic_path(args.json) as tmp:
         tmp.write_text(json.dumps(result, indent=2) + "\n")
@@ -178,14 +184,16 @@ def print_tables(result: dict) -> None:
         print(f"  {name:32} {s['mean_weight']:.3f} {s['speed_per_frame']:.4f} {s['outside_training_range']:.4f} "
               f"{s['rest_pose_mean']:.3f} | {shifts}")
     print("face mm on each held-out take's balanced windows (motion: window means removed)")
+    first = next(iter(result["runs"].values()))
     for run, per_take in result["runs"].items():
         for take, row in per_take.get("every frame", {}).items():
+            still = first["every frame"][take]
             print(f"  {Path(run).name:16} {take:32} every frame once (x 8 identities): model {row['face_mm']:.3f} / "
-                  f"{row['all_mm']:.3f}, still face {row['static_face_mm']:.3f} / {row['static_all_mm']:.3f}")
+                  f"{row['all_mm']:.3f}, still face {still['static_face_mm']:.3f} / {still['static_all_mm']:.3f}")
         for take, rows in per_take.items():
             if take == "every frame":
                 continue
-            base = rows["as is"]
+            base = first[take]["as is"]
             cells = "  ".join(f"{label} {r['face_mm']:.3f} ({r['motion_face_mm']:.3f})" for label, r in rows.items())
             print(f"  {Path(run).name:16} {take:32} {cells} | still {base['static_face_mm']:.3f} "
                   f"linear {base['linear_face_mm']:.3f}")
