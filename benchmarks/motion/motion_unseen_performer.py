@@ -142,6 +142,8 @@ def main() -> int:
                     help=f"comma-separated, of {', '.join(VARIANTS)} ('as is' always runs)")
     ap.add_argument("--every-frame", action="store_true",
                     help="also score every frame of each held-out take once (× 8 identities), model and still face")
+    ap.add_argument("--no-baselines", action="store_true",
+                    help="skip the still face and linear code (they depend only on the windows and identities)")
     ap.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     ap.add_argument("--json", default=str(REPO / "benchmarks" / "motion" / "motion_unseen_performer.json"))
     args = ap.parse_args()
@@ -163,7 +165,7 @@ def main() -> int:
         if list(cfg.validation_takes) != list(first.validation_takes) or cfg.rig != first.rig or cfg.seed != first.seed:
             raise SystemExit(f"{run}: held out {cfg.validation_takes} on rig {cfg.rig!r} with seed {cfg.seed}, "
                              f"not as {args.runs[0]}")
-        baselines = run == args.runs[0]  # the same windows and identities for every run
+        baselines = run == args.runs[0] and not args.no_baselines  # the same windows and identities for every run
         model = load_checkpoint(Path(run), rig).model
         # the seed of motion_reconstruction.py eval's balanced set: the same windows and identities
         result["runs"][run] = diagnose(model, layer, rig, train_takes, val_takes, face, cfg.seed + 1000,
@@ -178,6 +180,7 @@ def main() -> int:
 
 
 def print_tables(result: dict) -> None:
+    nan = float("nan")
     print("weight statistics: mean weight, change per frame at 30 fps, share outside the training range, rest pose")
     for name, s in result["weight_stats"].items():
         shifts = ", ".join(f"{k} {v[0]:.2f} ({v[1]:+.1f} sd)" for k, v in list(s["largest_mean_shifts"].items())[:6])
@@ -189,14 +192,15 @@ def print_tables(result: dict) -> None:
         for take, row in per_take.get("every frame", {}).items():
             still = first["every frame"][take]
             print(f"  {Path(run).name:16} {take:32} every frame once (x 8 identities): model {row['face_mm']:.3f} / "
-                  f"{row['all_mm']:.3f}, still face {still['static_face_mm']:.3f} / {still['static_all_mm']:.3f}")
+                  f"{row['all_mm']:.3f}, still face {still.get('static_face_mm', nan):.3f} / "
+                  f"{still.get('static_all_mm', nan):.3f}")
         for take, rows in per_take.items():
             if take == "every frame":
                 continue
             base = first[take]["as is"]
             cells = "  ".join(f"{label} {r['face_mm']:.3f} ({r['motion_face_mm']:.3f})" for label, r in rows.items())
-            print(f"  {Path(run).name:16} {take:32} {cells} | still {base['static_face_mm']:.3f} "
-                  f"linear {base['linear_face_mm']:.3f}")
+            print(f"  {Path(run).name:16} {take:32} {cells} | still {base.get('static_face_mm', nan):.3f} "
+                  f"linear {base.get('linear_face_mm', nan):.3f}")
 
 
 if __name__ == "__main__":
