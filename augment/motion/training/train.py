@@ -74,7 +74,9 @@ class TrainConfig(BaseModel):
     pose_offset_max: float = Field(0.0, ge=0, le=1)
     """Each training window gets a held pose added to every frame, ``u`` × the weights of one frame
     drawn uniformly from the training takes, u ~ U(0, this) per window (sum clipped to [0, 1];
-    ``motion.window_aug``): the same motion over another performer's resting face. 0: off."""
+    ``motion.window_aug``): the same motion over another performer's resting face. 0: off. A 2,000-step
+    fine-tune of the shipped ICT checkpoint with 0.6 (BENCHMARKS.md): the other performer's take 1.469 →
+    1.392 mm over every frame, the training performer's held-out take 0.394 → 0.457; not shipped."""
     loss_emphasis: dict[str, float] = {}
     """Expression shapes whose region weighs more in the training loss, as {shape name: weight ≥ 1},
     e.g. ``{eyeBlink_L: 10, eyeBlink_R: 10}``. Every vertex that a named shape moves by more than 5 % of
