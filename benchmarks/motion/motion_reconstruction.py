@@ -14,7 +14,8 @@ Metric: mean per-vertex Euclidean distance in mm between the decoded mesh and th
 held-out takes (``facial`` and ``MySlate_3_Jason_Millers_iPhone`` by default) × ``identities``
 held-out prior identities; face region (``rig.face_region()``) and whole mesh. The windows are
 spread evenly over the takes, so each held-out take weighs the same however long it is; ``eval``
-also scores every frame of each held-out take once (per take, and over all held-out frames). Writes JSON beside
+also scores every frame of each held-out take once (per take, and over all held-out frames), and the
+balanced windows of each take alone with the still face and linear code beside the model. Writes JSON beside
 the output (``eval``: benchmarks/motion/motion_reconstruction.json; ``ablation``: OUT/ablation.json and
 OUT/ablation.png). ``eval`` also decodes 16 prior identities at zero expression weights: the
 identity path alone ("neutral id", whole mesh), beside the size of those identities' offsets.
