@@ -20,7 +20,8 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.eyes import IrisMap
-from ..scene.assets.hair import HairGroup, grow_hair
+from ..scene.assets.hair import HAIR_CLASS, HairGroup, grow_hair
+from ..scene.assets.hair_paint import painted_scalp_triangles
 from ..scene.assets.skin import SkinMaps
 from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
@@ -621,7 +622,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
     anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
-    look = head_appearance(rig, rest, scene.material, rng) if appearance is None else appearance
+    look = head_appearance(rig, rest, scene.material, rng, hair=scene.hair) if appearance is None else appearance
     color, cornea, roughness = look.vertex_color, look.vertex_cornea, look.vertex_roughness
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     # the clear disc goes (its iris is lit directly); its rim stays, blending shell into thin dielectric
@@ -673,6 +674,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
+    tri_class[painted_scalp_triangles(rig, rest, scene.hair)] = HAIR_CLASS  # hair colour between the strands
     renderer = FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
                             white_balance_gains(scene, tints), hair)
     renderer.dense = dense_points(rig, dense_landmarks) if dense_landmarks else None

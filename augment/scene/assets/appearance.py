@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...rig.model import PART_ID, FaceRig
-from ..model import Material
+from ..model import HairStyle, Material
 from .eyes import IrisMap, cornea_weight, iris_frames, iris_map
 from .regions import eye_angles, smoothstep, value_noise
 from .skin import SkinMaps, skin_maps
@@ -63,9 +63,10 @@ def _eye_colors(rest: np.ndarray, rig: FaceRig, mat: Material, rng: np.random.Ge
 
 
 def head_appearance(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Generator,
-                    skin_texels: int | None = None) -> Appearance:
+                    skin_texels: int | None = None, hair: HairStyle | None = None) -> Appearance:
     """The appearance of ``rig`` with rest vertices ``rest`` (V, 3) metres under material ``mat``.
-    skin_texels: texels per UV tile of the skin maps (default ``skin.SKIN_TEXELS``; 0: per-vertex skin)."""
+    skin_texels: texels per UV tile of the skin maps (default ``skin.SKIN_TEXELS``; 0: per-vertex skin);
+    hair: the style painted into the skin maps under its strands (``hair_paint``)."""
     parts = rig.vertex_parts
     rest = np.asarray(rest, np.float32)
     color, cornea = _eye_colors(rest, rig, mat, rng)
@@ -80,7 +81,7 @@ def head_appearance(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.rando
     rough = np.where(parts == PART_ID["lips"], 0.3, mat.skin_roughness)
     maps = None
     if skin_texels != 0:
-        maps = skin_maps(rig, rest, mat, rng, **({} if skin_texels is None else {"texels": skin_texels}))
+        maps = skin_maps(rig, rest, mat, rng, hair=hair, **({} if skin_texels is None else {"texels": skin_texels}))
     iris = iris_map(rig, rest, mat, rng) if skin_texels != 0 else None
     return Appearance(np.clip(color, 0.0, 1.0).astype(np.float32), cornea.astype(np.float32),
                       np.clip(rough, 0.05, 1.0).astype(np.float32), maps, iris)

@@ -27,17 +27,21 @@ from ...rig.model import PART_ID, FaceRig
 from ..model import HairStyle
 from .regions import brow_weight, lip_weight, smoothstep
 
-MAX_SCALP_STRANDS = 6000
-"""Most scalp strands per head: past it strands get thicker to keep the coverage. Ray cost grows with
-the strand count (benchmarks/render/hair_cost.py); at 128-256 px a strand this thick is still under
-a pixel wide."""
+MAX_SCALP_STRANDS = 2000
+"""Most scalp strands per head: past it strands get thicker to keep the coverage (the skin under them
+is painted in the hair's colour, ``hair_paint``). Ray cost grows with the triangle count
+(benchmarks/render/hair_cost.py: coily hair 3.7x a bare frame at 6,000 strands of 32 points, 1.6x at
+3,000 of 16); at 256 px such a strand is about a pixel wide at the root."""
 MAX_FACIAL_STRANDS = 3000
-"""Most facial hair strands (beard, moustache, stubble); past it they get thicker. Every face pixel's
+"""Most facial hair strands (beard, moustache; stubble is only painted); past it they get thicker. Every face pixel's
 rays pass through this layer, so its strand count costs more than the scalp's."""
 MAX_SEGMENT_M = 0.015
 """Longest segment of a scalp strand (metres): long straight segments make long, thin, slanted
 ribbon triangles whose bounding boxes overlap and slow every ray (long hair: 2x fewer segments,
-2x the primary-ray cost)."""
+2x the primary-ray cost); strands longer than MAX_STRAND_POINTS such segments get longer ones."""
+MAX_STRAND_POINTS = 16
+"""Most control points per scalp strand (curls and long strands are drawn with longer segments past
+it): the upload and every ray's traversal scale with the ribbons' triangles."""
 HAIR_CLASS, BROW_CLASS, FACIAL_CLASS = 12, 13, 14
 """Segmentation classes of the three groups (render.labels.CLASS_NAMES)."""
 
@@ -215,8 +219,8 @@ def _clump(guides: np.ndarray, roots: np.ndarray, clumping: float, rng: np.rando
 def _scalp(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np.random.Generator) -> HairGroup | None:
     lift, gravity, k = _FAMILY_GROWTH[style.family]
     if style.curl_radius_m > 0:
-        k = int(min(32, max(k, 4 * style.length_m / style.curl_period_m + 1)))
-    k = int(min(32, max(k, np.ceil(style.length_m / MAX_SEGMENT_M) + 1)))
+        k = max(k, 4 * style.length_m / style.curl_period_m + 1)
+    k = int(min(MAX_STRAND_POINTS, max(k, np.ceil(style.length_m / MAX_SEGMENT_M) + 1)))
     _, _, _, _, area = sample_roots(rig, rest, lambda c: scalp_weight(c, f), 0, rng)
     width = 2 * style.radius_m
     wanted = int(style.coverage * area / max(style.length_m * width, 1e-9))
@@ -286,17 +290,16 @@ def _brows(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np.
 
 
 def _facial(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np.random.Generator) -> HairGroup | None:
-    if style.facial == "none":
+    if style.facial in ("none", "stubble"):  # stubble is painted into the skin maps (hair_paint)
         return None
     lm = rest[rig.landmarks].astype(np.float64)
     only_moustache = style.facial == "moustache"
     weight = lambda c: beard_weight(c, lm, f, only_moustache)  # noqa: E731
     area = sample_roots(rig, rest, weight, 0, rng)[4]
     length = max(style.facial_length_m, 0.0004)
-    wanted = int((1.5 if style.facial != "stubble" else 0.8) * area / (length * 0.00012))
+    wanted = int(1.5 * area / (length * 0.00012))
     n = min(wanted, MAX_FACIAL_STRANDS)
-    k = 2 if style.facial == "stubble" else 4
-    lift = 1.5 if style.facial == "stubble" else 0.35
+    k, lift = 4, 0.35
     down = lambda p: np.stack([0.3 * np.where(p[:, 0] >= 0, 1.0, -1.0), -np.ones(len(p)), np.zeros(len(p))], 1)  # noqa: E731
     return _short_group("facial", FACIAL_CLASS, rig, rest, f, weight, n, down, (0.7 * length, 1.1 * length),
                         lift, k, 0.00005 * max(1.0, wanted / max(n, 1)), style, rng)

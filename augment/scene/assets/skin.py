@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...rig.model import PART_ID, FaceRig
-from ..model import Material
+from ..model import HairStyle, Material
+from .hair_paint import hair_paint
 from .regions import (brow_weight, gaussian_blobs, interocular, lid_margin_weight, lip_weight, smoothstep,
                       value_noise)
 from .uvraster import dilate, rasterize_uv
@@ -91,8 +92,9 @@ def _pores(p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Generator,
-              texels: int = SKIN_TEXELS) -> SkinMaps:
-    """The identity's skin maps. rest: (V, 3) rest vertices (m); texels: per UV tile side."""
+              texels: int = SKIN_TEXELS, hair: HairStyle | None = None) -> SkinMaps:
+    """The identity's skin maps. rest: (V, 3) rest vertices (m); texels: per UV tile side; hair: the
+    style whose scalp and stubble are painted in (``hair_paint``; None: none)."""
     tris = np.flatnonzero(np.isin(rig.triangle_parts, [PART_ID[p] for p in TEXTURED_PARTS]))
     atlas = rasterize_uv(rig.triangle_uvs[tris], texels)
     m = atlas.covered
@@ -117,6 +119,10 @@ def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Gene
     wet = lid_margin_weight(p, lm)  # tear film on the lid margin: a thin glossy band
     rough = rough * (1 - wet) + WET_ROUGHNESS * wet
     height = _pores(p, rng) * (1 - brow) * (1 - lips) * (1 - wet)
+    paint, paint_col = hair_paint(rig, rest, p, hair)
+    albedo = albedo * (1 - paint[:, None]) + paint_col * paint[:, None]
+    rough = rough * (1 - paint) + 0.6 * paint
+    height = height * (1 - paint)
     h, w = m.shape
     maps = []
     for values in (np.clip(albedo, 0.0, 1.0), np.clip(rough, 0.05, 1.0)[:, None], height[:, None]):
