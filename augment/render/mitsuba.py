@@ -20,8 +20,8 @@ from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.eyes import IrisMap
-from ..scene.assets.hair import HAIR_CLASS, HairGroup, grow_hair
-from ..scene.assets.hair_paint import painted_scalp_triangles
+from ..scene.assets.hair import HairGroup, grow_hair
+from ..scene.assets.hair_paint import painted_hair_class
 from ..scene.assets.skin import SkinMaps
 from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
@@ -569,6 +569,11 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
             sdict[f"xml_emitter_{i}"] = emitter
 
 
+HAIR_MAX_DEPTH = 4
+"""Path depth (``scene.max_depth`` when lower) of a head with hair strands. Paths in hair scatter from
+strand to strand up to the full depth and each scattering costs a BSDF sample, a light sample and a
+shadow ray through the ribbons; after three scatterings little light is left (medium hair with a
+beard, benchmarks/render/hair_profile.py: depth 4 cut the hair frame's extra cost by about 60 %)."""
 GREY_MELANIN = (0.02, 0.01)
 """(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
 
@@ -628,7 +633,9 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     # the clear disc goes (its iris is lit directly); its rim stays, blending shell into thin dielectric
     meshes = split_parts(rig, skip=(tri_cornea & (cornea[rig.triangles].min(axis=1) >= 0.5)) if CORNEA == "iris_coat"
                          else None)
-    sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
+    groups = grow_hair(rig, rest, scene.hair)
+    depth = min(scene.max_depth, HAIR_MAX_DEPTH) if groups else scene.max_depth
+    sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
     for cam in scene.cameras:
         sdict[cam.name] = _sensor_dict(cam, scene)
@@ -660,7 +667,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         sdict[m.key] = mesh
     for key, att in zip(attached_keys(scene), scene.attachments):
         sdict[key] = _attached_mesh(att, key, attached_world(att, anchor, rest_world, rig.triangles, None))
-    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world,
+    hair = _add_hair(sdict, groups, rig, rest_world,
                      np.asarray(scene.cameras[0].position, np.float64))
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
@@ -674,7 +681,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
-    tri_class[painted_scalp_triangles(rig, rest, scene.hair)] = HAIR_CLASS  # hair colour between the strands
+    painted = painted_hair_class(rig, rest, scene.hair)  # hair colour between the strands
+    tri_class[painted > 0] = painted[painted > 0]
     renderer = FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
                             white_balance_gains(scene, tints), hair)
     renderer.dense = dense_points(rig, dense_landmarks) if dense_landmarks else None

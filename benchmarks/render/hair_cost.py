@@ -8,7 +8,9 @@ style mix; its mean ratio is the figure the default probability is set by).
 
 Each style runs in its own child process, which times hair and bare frames alternately (the same
 renderer settings and load, so the ratio holds on a shared machine); the bare renderer is built after
-the hair peak RSS is read. The bare peak RSS comes from a child of its own.
+the hair peak RSS is read. The bare peak RSS comes from a child of its own. Besides the wall-clock
+ratio, the CPU-time ratio (the process's user + system seconds per frame, all render threads) is
+reported: it holds better when other jobs come and go on the shared cores during a frame.
 """
 
 from __future__ import annotations
@@ -46,9 +48,9 @@ def build(st):
     r.render_frame(rig.canonical, frame_index=0)
     return r, time.perf_counter() - t0
 def frame(r, f):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r.render_frame(rig.canonical, frame_index=f)
-    return time.perf_counter() - t0, r.timings["upload"]
+    return time.perf_counter() - t0, r.timings["upload"], time.process_time() - c0
 hair, build_s = build(style)
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 out = {"build_s": build_s, "strands": sum(len(i) for _, _, i in hair.hair), "peak_rss_mb": rss}
@@ -57,7 +59,8 @@ if style is not None:
     t = [[frame(r, f) for r in (hair, bare)] for f in range(1, frames + 1)]
     out.update(frame_s=float(np.median([a[0][0] for a in t])), bare_frame_s=float(np.median([a[1][0] for a in t])),
                upload_s=float(np.median([a[0][1] for a in t])),
-               time_ratio=float(np.median([a[0][0] / a[1][0] for a in t])))
+               time_ratio=float(np.median([a[0][0] / a[1][0] for a in t])),
+               cpu_ratio=float(np.median([a[0][2] / a[1][2] for a in t])))
 print(json.dumps(out))
 """
 
@@ -100,24 +103,27 @@ def main() -> None:
         for name, style in styles.items():
             after = run(rig, args.ict, style, args.frames)
             rows.append({"rig": rig, "style": name, "hair": style, "before": base, "after": after,
-                         "time_ratio": after["time_ratio"], "memory_ratio": after["peak_rss_mb"] / base["peak_rss_mb"]})
+                         "time_ratio": after["time_ratio"], "cpu_ratio": after["cpu_ratio"],
+                         "memory_ratio": after["peak_rss_mb"] / base["peak_rss_mb"]})
             print(json.dumps(rows[-1]), flush=True)
     from augment.io.paths import atomic_path
 
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps({"size": 256, "spp": 64, "rows": rows}, indent=1))
     print(f"{'rig':<8} {'style':<6} {'family':<7} {'facial':<9} {'strands':>7} {'s/frame bare':>12} {'hair':>6} "
-          f"{'ratio':>6} {'upload s':>8} {'build s bare':>12} {'hair':>5} {'peak MB bare':>12} {'hair':>5} {'ratio':>6}")
+          f"{'ratio':>6} {'cpu':>5} {'upload s':>8} {'build s bare':>12} {'hair':>5} {'peak MB bare':>12} {'hair':>5} "
+          f"{'ratio':>6}")
     for r in rows:
         b, a = r["before"], r["after"]
         print(f"{r['rig']:<8} {r['style']:<6} {r['hair']['family']:<7} {r['hair'].get('facial', 'none'):<9} "
-              f"{a['strands']:>7} {a['bare_frame_s']:>12.2f} {a['frame_s']:>6.2f} {r['time_ratio']:>6.2f} "
+              f"{a['strands']:>7} {a['bare_frame_s']:>12.2f} {a['frame_s']:>6.2f} {r['time_ratio']:>6.2f} {r['cpu_ratio']:>5.2f} "
               f"{a['upload_s']:>8.3f} {b['build_s']:>12.1f} {a['build_s']:>5.1f} {b['peak_rss_mb']:>12.0f} "
               f"{a['peak_rss_mb']:>5.0f} {r['memory_ratio']:>6.2f}")
     for rig in args.rigs.split(","):
-        mix = [r["time_ratio"] for r in rows if r["rig"] == rig and r["style"].startswith("mix")]
-        if mix:
-            print(f"{rig}: mean time ratio over the {len(mix)} drawn styles {sum(mix) / len(mix):.2f}")
+        for key in ("time_ratio", "cpu_ratio"):
+            mix = [r[key] for r in rows if r["rig"] == rig and r["style"].startswith("mix")]
+            if mix:
+                print(f"{rig}: mean {key} over the {len(mix)} drawn styles {sum(mix) / len(mix):.2f}")
 
 
 if __name__ == "__main__":

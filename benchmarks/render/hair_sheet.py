@@ -1,5 +1,5 @@
-"""Contact sheet of hair styles: bald, short + beard, long, curly (columns) on the built-in head and
-ICT (rows), studio template randomised from a fixed seed.
+"""Contact sheet of hair styles: bald, short + beard, long, curly, medium + stubble (columns) on the
+built-in head and ICT (rows), studio template randomised from a fixed seed.
 
     PYTHONPATH=. nice -n 10 python3 benchmarks/render/hair_sheet.py [--out docs/hair_sheet.png] [--size 128] [--spp 16]
 """
@@ -16,7 +16,9 @@ HERE = Path(__file__).resolve().parent
 COLUMNS = (None, {"family": "short", "length_m": 0.05, "facial": "beard", "facial_length_m": 0.01, "seed": 1},
            {"family": "long", "length_m": 0.25, "fringe": 0.3, "eumelanin": 0.4, "pheomelanin": 0.3, "seed": 2},
            {"family": "curly", "length_m": 0.12, "curl_radius_m": 0.006, "curl_period_m": 0.025, "eumelanin": 6.0,
-            "seed": 3})
+            "seed": 3},
+           {"family": "medium", "length_m": 0.1, "facial": "stubble", "facial_length_m": 0.0015, "eumelanin": 3.0,
+            "seed": 4})
 
 
 def main() -> None:

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from augment.rig.builtin import builtin_rig
-from augment.scene.assets.hair import grow_hair, head_frame, scalp_weight
-from augment.scene.assets.hair_paint import hair_albedo, hair_paint, painted_scalp_triangles
+from augment.rig.model import PART_ID
+from augment.scene.assets.hair import FACIAL_CLASS, HAIR_CLASS, grow_hair, head_frame, scalp_weight
+from augment.scene.assets.hair_paint import hair_albedo, hair_paint, painted_hair_class
 from augment.scene.assets.skin import skin_maps
 from augment.scene.assets.uvraster import rasterize_uv
 from augment.scene.model import HairStyle, Material
-from augment.rig.model import PART_ID
 
 MAT = Material(skin_tone=(0.5, 0.33, 0.25), mottling=0.0, freckles=0.0, moles=0.0)
 
@@ -73,14 +73,18 @@ def test_grey_strands_lighten_the_paint_and_bald_heads_get_none(rig):
     assert blond[0] > blond[1] > blond[2] > 0.1  # warm and light
     _, p = _texel_points(rig, 32)
     assert not hair_paint(rig, rig.canonical, p, None)[0].any()
-    assert not painted_scalp_triangles(rig, rig.canonical, None).any()
-    assert not painted_scalp_triangles(rig, rig.canonical, HairStyle(family="none")).any()
+    assert not painted_hair_class(rig, rig.canonical, None).any()
+    assert not painted_hair_class(rig, rig.canonical, HairStyle(family="none")).any()
+    assert not painted_hair_class(rig, rig.canonical, HairStyle(family="none", facial="stubble")).any()
 
 
-def test_painted_scalp_triangles_are_skin_above_the_brows(rig):
-    tri = painted_scalp_triangles(rig, rig.canonical, HairStyle(family="short"))
-    assert tri.sum() > 50 and (rig.triangle_parts[tri] == PART_ID["skin"]).all()
+def test_painted_scalp_and_beard_triangles_take_the_hair_classes(rig):
+    cls = painted_hair_class(rig, rig.canonical, HairStyle(family="short", facial="beard"))
+    assert (rig.triangle_parts[cls > 0] == PART_ID["skin"]).all()
+    scalp = rig.canonical[rig.triangles[cls == HAIR_CLASS]].mean(axis=1)
+    beard = rig.canonical[rig.triangles[cls == FACIAL_CLASS]].mean(axis=1)
+    assert len(scalp) > 50 and len(beard) > 20
     brow_y = rig.canonical[rig.landmarks[17:27], 1].mean()
-    centroid = rig.canonical[rig.triangles[tri]].mean(axis=1)
-    front = centroid[:, 2] > np.median(rig.canonical[:, 2])
-    assert (centroid[front, 1] > brow_y + 0.02).all()  # the forehead below the hairline stays skin
+    front = scalp[:, 2] > np.median(rig.canonical[:, 2])
+    assert (scalp[front, 1] > brow_y + 0.02).all()  # the forehead below the hairline stays skin
+    assert (beard[:, 1] < rig.canonical[rig.landmarks[33], 1] + 0.002).all()  # the beard lies below the nose
