@@ -571,9 +571,10 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
 
 HAIR_MAX_DEPTH = 4
 """Path depth (``scene.max_depth`` when lower) of a head with hair strands. Paths in hair scatter from
-strand to strand up to the full depth and each scattering costs a BSDF sample, a light sample and a
-shadow ray through the ribbons; after three scatterings little light is left (medium hair with a
-beard, benchmarks/render/hair_profile.py: depth 4 cut the hair frame's extra cost by about 60 %)."""
+strand to strand up to the full depth, each scattering a BSDF sample, a light sample and a shadow ray
+through the ribbons, and after three little light is left. Side by side in one process
+(benchmarks/render/hair_profile.py, medium hair and a beard) depth 4 took the hair frame from 1.73x to
+1.26x the bare one; hair_cost.py's ratios did not resolve the change under load (BENCHMARKS.md)."""
 GREY_MELANIN = (0.02, 0.01)
 """(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
 

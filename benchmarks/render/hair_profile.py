@@ -12,9 +12,9 @@ swapped for a diffuse one), ``depthN`` (path depth N), and ``+``-joined geometry
 segment in mm, ``MAX_SEGMENT_M``). Styles are ``hair_cost.py``'s (short, long, beard, mixK). A depth
 above ``render.mitsuba.HAIR_MAX_DEPTH`` applies to the bare head only.
 
-The ratios come out lower than ``hair_cost.py``'s for the same style (its bare frame shares no
-process with other scenes; here the reference frame is slower beside them): compare configurations
-with each other here, and with a bare head in ``hair_cost.py``.
+The ratios come out lower than ``hair_cost.py``'s for the same style (the bare frame here is slower
+with all the configurations' scenes alive in one process; the cause was not found): compare
+configurations with each other here, and against a bare head with ``hair_cost.py``.
 """
 
 from __future__ import annotations

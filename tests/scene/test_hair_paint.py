@@ -87,4 +87,6 @@ def test_painted_scalp_and_beard_triangles_take_the_hair_classes(rig):
     brow_y = rig.canonical[rig.landmarks[17:27], 1].mean()
     front = scalp[:, 2] > np.median(rig.canonical[:, 2])
     assert (scalp[front, 1] > brow_y + 0.02).all()  # the forehead below the hairline stays skin
-    assert (beard[:, 1] < rig.canonical[rig.landmarks[33], 1] + 0.002).all()  # the beard lies below the nose
+    assert (beard[:, 1] < brow_y - 0.01).all()  # the beard (sideburns included) lies below the brows
+    assert np.median(beard[:, 1]) < rig.canonical[rig.landmarks[33], 1]  # mostly below the nose
+    assert (np.linalg.norm(beard - rig.canonical[rig.landmarks[30]], axis=1) > 0.008).all()  # not on the nose

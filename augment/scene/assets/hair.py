@@ -10,7 +10,8 @@ skin above a hairline that runs from the forehead (0.4 face heights above the br
 the nape; brows are ``regions.brow_weight``; the beard is the skin of the lower face below the
 cheekbones and outside the lips. Scalp strands are grown as clump guides (gravity, curl, collision
 with a sphere about the head centre, kept off the face), every other strand is its guide moved to its
-own root with the tip pulled towards the guide by ``clumping``.
+own root with the tip pulled towards the guide by ``clumping``. Stubble grows no strands, and the skin
+under scalp hair and beards is painted in the hair colour (``hair_paint``), so fewer strands cover.
 
 All arithmetic on positions is elementwise or goes through ``augment.portable`` (no BLAS, no SIMD
 transcendental functions), so strands are bit-identical across machines and thread counts.
@@ -32,9 +33,13 @@ MAX_SCALP_STRANDS = 2000
 is painted in the hair's colour, ``hair_paint``). Ray cost grows with the triangle count
 (benchmarks/render/hair_cost.py: coily hair 3.7x a bare frame at 6,000 strands of 32 points, 1.6x at
 3,000 of 16); at 256 px such a strand is about a pixel wide at the root."""
-MAX_FACIAL_STRANDS = 3000
-"""Most facial hair strands (beard, moustache; stubble is only painted); past it they get thicker. Every face pixel's
-rays pass through this layer, so its strand count costs more than the scalp's."""
+MAX_FACIAL_STRANDS = 1500
+"""Most facial hair strands (beard, moustache; stubble is only painted); past it they get thicker. Every
+face pixel's rays pass through this layer, so its strand count costs more than the scalp's."""
+FACIAL_COVERAGE = 0.75
+"""Mean layers of beard and moustache strands over their region: the skin under them is painted in the
+hair colour (``hair_paint``), so half the layers of unpainted skin read as a full beard (at 1.5 layers
+and 3,000 strands a beard cost about one bare frame on top of the scalp hair, BENCHMARKS.md)."""
 MAX_SEGMENT_M = 0.015
 """Longest segment of a scalp strand (metres): long straight segments make long, thin, slanted
 ribbon triangles whose bounding boxes overlap and slow every ray (long hair: 2x fewer segments,
@@ -297,7 +302,7 @@ def _facial(rig: FaceRig, rest: np.ndarray, f: _Frame, style: HairStyle, rng: np
     weight = lambda c: beard_weight(c, lm, f, only_moustache)  # noqa: E731
     area = sample_roots(rig, rest, weight, 0, rng)[4]
     length = max(style.facial_length_m, 0.0004)
-    wanted = int(1.5 * area / (length * 0.00012))
+    wanted = int(FACIAL_COVERAGE * area / (length * 0.00012))
     n = min(wanted, MAX_FACIAL_STRANDS)
     k, lift = 4, 0.35
     down = lambda p: np.stack([0.3 * np.where(p[:, 0] >= 0, 1.0, -1.0), -np.ones(len(p)), np.zeros(len(p))], 1)  # noqa: E731

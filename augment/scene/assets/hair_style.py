@@ -31,8 +31,9 @@ class HairRanges(BaseModel):
 
     probability: Real = Field(0.0, ge=0.0, le=1.0)
     """Probability that a sequence's head gets hair geometry at all (else bald, brows only painted).
-    Off by default: over the default style mix a hair frame costs 2.3-2.9x a bare one at 256^2 / 64 spp
-    (short hair 1.2x, long and curly 3-4.7x; benchmarks/render/hair_cost.py, BENCHMARKS.md)."""
+    Off by default: over the default style mix a hair frame costs 1.6x (ICT) to 2.0x (built-in head) a
+    bare one at 256^2 / 64 spp (buzz and short 1.2-1.5x, coily and beards 1.6-2.6x;
+    benchmarks/render/hair_cost.py, BENCHMARKS.md)."""
     families: dict[str, Real] = Field(default_factory=lambda: {
         "buzz": 0.12, "short": 0.3, "medium": 0.2, "long": 0.15, "curly": 0.1, "coily": 0.08, "tied": 0.05})
     """Relative weights of the scalp styles (none, buzz, short, medium, long, curly, coily, tied)."""
