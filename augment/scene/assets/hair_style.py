@@ -29,11 +29,11 @@ class HairRanges(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    probability: Real = Field(0.0, ge=0.0, le=1.0)
+    probability: Real = Field(0.5, ge=0.0, le=1.0)
     """Probability that a sequence's head gets hair geometry at all (else bald, brows only painted).
-    Off by default: over the default style mix a hair frame costs 1.6x (ICT) to 2.0x (built-in head) a
-    bare one at 256^2 / 64 spp (buzz and short 1.2-1.5x, coily and beards 1.6-2.6x;
-    benchmarks/render/hair_cost.py, BENCHMARKS.md)."""
+    Half the heads by default: over the default style mix a hair frame costs 1.6x (ICT) to 2.0x (built-in
+    head) a bare one at 256^2 / 64 spp (buzz and short 1.2-1.5x, coily and beards 1.6-2.6x;
+    benchmarks/render/hair_cost.py, BENCHMARKS.md), so the mean frame about 1.3-1.5x."""
     families: dict[str, Real] = Field(default_factory=lambda: {
         "buzz": 0.12, "short": 0.3, "medium": 0.2, "long": 0.15, "curly": 0.1, "coily": 0.08, "tied": 0.05})
     """Relative weights of the scalp styles (none, buzz, short, medium, long, curly, coily, tied)."""
