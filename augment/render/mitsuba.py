@@ -21,6 +21,7 @@ from ..rig.model import PART_ID, PART_NAMES, FaceRig
 from ..scene.assets.appearance import Appearance, head_appearance
 from ..scene.assets.eyes import IrisMap
 from ..scene.assets.hair import HairGroup, grow_hair
+from ..scene.assets.hair_paint import painted_hair_class
 from ..scene.assets.skin import SkinMaps
 from ..scene.attached import AttachedMaterial, AttachedMesh, attached_world
 from ..scene.model import Camera, Light, Scene, pattern_spp
@@ -568,6 +569,12 @@ def _add_environment_xml(sdict: dict, path: str) -> None:
             sdict[f"xml_emitter_{i}"] = emitter
 
 
+HAIR_MAX_DEPTH = 4
+"""Path depth (``scene.max_depth`` when lower) of a head with hair strands. Paths in hair scatter from
+strand to strand up to the full depth, each scattering a BSDF sample, a light sample and a shadow ray
+through the ribbons, and after three little light is left. Side by side in one process
+(benchmarks/render/hair_profile.py, medium hair and a beard) depth 4 took the hair frame from 1.73x to
+1.26x the bare one; hair_cost.py's ratios did not resolve the change under load (BENCHMARKS.md)."""
 GREY_MELANIN = (0.02, 0.01)
 """(eumelanin, pheomelanin) of unpigmented strands: white hair is a nearly clear fibre."""
 
@@ -621,13 +628,15 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
     rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
     anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
-    look = head_appearance(rig, rest, scene.material, rng) if appearance is None else appearance
+    look = head_appearance(rig, rest, scene.material, rng, hair=scene.hair) if appearance is None else appearance
     color, cornea, roughness = look.vertex_color, look.vertex_cornea, look.vertex_roughness
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     # the clear disc goes (its iris is lit directly); its rim stays, blending shell into thin dielectric
     meshes = split_parts(rig, skip=(tri_cornea & (cornea[rig.triangles].min(axis=1) >= 0.5)) if CORNEA == "iris_coat"
                          else None)
-    sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": scene.max_depth,
+    groups = grow_hair(rig, rest, scene.hair)
+    depth = min(scene.max_depth, HAIR_MAX_DEPTH) if groups else scene.max_depth
+    sdict: dict = {"type": "scene", "integrator": {"type": "path", "max_depth": depth,
                                                    "hide_emitters": scene.background.kind != "env"}}
     for cam in scene.cameras:
         sdict[cam.name] = _sensor_dict(cam, scene)
@@ -659,7 +668,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         sdict[m.key] = mesh
     for key, att in zip(attached_keys(scene), scene.attachments):
         sdict[key] = _attached_mesh(att, key, attached_world(att, anchor, rest_world, rig.triangles, None))
-    hair = _add_hair(sdict, grow_hair(rig, rest, scene.hair), rig, rest_world,
+    hair = _add_hair(sdict, groups, rig, rest_world,
                      np.asarray(scene.cameras[0].position, np.float64))
     if scene.environment_xml:
         _add_environment_xml(sdict, scene.environment_xml)
@@ -673,6 +682,8 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
     backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
+    painted = painted_hair_class(rig, rest, scene.hair)  # hair colour between the strands
+    tri_class[painted > 0] = painted[painted > 0]
     renderer = FaceRenderer(rig, scene, mi_scene, meshes, anchor, backgrounds, tri_class, tri_cornea,
                             white_balance_gains(scene, tints), hair)
     renderer.dense = dense_points(rig, dense_landmarks) if dense_landmarks else None
