@@ -1,7 +1,7 @@
 """How much of the face a prop in front of it hides: share of the 68 points and of the face's pixels.
 
     PYTHONPATH=. python3 benchmarks/render/occluder_coverage.py [--draws 48] [--rigs builtin,ict]
-        [--row 0.25,0.6/0,0 --row 0.05,0.25/0,0 --row 0.05,0.25/0.3,0.9]
+        [--row 0.25,0.6/0,0 --row 0.05,0.25/0,0 --row 0.05,0.25/0,0.7]
 
 For each row, a distance range and an offset range (``scene.ranges.accessories.occluder_distance``
 and ``occluder_offset``), and each draw: one prop from
@@ -65,7 +65,7 @@ def main() -> None:
     ap.add_argument("--row", action="append", default=None, help="distance low,high/offset low,high (repeatable)")
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "render" / "occluder_coverage.json")
     args = ap.parse_args()
-    rows = args.row or ["0.25,0.6/0,0", "0.05,0.25/0,0", "0.05,0.25/0.3,0.9"]
+    rows = args.row or ["0.25,0.6/0,0", "0.05,0.25/0,0", "0.05,0.25/0,0.7"]
     ranges = [tuple(tuple(float(x) for x in half.split(",")) for half in r.split("/")) for r in rows]
     from augment.rig.resolve import resolve_rig
 

@@ -57,7 +57,7 @@ class AccessoryRanges(BaseModel):
     """Where the prop sits on the line from a face point to the camera, as a fraction of that distance
     (0: at the face, 1: at the camera), uniform. Held props and hands sit at or near the face; farther
     out a prop is magnified and hides most of it (benchmarks/render/occluder_coverage.py)."""
-    occluder_offset: tuple[Real, Real] = (0.3, 0.9)
+    occluder_offset: tuple[Real, Real] = (0.0, 0.7)
     """How far the prop's centre moves off its face point, outwards from the face centre across the
     line of sight, as a fraction of the prop's half-size, uniform: it covers that side of the face and
     reaches past its outline rather than the whole face (0: centred on the point)."""
