@@ -3,7 +3,7 @@
     PYTHONPATH=. python3 docs/make_accessories_sheet.py [--out docs/accessories_sheet.png] [--size 128] [--spp 32]
 
 Columns: clear rectangular glasses, round sunglasses, aviators, a cap, a beanie, a face mask (jaw
-half open), a hand, a microphone. The studio template, 20 degrees of yaw, fixed seeds.
+half open), a hand, a microphone (placed as the default ranges place props). The studio template, 20 degrees of yaw, fixed seeds.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from augment.io.files import write_png
 from augment.render import mitsuba as R
 from augment.rig.builtin import builtin_rig
 from augment.rig.ict import ict_rig
+from augment.scene.assets.accessories import AccessoryRanges
 from augment.scene.assets.glasses import make_glasses
 from augment.scene.assets.headfit import HeadFit
 from augment.scene.assets.occluders import make_occluder
@@ -31,11 +32,13 @@ HERE = Path(__file__).resolve().parent
 def _items(fit: HeadFit, cam: Camera) -> list[tuple]:
     g = np.random.default_rng
     at = np.array(cam.position)
+    defaults = AccessoryRanges()
+    placement = (defaults.occluder_distance, defaults.occluder_offset)  # where the default ranges put props
     return [make_glasses(fit, g(1), "rectangular", False), make_glasses(fit, g(2), "round", True),
             make_glasses(fit, g(3), "aviator", False), (make_headwear(fit, g(4), "cap"),),
             (make_headwear(fit, g(5), "beanie"),), (make_mask(fit, g(6)),),
-            (make_occluder(fit, at, g(7), "hand", (0.5, 0.33, 0.26), (0.35, 0.45)),),
-            (make_occluder(fit, at, g(8), "microphone", (0.5, 0.33, 0.26), (0.3, 0.4)),)]
+            (make_occluder(fit, at, g(7), "hand", (0.5, 0.33, 0.26), *placement),),
+            (make_occluder(fit, at, g(8), "microphone", (0.5, 0.33, 0.26), *placement),)]
 
 
 def main() -> None:

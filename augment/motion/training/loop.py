@@ -158,7 +158,8 @@ def train_run(cfg: TrainConfig, out: Path | str, progress: bool = True, data: Ru
             losses.append(train_step(cfg, data, model, opt, rng, device, metric))
             step += 1
             bar.update(step, loss=f"{np.mean(losses[-20:]):.4f}")
-            out_of_time = budget_used >= 1.0
+            spent = seconds_before + time.perf_counter() - started  # after the step: stop as soon as it is over
+            out_of_time = bool(cfg.time_budget_min) and spent >= 60.0 * cfg.time_budget_min
             if step % cfg.val_every == 0 or step == cfg.steps or out_of_time:
                 val = evaluate_mm(model, rig_layer, data.validation, face, device)
                 entry = {"step": step, "loss": float(np.mean(losses[-cfg.val_every:])), **val,
