@@ -152,7 +152,7 @@ class SceneSpec(_Section):
     ranges: SceneRanges = Field(default_factory=SceneRanges)
     """How far sampled scenes stray from the template (``augment.scene.randomize.SceneRanges``, each
     field documented there): yaw_deg, pitch_deg, distance_scale, fov_scale, principal_jitter_px,
-    target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation, exposure_jitter,
+    target_jitter_m, ev_jitter, kelvin, light_orbit_deg, env_rotation, exposure_jitter, metering,
     photo_background, photo_fov_deg, photo_level, accessories (glasses, headwear, face_mask, occluder
     probabilities and their ranges: ``augment.scene.assets.accessories``), body (a neck, shoulders and torso in a
     garment: ``scene.assets.garments.BodyRanges``), hair (``scene.assets.hair_style.HairRanges``); unset fields
@@ -186,6 +186,10 @@ class RenderSpec(_Section):
     denoise: bool | None = None
     """Denoise RGB with OIDN (the optional ``pyoidn`` package, installed by scripts/install.sh); labels
     are never denoised. Unset: the scene template decides (the shipped templates denoise)."""
+    skin_texels: int | None = Field(None, ge=64, le=4096)
+    """Texels per UV tile side of the skin maps (albedo, roughness, pores). Unset: from the image size,
+    3 per pixel of the larger side from 256 to 1,024 (``scene.assets.skin.texels_for``; 512 at 160 px);
+    set it higher for close-ups where the face fills the frame."""
 
 
 class OutputSpec(_Section):

@@ -231,12 +231,13 @@ def point_labels(rig: FaceRig, world: np.ndarray, targets: np.ndarray, lm_eps: n
     return out
 
 
-def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None
-               ) -> dict[str, np.ndarray]:
-    """(H, W, 4) accumulated linear render → exposure and white balance, optional OIDN, the background
-    (H, W, 3) unless the environment is visible, sRGB: ``rgb``, ``alpha``, ``rgb8`` (and ``denoised``)."""
+def finish_rgb(rgba: np.ndarray, scene: Scene, white_balance: np.ndarray, background: np.ndarray | None,
+               meter_ev: float = 0.0) -> dict[str, np.ndarray]:
+    """(H, W, 4) accumulated linear render → exposure (``scene.exposure_ev`` plus the metered
+    ``meter_ev``, see ``exposure``) and white balance, optional OIDN, the background (H, W, 3) unless
+    the environment is visible, sRGB: ``rgb``, ``alpha``, ``rgb8`` (and ``denoised``)."""
     lin = rgba.copy()
-    lin[..., :3] *= (2.0 ** scene.exposure_ev) * white_balance
+    lin[..., :3] *= (2.0 ** (scene.exposure_ev + meter_ev)) * white_balance
     out: dict[str, np.ndarray] = {}
     if scene.denoise:
         clean = denoise(lin[..., :3])

@@ -31,6 +31,7 @@ from .arrays import (blend_pose, cast_through_lashes, finish_rgb, pixel_centre_r
 from ..io.files import read_linear_rgb
 from .backgrounds import background_image, env_mean_radiance, resolve_image
 from .denoise import set_denoise_threads
+from .exposure import face_meter_ev
 from .landmarks_dense import dense_landmarks as dense_points
 from .landmarks_eyes import cornea_normals, eye_rings
 from .hair import bundle_rays, hair_coverage, posed_strands, ribbon_layout, ribbon_vertices
@@ -290,6 +291,7 @@ class FaceRenderer:
         # (A + 1,) per attached mesh, then the entry of "none" (index -1)
         self.attached_code = np.array([ATTACHED_CODES.get(a.seg_class, OCCLUDER) for a in atts] + [0], np.int8)
         self.attached_clear = np.array([not a.hides_points for a in atts] + [False], bool)
+        self.metered_ev: dict[str, float] = {}  # camera name → EV of its face metering (render.exposure)
         self.dense = None  # landmarks_dense.DenseLandmarks labelled every frame (build_renderer's dense_landmarks)
         self._eye_vertices = _eye_vertex_sets(rig)
         # triangles whose shading normals are the cornea's; their label normals are the mesh's own
@@ -483,11 +485,25 @@ class FaceRenderer:
             ta = time.perf_counter()
             arrays["head_pose"] = np.eye(4) if head_pose is None else np.asarray(head_pose, dtype=np.float64)
             if rgb:
-                arrays.update(finish_rgb(accum[i], scene, self.white_balance, self.backgrounds[scene.cameras[i].name]))
+                arrays.update(finish_rgb(accum[i], scene, self.white_balance, self.backgrounds[scene.cameras[i].name],
+                                         self._meter(scene.cameras[i].name, accum[i], arrays["seg"])))
             out[cam.name] = arrays
             t_post += time.perf_counter() - ta
         self.timings = {"upload": t_up, "rgb": t_rgb, "labels": t_lab, "post": t_post, "total": time.perf_counter() - t0}
         return out
+
+    def _meter(self, name: str, rgba: np.ndarray, seg: np.ndarray) -> float:
+        """EV the face metering adds for camera ``name``: metered on its first frame that shows enough skin
+        and held (``metered_ev``); 0 for ``metering: fixed`` and until a face is seen."""
+        if self.scene.metering != "face":
+            return 0.0
+        if name not in self.metered_ev:
+            ev = face_meter_ev(rgba[..., :3] * (2.0 ** self.scene.exposure_ev) * self.white_balance, seg,
+                               self.scene.material.skin_tone)
+            if ev is None:
+                return 0.0
+            self.metered_ev[name] = ev
+        return self.metered_ev[name]
 
     def _shutter_substeps(self, world: np.ndarray, vertices: np.ndarray, head_pose: np.ndarray | None,
                           prev_vertices: np.ndarray | None, prev_pose: np.ndarray | None

@@ -24,7 +24,9 @@ from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
+from ..scene.assets.appearance import head_appearance
 from ..scene.assets.body import dress_scene
+from ..scene.assets.skin import texels_for
 from .blink_layer import check_eyelids
 from .plan import SequencePlan, load_takes, plan_sequence
 from .scene_build import build_scene, resolve_hdris, wear_accessories
@@ -94,7 +96,11 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     scene, body = dress_scene(scene, rig, decoded.rest, recipe.scene.ranges.body, sequence_rng(recipe.seed, index, "body"))
     if body is not None:
         scene_params = {**scene_params, "body": body}
-    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=sequence_rng(recipe.seed, index, "materials"),
+    materials = sequence_rng(recipe.seed, index, "materials")  # the appearance, then noise backgrounds
+    texels = recipe.render.skin_texels or texels_for(max(max(c.width, c.height) for c in scene.cameras))
+    look = head_appearance(rig, decoded.rest, scene.material, materials, skin_texels=texels, hair=scene.hair)
+    scene_params = {**scene_params, "skin_texels": texels}
+    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=materials, appearance=look,
                               dense_landmarks=recipe.output.dense_landmarks)
     t_build = time.perf_counter()
     out = recipe.output
@@ -103,7 +109,7 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
         stages = _render_frames(renderer, writer, seq, decoded)
         t_render = time.perf_counter()
         meta = seq.summary()
-        meta["scene"] = scene_params
+        meta["scene"] = {**scene_params, "metered_ev": renderer.metered_ev} if renderer.metered_ev else scene_params
         meta["performance"]["weights"] = decoded.weight_layer
         meta["performance"]["eye_rotation"] = decoded.eye_rotation
         meta["rig"] = {"name": rig.name, "fingerprint": rig.fingerprint()}

@@ -72,7 +72,8 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
     """The values that vary between sequences, for the manifest (and coverage histograms)."""
     m = scene.material
     return {
-        "template": template, "seed": scene.seed, "exposure_ev": scene.exposure_ev, "shutter": scene.shutter,
+        "template": template, "seed": scene.seed, "exposure_ev": scene.exposure_ev, "metering": scene.metering,
+        "shutter": scene.shutter,
         "cameras": [{"name": c.name, "position": list(c.position), "target": list(c.target), "fov_deg": c.fov_deg,
                      "principal_offset": list(c.principal_offset)} for c in scene.cameras],
         "lights": [{"kind": light.kind, "ev": light.ev, "kelvin": light.kelvin, "rotation_deg": light.rotation_deg,

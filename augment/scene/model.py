@@ -329,7 +329,11 @@ class Scene:
     blur_steps: StrictInt = 4
     """Number of sub-frames averaged when ``shutter`` > 0 (spp is split between them)."""
     exposure_ev: Real = 0.0
-    """Camera exposure: linear RGB is multiplied by 2**exposure_ev before writing."""
+    """Camera exposure: linear RGB is multiplied by 2**exposure_ev before writing (after metering)."""
+    metering: StrictStr = "fixed"
+    """fixed: the exposure is ``exposure_ev`` alone. face: each camera first meters the light on the
+    face's skin on its first frame with a face and holds it for the sequence (face-priority
+    auto-exposure, ``render.exposure``); ``exposure_ev`` is then an offset from it."""
     white_balance: Real = 0.7
     """Camera white balance: 0 keeps the lights' colour cast, 1 fully neutralises the mean light colour."""
     denoise: StrictBool = False
@@ -365,3 +369,5 @@ class Scene:
             raise InputError(f"scene white_balance must be in [0, 1], got {self.white_balance}")
         if self.blur_steps < 1:
             raise InputError(f"scene blur_steps must be >= 1, got {self.blur_steps}")
+        if self.metering not in ("fixed", "face"):
+            raise InputError(f"scene metering must be 'fixed' or 'face', got {self.metering!r}")

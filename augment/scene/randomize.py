@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
@@ -58,6 +59,9 @@ class SceneRanges(BaseModel):
     """Rotate environment maps and the sun uniformly about +y."""
     exposure_jitter: Real = 0.3
     """Standard deviation of the camera exposure EV."""
+    metering: Literal["fixed", "face"] = "face"
+    """Camera exposure of sampled scenes: face meters the light on the face (``Scene.metering``), as
+    cameras that photograph people do; fixed keeps the template's exposure (and the jitter above)."""
     photo_background: Real = 1.0
     """Probability that a template's noise background becomes a crop of a real HDR panorama (0 keeps
     the noise; without panoramas the noise stays)."""
@@ -180,7 +184,7 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
         lights=tuple(sample_light(lt, rng, r) for lt in template.lights),
         material=sample_material(template.material, rng),
         background=sample_background(template.background, rng, r),
-        exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)),
+        exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)), metering=r.metering,
         seed=int(rng.integers(0, 2**31 - 1)))
     # hair from its own generator (seeded by the drawn seed): what ``rng`` draws next stays the same
     hair = sample_hair_style(np.random.default_rng([scene.seed, 0x4A12]), r.hair)

@@ -7,7 +7,7 @@ repository's committed files: the real photographs are licensed for research onl
     python benchmarks/eval/sim2real.py [--rows synthetic,real,finetune,fixed_labels,frames_500,...] \
         [--feature NAME=KEY=VALUE ...] [--box landmarks|detector --detector-boxes FILE] \
         [--sequences 130] [--no-render] [--steps 1500] [--finetune-steps 400] [--size 128] [--batch 32] \
-        [--device auto] [--out runs/sim2real]
+        [--device auto] [--seed 0] [--out runs/sim2real]
 
 Rows (``--rows``, comma-separated; default ``synthetic,real,finetune``; every ``--feature`` NAME is
 added when not listed). Each row trains ``--steps`` steps of ``--batch`` from scratch (the
@@ -142,7 +142,8 @@ def box_args(args: argparse.Namespace) -> list[str]:
 def eval_run(out: Path, args: argparse.Namespace, spec: RunSpec, dataset: Path | None) -> dict:
     cmd = ["eval", "sim2real", "--real", str(REAL / SETS[0]), "--real", str(REAL / SETS[1]), "--out", str(out),
            "--steps", str(args.steps), "--finetune-steps", str(args.finetune_steps), "--size", str(args.size),
-           "--batch", str(args.batch), "--device", args.device, "--no-progress", *spec.extra, *box_args(args)]
+           "--batch", str(args.batch), "--device", args.device, "--seed", str(args.seed), "--no-progress", *spec.extra,
+           *box_args(args)]
     if dataset is not None:
         cmd += ["--dataset", str(dataset)]
     if main(cmd) != 0:
@@ -191,6 +192,7 @@ def parse() -> argparse.Namespace:
     p.add_argument("--size", type=int, default=128)
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--seed", type=int, default=0, help="training seed of every row (repeat a row to see its spread)")
     p.add_argument("--out", default=str(REPO / "runs" / "sim2real"))
     return p.parse_args()
 
@@ -213,7 +215,7 @@ def run() -> None:
         report = eval_run(out / spec.name, args, spec, Path(datasets[spec.dataset]["path"]) if spec.dataset else None)
         rows += rows_of(report, spec)
         reports.append(report)
-    result = {"command": " ".join(sys.argv), "datasets": datasets, "network": reports[0]["network"],
+    result = {"command": " ".join(sys.argv), "seed": args.seed, "datasets": datasets, "network": reports[0]["network"],
               "device": reports[0]["device"], "box_protocol": reports[0]["box_protocol"], "rows": rows}
     with atomic_path(out / "sim2real.json") as tmp:
         tmp.write_text(json.dumps(result, indent=2))

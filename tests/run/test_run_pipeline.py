@@ -18,6 +18,7 @@ from augment.cli import main
 from augment.dataset.layout import DatasetLayout
 from augment.dataset.loader import FaceDataset
 from augment.io.files import read_image
+from augment.scene.assets.skin import texels_for
 
 
 REGRESSION = Path(__file__).resolve().parents[2] / "recipes" / "regression.yaml"
@@ -127,6 +128,22 @@ def test_meta_records_where_the_time_went(reference_run):
     assert all(timing[k] > 0 for k in stages + ("decode", "scene_build"))
     assert sum(timing[k] for k in stages) <= timing["render_and_write"]
     assert timing["rgb"] > timing["post"]
+
+
+def test_skin_maps_follow_the_image_size(reference_run):
+    """Unset ``render.skin_texels``: the maps' resolution comes from the image size, recorded with the scene."""
+    recipe, root = reference_run
+    side = max(yaml.safe_load(recipe.read_text())["render"][k] for k in ("width", "height"))
+    scene = json.loads((root / "seq_000000" / "meta.json").read_text())["scene"]
+    assert scene["skin_texels"] == texels_for(side) < 1024
+
+
+def test_randomized_scenes_meter_on_the_face(reference_run):
+    """Sampled scenes expose for the face (render.exposure): the metered EV of each camera is recorded."""
+    _, root = reference_run
+    for seq in sorted(root.glob("seq_*")):
+        scene = json.loads((seq / "meta.json").read_text())["scene"]
+        assert scene["metering"] == "face" and abs(scene["metered_ev"]["cam0"]) <= 4.0
 
 
 def test_bad_thread_count_exits_2(reference_run, tmp_path, capsys):

@@ -36,8 +36,9 @@ def test_every_template_loads_as_the_hand_written_loader_did():
     expected = json.loads((Path(__file__).parent / "data" / "templates_before_pydantic.json").read_text())
     assert sorted(expected) == template_names()
     for name, text in expected.items():
-        # fields added after those reprs were written, empty in every template
-        assert repr(load_scene(name)).replace(", attachments=(), hair=None)", ")") == text, name
+        # fields added after those reprs were written, at their defaults in every template
+        got = repr(load_scene(name)).replace(", attachments=(), hair=None)", ")").replace(" metering='fixed',", "")
+        assert got == text, name
 
 
 @pytest.mark.parametrize("text, match", [

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from augment.rig.builtin import builtin_rig
-from augment.scene.assets.skin import fitzpatrick_type, skin_maps
+from augment.scene.assets.skin import SKIN_TEXELS, TEXELS_PER_PIXEL, fitzpatrick_type, skin_maps, texels_for
 from augment.scene.assets.uvraster import rasterize_uv
 from augment.scene.model import Material
 from augment.scene.randomize import sample_material
@@ -83,3 +83,10 @@ def test_lid_margin_is_a_thin_glossy_band(rig):
     cheek = _lookup(maps, rig, lm[2], maps.roughness)
     assert cheek > 0.4  # the band stays on the lid edge
     assert (maps.roughness < WET_ROUGHNESS + 0.05).mean() < 0.01  # thin: under 1 % of the atlas
+
+
+@pytest.mark.parametrize("side, texels", [(16, 256), (64, 256), (96, 512), (160, 512), (171, 1024), (256, 1024),
+                                          (384, 1024), (4096, 1024)])
+def test_skin_texels_follow_the_image_size(side, texels):
+    assert texels_for(side) == texels
+    assert texels >= min(SKIN_TEXELS, TEXELS_PER_PIXEL * side) or texels == SKIN_TEXELS

@@ -27,6 +27,12 @@ from .uvraster import dilate, rasterize_uv
 MELANIN = np.array([0.6, 1.0, 1.8], np.float32)
 HAEMOGLOBIN = np.array([0.12, 1.0, 0.85], np.float32)
 SKIN_TEXELS = 1024  # texels per UV tile side
+MIN_TEXELS = 256
+TEXELS_PER_PIXEL = 3.0
+"""Texels per UV tile side per pixel of image side in ``texels_for``: a face fills at most ~0.65 of the
+image side in the shipped framings (the landmark box of recipes/sim2real.yaml at distance 0.8) and a
+texel covers ~0.30 mm of ICT's face at 1024 (0.40 mm on the built-in head), so 3 texels per image pixel
+keep a texel under half a pixel of the nearest face on both rigs."""
 TEXTURED_PARTS = ("skin", "lips")
 WET_ROUGHNESS = 0.08  # principled roughness of the wet lid margin
 
@@ -131,6 +137,15 @@ def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Gene
         maps.append(dilate(img, m))
     return SkinMaps(maps[0], maps[1][..., 0], maps[2][..., 0], atlas.origin, atlas.tiles,
                     bump_scale=float(mat.pore_depth))
+
+
+def texels_for(image_side: int) -> int:
+    """Texels per UV tile side of the skin maps for images ``image_side`` pixels across: the smallest
+    power of two of at least ``TEXELS_PER_PIXEL`` per pixel, from ``MIN_TEXELS`` to ``SKIN_TEXELS``.
+    Finer maps add nothing to such images (Mitsuba's bitmap has no mipmaps: they only alias into
+    noise) and cost scene-build time in proportion to their texel count."""
+    need = TEXELS_PER_PIXEL * int(image_side)
+    return int(min(SKIN_TEXELS, max(MIN_TEXELS, 2 ** int(np.ceil(np.log2(max(need, 1.0)))))))
 
 
 def downsample(maps: SkinMaps, levels: int) -> SkinMaps:
