@@ -48,6 +48,26 @@ class IdentitySpec(_Section):
     """Scale of the standard deviation (0 = the mean face, 1 = the prior)."""
 
 
+class ExpressionHoldSpec(_Section):
+    """A smile held over a sequence's motion (``augment.sampling.expression_hold``)."""
+
+    probability: float = Field(0.0, ge=0.0, le=1.0)
+    """Share of sequences that hold a smile on top of their motion (0: none)."""
+    amplitude: tuple[float, float] = (0.3, 1.0)
+    """Range of the smile's mouthSmile weight, uniform (cheekSquint and eyeSquint follow it)."""
+    open_share: float = Field(0.4, ge=0.0, le=1.0)
+    """Share of the smiles with parted lips over the teeth (jawOpen, mouthUpperUp, mouthLowerDown)."""
+    asymmetry: float = Field(0.2, ge=0.0, le=1.0)
+    """The right side's weights are scaled by 1 + d, d uniform in [-asymmetry, asymmetry]."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "ExpressionHoldSpec":
+        low, high = self.amplitude
+        if not 0.0 <= low <= high <= 1.0:
+            raise ValueError(f"amplitude: expected 0 <= low <= high <= 1, got {[low, high]}")
+        return self
+
+
 class PerformanceSpec(_Section):
     """How each sequence's motion is made."""
 
@@ -89,6 +109,10 @@ class PerformanceSpec(_Section):
     rad per unit of up − down: Live Link's own eye tracking) on rigs whose eyeLook shapes move only the
     lids (ICT; ``augment.rig.eye_rotation``), every source; the gaze and iris labels follow. Rigs whose
     shapes turn the eyes (the built-in head) are left as they are."""
+    expression_hold: ExpressionHoldSpec = Field(default_factory=ExpressionHoldSpec)
+    """A smile that some sequences hold on top of their motion, every source and decoder alike: its
+    probability and ranges (``ExpressionHoldSpec``). Held weights are bounded to [0, 1] with the motion's,
+    also on ``take``."""
 
     _validate_source = field_validator("source", mode="before")(_dist)
 

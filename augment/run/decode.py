@@ -27,7 +27,8 @@ class DecodedSequence:
     z_perf: np.ndarray | None
     """(S, D) float32 performance codes, one per segment (None when the rig evaluated the meshes)."""
     weights: np.ndarray | None
-    """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None."""
+    """(T, E) float32 source blend weights (``take``/``keyframes``; the α-blend for ``interpolate``), else None;
+    with a held expression, plus the hold, clipped to [0, 1]."""
     weight_layer: dict[str, Any] | None = None
     """What ``performance.bounded``/``dynamics`` did (``weight_layer.weight_summary``), None when off."""
     eye_rotation: dict[str, Any] | None = None
@@ -40,6 +41,13 @@ def source_weights(plan: SequencePlan) -> np.ndarray | None:
     if not w:
         return None
     return w[0] if len(w) == 1 else (1 - plan.performance.alpha) * w[0] + plan.performance.alpha * w[1]
+
+
+def held(weights: np.ndarray, hold: np.ndarray | None) -> np.ndarray:
+    """(T, E) ``weights`` with the (E,) held expression added, clipped to [0, 1] (as they are without one)."""
+    if hold is None:
+        return weights
+    return np.clip(np.asarray(weights, np.float64) + np.asarray(hold, np.float64)[None, :], 0.0, 1.0)
 
 
 def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSequence:
@@ -73,7 +81,8 @@ def decode_plan(plan: SequencePlan, rig: FaceRig, checkpoint: Any) -> DecodedSeq
     vertices, layer, eyes = _layers(plan, rig, vertices, rest)
     return DecodedSequence(vertices=vertices, rest=np.asarray(rest, np.float32), z_id=np.asarray(z_id, np.float32),
                            z_perf=np.asarray(z_perf, np.float32),
-                           weights=None if weights is None else np.asarray(weights, np.float32), weight_layer=layer,
+                           weights=None if weights is None else np.asarray(held(weights, perf.hold), np.float32),
+                           weight_layer=layer,
                            eye_rotation=eyes)
 
 
@@ -86,10 +95,11 @@ def _layers(plan: SequencePlan, rig: FaceRig, vertices: np.ndarray, rest: np.nda
     if perf.blinks is not None:
         vertices = apply_blinks(rig, vertices, rest, plan.times, perf.blinks)
     layer, fitted = None, None
-    if perf.bounded or perf.dynamics:
+    if perf.bounded or perf.dynamics or perf.hold is not None:
         dyn = dynamics_filter(rig) if perf.dynamics else None
-        result = apply_weight_layer(rig, vertices, rest, perf.bounded, dyn, plan.fps)
-        vertices, layer, fitted = result.vertices, weight_summary(result, perf.bounded, dyn), result.weights
+        bounded = perf.bounded or perf.hold is not None  # a held smile on top of a take stays inside [0, 1]
+        result = apply_weight_layer(rig, vertices, rest, bounded, dyn, plan.fps, perf.hold)
+        vertices, layer, fitted = result.vertices, weight_summary(result, bounded, dyn), result.weights
     eyes = None
     if perf.eye_rotation:
         vertices, eyes = apply_eye_rotation(rig, vertices, rest, fitted, "weight_layer")
@@ -134,6 +144,7 @@ def evaluate_plan(plan: SequencePlan, rig: FaceRig) -> DecodedSequence:
     weights = source_weights(plan)
     if weights is None or plan.identity_weights is None:
         raise ValueError("rig evaluation needs take weights and prior identity weights")
+    weights = held(weights, plan.performance.hold)
     vertices = rig.evaluate(plan.identity_weights[None], weights)  # (T, V, 3)
     rest = rig.evaluate(plan.identity_weights, None)
     eyes = None

@@ -19,6 +19,7 @@ from ..perf.performance import Performance, load_performances
 from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.blinks import BlinkTrack, load_blink_statistics, sample_blinks
+from ..sampling.expression_hold import sample_hold
 from ..sampling.head_pose import HeadPoseProcess
 from ..sampling.segments import segment_starts
 from ..sampling.seeds import sequence_rng, sequence_seed
@@ -60,6 +61,10 @@ class PerformanceChoice:
     """Generated motion brought to the real per-channel dynamics after decoding (``performance.dynamics``)."""
     eye_rotation: bool = False
     """Eyeballs turned by the eyeLook weights after decoding, on rigs that need it (``performance.eye_rotation``)."""
+    hold: np.ndarray | None = None
+    """(E,) expression weights held over the motion (``performance.expression_hold``), None: no hold."""
+    hold_record: dict[str, Any] | None = None
+    """What was held (kind, amplitude, asymmetry), for meta.json."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +102,7 @@ class SequencePlan:
                             "window_starts_s": list(perf.window_starts), "alpha": perf.alpha,
                             "keyframe_every": perf.keyframe_every or None,
                             "segment_starts_s": list(perf.segment_starts),
-                            "blinks": blink_summary(perf.blinks, self.times)},
+                            "blinks": blink_summary(perf.blinks, self.times), "expression_hold": perf.hold_record},
             "scene": self.scene_params,
         }
 
@@ -211,6 +216,11 @@ def plan_sequence(recipe: Recipe, index: int, rig: FaceRig, takes: Sequence[Perf
         perf = replace(perf, bounded=recipe.performance.bounded, dynamics=recipe.performance.dynamics)
     if recipe.performance.eye_rotation:
         perf = replace(perf, eye_rotation=True)
+    hold = recipe.performance.expression_hold
+    drawn = sample_hold(rig.expression_names, sequence_rng(seed, index, "expression"), hold.probability,
+                        hold.amplitude, hold.open_share, hold.asymmetry)
+    if drawn is not None:
+        perf = replace(perf, hold=drawn[0], hold_record=drawn[1])
     hp = recipe.head_pose
     rot, trans = HeadPoseProcess(hp.rotation_std_deg, (0.0, 0.0, 0.0), hp.translation_std_m,
                                  hp.timescale_s).sample(sequence_rng(seed, index, "head_pose"), times)

@@ -137,12 +137,16 @@ def move_meshes(rig: FaceRig, vertices: np.ndarray, delta: np.ndarray) -> tuple[
 
 
 def apply_weight_layer(rig: FaceRig, vertices: np.ndarray, rest: np.ndarray, bounded: bool,
-                       dynamics: DynamicsFilter | None = None, fps: float = 30.0) -> WeightLayerResult:
+                       dynamics: DynamicsFilter | None = None, fps: float = 30.0, hold: np.ndarray | None = None
+                       ) -> WeightLayerResult:
     """(T, V, 3) meshes with bounded weights (``bounded``) and/or filtered dynamics (``dynamics``: a
-    ``sampling.dynamics.DynamicsFilter``, or None to keep the decoded trajectories); see the module."""
+    ``sampling.dynamics.DynamicsFilter``, or None to keep the decoded trajectories), with the (E,)
+    weights ``hold`` added to every frame before the bound (``sampling.expression_hold``); see the module."""
     h = normal_matrix(rig)
     decoded = solve_normal(h, projections(rig, vertices, rest))
     target, gains = (decoded, None) if dynamics is None else dynamics.filter(decoded, fps)
+    if hold is not None:
+        target = target + np.asarray(hold, np.float64)[None, :]
     weights = box_project(box_matrix(h), target) if bounded else target
     out, moved = move_meshes(rig, vertices, weights - decoded)
     return WeightLayerResult(out, decoded, weights, moved, gains)

@@ -10,7 +10,7 @@ import numpy as np
 
 # Independent random streams inside one sequence. Appending new names keeps old streams unchanged.
 STREAMS: tuple[str, ...] = ("identity", "performance", "timing", "head_pose", "scene", "camera", "render", "materials",
-                          "blinks", "accessories", "body")
+                          "blinks", "accessories", "body", "expression")
 
 
 def sequence_rng(root_seed: int, index: int, stream: str) -> np.random.Generator:
