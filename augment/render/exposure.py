@@ -2,9 +2,9 @@
 
 A phone or a photographer exposes for the face: a backlit face under a bright sky is not left
 black, and a face in front of a dim wall is not blown out. With a fixed exposure the shipped
-templates did both (the median skin pixel of recipes/sim2real.yaml's outdoor frames read 36 / 255,
-its HDRI frames clipped 9 % of the skin pixels on average; ``benchmarks/render/face_exposure.py``). The meter reads the
-*light on the face*, not its brightness: the median linear luminance of the skin pixels divided by
+templates did both (recipes/sim2real.yaml's outdoor frames: median skin pixel 47 / 255; its HDRI
+frames: 8.7 % of the skin pixels clipped; real photographs: 125; ``benchmarks/render/face_exposure.py``).
+The meter reads the *light on the face*, not its brightness: the median linear luminance of the skin pixels divided by
 the luminance of the drawn skin tone, so dark skin stays dark and light skin light, as under an
 incident-light meter. Each camera meters on its first frame and holds the value for the sequence
 (AE lock): no flicker, and every frame of a sequence shares one exposure.
