@@ -52,7 +52,9 @@ class ExpressionHoldSpec(_Section):
     """A smile held over a sequence's motion (``augment.sampling.expression_hold``)."""
 
     probability: float = Field(0.0, ge=0.0, le=1.0)
-    """Share of sequences that hold a smile on top of their motion (0: none)."""
+    """Share of sequences that hold a smile on top of their motion (0: none). At 0.7 it brought
+    recipes/sim2real.yaml's smile statistics to the real photographs' but not its real-photo error down
+    (BENCHMARKS.md, sim2real), so it is off unless a recipe asks."""
     amplitude: tuple[float, float] = (0.3, 1.0)
     """Range of the smile's mouthSmile weight, uniform (cheekSquint and eyeSquint follow it)."""
     open_share: float = Field(0.4, ge=0.0, le=1.0)
