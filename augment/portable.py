@@ -21,7 +21,8 @@ from decimal import Decimal, getcontext
 import numpy as np
 
 __all__ = ["matmul", "lincomb", "exact_matmul", "fixed_right_operand", "sum_axis", "total", "mean_axis", "norm",
-           "cholesky_psd", "eigh_jacobi", "sin", "cos", "tan", "exp", "log", "atan", "atan2", "asin", "erf"]
+           "cholesky_psd", "eigh_jacobi", "sin", "sin_approx", "cos", "tan", "exp", "log", "atan", "atan2", "asin",
+           "power", "erf"]
 
 
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -207,6 +208,28 @@ def sin(x: np.ndarray) -> np.ndarray:
     return _sine_quadrant(x, 0, "sin")
 
 
+_SIN_APPROX_C = _SIN_C[:7]  # x^3 .. x^15 on |r| <= pi/2: within 2e-11
+
+
+def sin_approx(x: np.ndarray) -> np.ndarray:
+    """sin(x) for noise and patterns over millions of texels, where the same bits on every machine
+    matter and the last digits do not; |x| < 1e6. One reduction by 2 pi (in float64), a fold into
+    [-pi/2, pi/2] and an odd polynomial. float64 in: within 2e-11, a third of ``sin``'s time; float32
+    in: the fold and polynomial in float32, within 1e-6, in about half that time."""
+    x = np.asarray(x)
+    single = x.dtype == np.float32
+    x64 = x.astype(np.float64, copy=False)
+    if x64.size and not (-1e6 <= x64.min() and x64.max() <= 1e6):
+        raise ValueError("portable.sin_approx: argument beyond ±1e6")
+    r = x64 - np.rint(x64 * (0.5 / math.pi)) * (2.0 * math.pi)
+    if single:
+        r = r.astype(np.float32)
+    half_pi, pi = r.dtype.type(0.5 * math.pi), r.dtype.type(math.pi)
+    r = np.where(np.abs(r) > half_pi, np.copysign(pi, r) - r, r)
+    r2 = r * r
+    return r + r * r2 * _horner(_SIN_APPROX_C, r2)
+
+
 def cos(x: np.ndarray) -> np.ndarray:
     """cos(x), float64; |x| < 1e7."""
     return _sine_quadrant(x, 1, "cos")
@@ -239,6 +262,18 @@ def log(x: np.ndarray) -> np.ndarray:
     s2 = s * s
     series = _horner([2.0 / (2 * i + 1) for i in range(16)], s2)
     return (e * _LN2_PARTS[0] + (s * series + e * _LN2_PARTS[1]))
+
+
+def power(x: np.ndarray, e: float) -> np.ndarray:
+    """x ** e for x >= 0 and a real exponent, float64, as exp(e log x) (0 ** e is 0 for e > 0, inf for e < 0)."""
+    x = np.asarray(x, np.float64)
+    if np.any(x < 0):
+        raise ValueError("portable.power: base must be >= 0")
+    pos = x > 0
+    out = np.where(pos, 0.0, 0.0 if e > 0 else (1.0 if e == 0 else np.inf))
+    if pos.any():
+        out[pos] = exp(e * log(x[pos]))
+    return out
 
 
 def atan(x: np.ndarray) -> np.ndarray:

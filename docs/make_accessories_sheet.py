@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from augment.io.files import write_png
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.rig.builtin import builtin_rig
 from augment.rig.ict import ict_rig
 from augment.scene.assets.accessories import AccessoryRanges
@@ -59,7 +59,7 @@ def main() -> None:
         for k, atts in enumerate(_items(fit, cam)):
             scene = dataclasses.replace(base, cameras=(cam,), spp=args.spp, attachments=tuple(atts))
             verts = rig.evaluate(None, w) if k == 5 else rig.canonical
-            tiles.append(R.build_renderer(rig, scene).render_frame(verts, frame_index=0)["cam0"]["rgb8"])
+            tiles.append(scene_renderer(rig, scene).render_frame(verts, frame_index=0)["cam0"]["rgb8"])
         rows.append(np.concatenate(tiles, axis=1))
     write_png(args.out, np.concatenate(rows, axis=0))
 

@@ -15,7 +15,7 @@ CLASSES = ("brown", "hazel", "blue", "green")
 
 
 def _tile(rig, material, size: int, spp: int) -> np.ndarray:
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.scene.model import Camera
     from augment.scene.templates import load_scene
 
@@ -23,7 +23,7 @@ def _tile(rig, material, size: int, spp: int) -> np.ndarray:
     eye = lm[36:42].mean(axis=0) - lm.mean(axis=0)  # the subject's right eye
     cam = Camera.orbit(0.1, 0.0, 3.0, tuple(float(x) for x in eye), width=size, height=size * 3 // 4, fov_deg=16.0)
     sc = dataclasses.replace(load_scene("studio"), cameras=(cam,), spp=spp, material=material, seed=5)
-    return R.build_renderer(rig, sc, rng=np.random.default_rng(5)).render_frame(rig.canonical)["cam0"]["rgb8"][..., :3]
+    return scene_renderer(rig, sc, rng=np.random.default_rng(5)).render_frame(rig.canonical)["cam0"]["rgb8"][..., :3]
 
 
 def main() -> None:

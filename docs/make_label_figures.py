@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from augment.io.files import write_png
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.rig.builtin import builtin_rig
 from augment.scene.model import Camera, Light, Scene
 
@@ -61,7 +61,7 @@ def main() -> None:
         cam = Camera.orbit(0.6, float(yaw), 5.0, width=args.size, height=args.size, fov_deg=30.0)
         scene = Scene(cameras=(cam,), spp=args.spp, seed=1,
                       lights=(Light(kind="area", position=(0.3, 0.4, 0.8), size=0.5), Light(kind="constant", ev=-2.0)))
-        view = R.build_renderer(rig, scene).render_frame(rig.canonical)["cam0"]
+        view = scene_renderer(rig, scene).render_frame(rig.canonical)["cam0"]
         path = Path(args.out) / f"labels_yaw{yaw:02d}.png"
         write_png(path, draw(view, 2))
         print(f"{path}  {path.stat().st_size // 1024} KB")

@@ -124,3 +124,17 @@ def test_allowed_edges_point_down(part):
             if nxt not in seen:
                 seen.add(nxt)
                 stack.append(nxt)
+
+
+def test_render_takes_no_random_generator():
+    """render/ draws nothing (appearance is sampled in the scene layer): no function of it takes a
+    ``numpy.random.Generator`` or an ``rng`` argument."""
+    bad = []
+    for path in sorted((PACKAGE / "render").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                for a in node.args.args + node.args.kwonlyargs:
+                    note = ast.unparse(a.annotation) if a.annotation is not None else ""
+                    if a.arg == "rng" or "Generator" in note:
+                        bad.append(f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name}({a.arg})")
+    assert not bad, "render/ functions that take a random generator: " + ", ".join(bad)

@@ -81,6 +81,24 @@ def test_portable_products_and_factor():
     np.testing.assert_allclose(low2 @ low2.T, rank2, rtol=0, atol=1e-10)
 
 
+def test_the_approximate_sine_and_the_power_are_close_to_numpy():
+    """``sin_approx`` (for noise over millions of texels) is within 2e-11 of the libm sine over its
+    range (1e-6 in float32) and refuses beyond it; ``power`` is within a few ulp of numpy's, with 0 ** e handled."""
+    x = np.linspace(-1e5, 1e5, 400001)
+    assert np.max(np.abs(P.sin_approx(x) - np.sin(x))) < 2e-11
+    single = x[::7].astype(np.float32)
+    assert P.sin_approx(single).dtype == np.float32
+    assert np.max(np.abs(P.sin_approx(single) - np.sin(single.astype(np.float64)))) < 1e-6
+    with pytest.raises(ValueError, match="sin_approx"):
+        P.sin_approx(np.array([2e6]))
+    base = np.exp(np.linspace(-20, 20, 4001))
+    for e in (2.6, -1 / 2.6, 0.5, 3.0):
+        assert np.max(np.abs(P.power(base, e) / base**e - 1)) < 1e-13, e
+    assert P.power(np.array([0.0]), 2.6)[0] == 0.0 and P.power(np.array([0.0]), -1.0)[0] == np.inf
+    with pytest.raises(ValueError, match="power"):
+        P.power(np.array([-1.0]), 2.0)
+
+
 _PORTABLE_PROBE = """
 import hashlib, numpy as np
 from augment import portable as P
@@ -89,7 +107,8 @@ x = rng.uniform(-20, 20, 4096); pos = rng.uniform(1e-3, 1e3, 4096)
 a, b = rng.normal(size=(300, 3)), rng.normal(size=(3, 3))
 w, basis = rng.normal(size=(5, 60)).astype(np.float32), rng.normal(size=(60, 500, 3)).astype(np.float32)
 outs = [P.sin(x), P.cos(x), P.exp(x), P.log(pos), P.atan2(x, x[::-1]), P.matmul(a, b), P.lincomb(w, basis),
-        P.cholesky_psd(P.matmul(a.T, a)), P.norm(a), P.mean_axis(a)]
+        P.cholesky_psd(P.matmul(a.T, a)), P.norm(a), P.mean_axis(a), P.sin_approx(50 * x), P.sin_approx(x.astype(np.float32)),
+        P.power(pos, -0.3846)]
 print(" ".join(hashlib.sha256(np.ascontiguousarray(o).tobytes()).hexdigest()[:8] for o in outs))
 """
 
@@ -170,6 +189,44 @@ def test_dense_landmarks_are_the_same_points_on_another_cpu():
                                  check=True).stdout.strip()
             for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)))}
     assert len(set(runs.values())) == 1 and len(runs["here"]) == 16, runs
+
+
+_APPEARANCE_PROBE = """
+import dataclasses, hashlib, numpy as np
+from augment.rig.builtin import builtin_rig
+from augment.render.backgrounds import background_image
+from augment.scene.assets.appearance import head_appearance
+from augment.scene.assets.body import body_attachments
+from augment.scene.assets.garments import BodyRanges
+from augment.scene.model import Background, Material
+from augment.scene.randomize import SceneRanges, sample_hair_style, sample_material
+def digest(*arrays):
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:8]
+def arrays(obj):
+    return [v for v in (getattr(obj, f.name) for f in dataclasses.fields(obj)) if isinstance(v, np.ndarray)]
+rig = builtin_rig()
+mat = sample_material(Material(), np.random.default_rng(9))
+hair = next(h for h in (sample_hair_style(np.random.default_rng([s, 7]), SceneRanges().hair) for s in range(99)) if h)
+look = head_appearance(rig, rig.canonical, mat, np.random.default_rng(3), skin_texels=256, hair=hair)
+meshes, _ = body_attachments(rig, rig.canonical, mat, BodyRanges(), np.random.default_rng(4))
+print(digest(look.vertex_color, look.vertex_cornea, look.vertex_roughness), digest(*arrays(look.skin)),
+      digest(*arrays(look.iris)), digest(*[a for m in meshes for a in arrays(m)]),
+      digest(background_image(Background(kind="noise", noise_seed=5), 48, 40)), len(meshes))
+"""
+
+
+def test_appearance_is_the_same_bits_on_another_cpu_and_thread_count():
+    """What the scene layer draws for the renderer (vertex colours, skin and iris maps with painted
+    hair, the body and its fabric, a noise backdrop) here, on an emulated plainer CPU, and with two
+    BLAS threads. Their noise was a BLAS product and SIMD sines; now elementwise ``portable`` math."""
+    runs = {name: subprocess.run([sys.executable, "-c", _APPEARANCE_PROBE], env=env, capture_output=True, text=True,
+                                 check=True).stdout.strip()
+            for name, env in (("here", {**os.environ, "PYTHONPATH": str(REPO)}), ("other cpu", other_cpu_env(1)),
+                              ("two threads", other_cpu_env(2)))}
+    assert len(set(runs.values())) == 1 and int(runs["here"].split()[-1]) >= 1, runs
 
 
 # ---- rig compatibility -----------------------------------------------------------------------

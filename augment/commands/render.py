@@ -104,7 +104,7 @@ def render(opts: RenderOptions) -> int:
     """Render frames of ``opts.weights`` on ``opts.rig`` under a scene template; returns 0."""
     from ..rig.resolve import resolve_rig
     from ..render.labels import CLASS_NAMES
-    from ..render.mitsuba import build_renderer
+    from ..run.scene_build import scene_renderer
 
     if not opts.out:
         raise InputError("--out is required")
@@ -117,7 +117,7 @@ def render(opts: RenderOptions) -> int:
 
     write_json(out_dir / "scene.json", {"scene": dataclasses.asdict(sc), "rig": face.name, "weights": opts.weights,
                                         "classes": {str(k): v for k, v in CLASS_NAMES.items()}})
-    renderer = build_renderer(face, sc)
+    renderer = scene_renderer(face, sc)
     poses = head_poses(perf)
     prev = None
     timings = []

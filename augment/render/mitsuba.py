@@ -18,7 +18,7 @@ import numpy as np
 from .. import portable
 from ..errors import AugmentError, InputError
 from ..rig.model import PART_ID, PART_NAMES, FaceRig
-from ..scene.assets.appearance import Appearance, head_appearance
+from ..scene.assets.appearance import Appearance
 from ..scene.assets.eyes import IrisMap
 from ..scene.assets.hair import HairGroup, grow_hair
 from ..scene.assets.hair_paint import painted_hair_class
@@ -627,24 +627,21 @@ def _add_hair(sdict: dict, groups: tuple[HairGroup, ...], rig: FaceRig, rest_wor
     return out
 
 
-def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None = None,
-                   rng: np.random.Generator | None = None, appearance: Appearance | None = None,
+def build_renderer(rig: FaceRig, scene: Scene, appearance: Appearance, *, rest_vertices: np.ndarray | None = None,
                    dense_landmarks: int = 0) -> FaceRenderer:
-    """Build the Mitsuba scene for one sequence.
+    """Build the Mitsuba scene for one sequence from plain data; nothing is drawn here.
 
-    rest_vertices: (V, 3) rig-space rest face (identity applied; default the canonical face) used for
-    the face anchor. appearance: the head's colours and skin maps (``scene.assets.appearance``); by
-    default drawn there from ``rng``, which also drives procedural noise backgrounds (default:
-    ``numpy.random.default_rng(scene.seed)``). dense_landmarks: how many dense points
-    (``render.landmarks_dense``) every frame labels (0: none).
+    appearance: the head's colours and skin maps, drawn in the scene layer (``scene.assets.appearance``;
+    ``run.scene_build.scene_renderer`` draws them and calls this). rest_vertices: (V, 3) rig-space rest
+    face (identity applied; default the canonical face) used for the face anchor. dense_landmarks: how
+    many dense points (``render.landmarks_dense``) every frame labels (0: none).
     """
     if mi.variant().startswith("scalar"):
         raise AugmentError("the label pass casts rays in bulk and needs llvm_ad_rgb or cuda_ad_rgb, not scalar_rgb; "
                            "install LLVM >= 16 (e.g. apt-get install libllvm19)")
-    rng = np.random.default_rng(scene.seed) if rng is None else rng
     rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
     anchor = portable.mean_axis(rest[rig.landmarks].astype(np.float64), axis=0)
-    look = head_appearance(rig, rest, scene.material, rng, hair=scene.hair) if appearance is None else appearance
+    look = appearance
     color, cornea, roughness = look.vertex_color, look.vertex_cornea, look.vertex_roughness
     tri_cornea = (rig.triangle_parts == PART_ID["sclera"]) & (cornea[rig.triangles].mean(axis=1) > 0.5)
     # the clear disc goes (its iris is lit directly); its rim stays, blending shell into thin dielectric
@@ -696,7 +693,7 @@ def build_renderer(rig: FaceRig, scene: Scene, rest_vertices: np.ndarray | None 
         mi_scene = mi.load_dict(sdict, parallel=False, optimize=False)
     except RuntimeError as exc:
         raise InputError(f"scene {scene.name!r}: Mitsuba refused it ({str(exc).splitlines()[-1]})") from exc
-    backgrounds = {c.name: background_image(scene.background, c.width, c.height, rng) for c in scene.cameras}
+    backgrounds = {c.name: background_image(scene.background, c.width, c.height) for c in scene.cameras}
     tri_class = L.part_to_class()[rig.triangle_parts]
     painted = painted_hair_class(rig, rest, scene.hair)  # hair colour between the strands
     tri_class[painted > 0] = painted[painted > 0]

@@ -24,12 +24,11 @@ from ..recipe.schema import Recipe
 from ..rig.model import FaceRig
 from ..sampling.segments import check_overlap
 from ..sampling.seeds import sequence_rng
-from ..scene.assets.appearance import head_appearance
 from ..scene.assets.body import dress_scene
 from ..scene.assets.skin import texels_for
 from .blink_layer import check_eyelids
 from .plan import SequencePlan, load_takes, plan_sequence
-from .scene_build import build_scene, resolve_hdris, wear_accessories
+from .scene_build import build_scene, resolve_hdris, scene_renderer, wear_accessories
 
 
 RELEASE_EVERY = 8
@@ -81,7 +80,7 @@ def plan(ctx: RunContext, index: int) -> SequencePlan:
 def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str, Any]:
     """Plan, decode, render and write sequence ``index``; returns its meta (the manifest row)."""
     from ..render.labels import CLASS_NAMES
-    from ..render.mitsuba import build_renderer, release_caches
+    from ..render.mitsuba import release_caches
     from .decode import decode_plan, evaluate_plan
 
     t0 = time.perf_counter()
@@ -96,12 +95,10 @@ def run_sequence(ctx: RunContext, index: int, layout: DatasetLayout) -> dict[str
     scene, body = dress_scene(scene, rig, decoded.rest, recipe.scene.ranges.body, sequence_rng(recipe.seed, index, "body"))
     if body is not None:
         scene_params = {**scene_params, "body": body}
-    materials = sequence_rng(recipe.seed, index, "materials")  # the appearance, then noise backgrounds
     texels = recipe.render.skin_texels or texels_for(max(max(c.width, c.height) for c in scene.cameras))
-    look = head_appearance(rig, decoded.rest, scene.material, materials, skin_texels=texels, hair=scene.hair)
     scene_params = {**scene_params, "skin_texels": texels}
-    renderer = build_renderer(rig, scene, rest_vertices=decoded.rest, rng=materials, appearance=look,
-                              dense_landmarks=recipe.output.dense_landmarks)
+    renderer = scene_renderer(rig, scene, sequence_rng(recipe.seed, index, "materials"), rest_vertices=decoded.rest,
+                              skin_texels=texels, dense_landmarks=recipe.output.dense_landmarks)
     t_build = time.perf_counter()
     out = recipe.output
     with layout.sequence_writer(index) as folder:

@@ -13,6 +13,7 @@ from ..errors import InputError, quoted, quoted_path
 from ..recipe.schema import RenderSpec, SceneSpec
 from ..rig.model import FaceRig
 from ..scene.assets.accessories import sample_accessories
+from ..scene.assets.appearance import head_appearance
 from ..scene.model import Scene, pattern_spp
 from ..scene.randomize import randomize_scene
 from ..scene.templates import load_scene
@@ -88,3 +89,18 @@ def scene_record(scene: Scene, template: str) -> dict[str, Any]:
         "sampler": scene.sampler, "spp_rendered": pattern_spp(scene.sampler, scene.spp),
         "hair": None if scene.hair is None else dataclasses.asdict(scene.hair),
     }
+
+
+def scene_renderer(rig: FaceRig, scene: Scene, rng: np.random.Generator | None = None, *,
+                   rest_vertices: np.ndarray | None = None, skin_texels: int | None = None,
+                   dense_landmarks: int = 0):
+    """The ``render.mitsuba.FaceRenderer`` of ``scene``, with the head's appearance drawn here, in the
+    scene layer: ``head_appearance`` from ``rng`` (default ``numpy.random.default_rng(scene.seed)``)
+    on ``rest_vertices`` (V, 3) (default the canonical face), with ``skin_texels`` a UV tile (default
+    ``scene.assets.skin.SKIN_TEXELS``). The renderer itself draws nothing."""
+    from ..render.mitsuba import build_renderer
+
+    rng = np.random.default_rng(scene.seed) if rng is None else rng
+    rest = rig.canonical if rest_vertices is None else np.asarray(rest_vertices, np.float32)
+    look = head_appearance(rig, rest, scene.material, rng, skin_texels=skin_texels, hair=scene.hair)
+    return build_renderer(rig, scene, look, rest_vertices=rest_vertices, dense_landmarks=dense_landmarks)

@@ -221,6 +221,9 @@ class Background:
     """Image file for kind=image (any format OpenImageIO reads; 8-bit files are taken as sRGB)."""
     noise_scale: Real = 8.0
     """Number of noise cells across the image for kind=noise."""
+    noise_seed: StrictInt = 0
+    """kind=noise: seed of the pattern (sampled scenes take the drawn scene seed), so the backdrop is
+    plain data and the renderer draws nothing."""
     photo_yaw_deg: Real = 0.0
     """kind=photo: view direction into the panorama ``image``, degrees about +y (0 = its centre column)."""
     photo_pitch_deg: Real = 0.0

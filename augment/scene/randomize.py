@@ -186,6 +186,8 @@ def randomize_scene(template: Scene, rng: np.random.Generator, ranges: SceneRang
         background=sample_background(template.background, rng, r),
         exposure_ev=template.exposure_ev + float(rng.normal(0, r.exposure_jitter)), metering=r.metering,
         seed=int(rng.integers(0, 2**31 - 1)))
+    if scene.background.kind == "noise":  # a pattern of its own per scene, drawing nothing more from ``rng``
+        scene = dataclasses.replace(scene, background=dataclasses.replace(scene.background, noise_seed=scene.seed))
     # hair from its own generator (seeded by the drawn seed): what ``rng`` draws next stays the same
     hair = sample_hair_style(np.random.default_rng([scene.seed, 0x4A12]), r.hair)
     return scene if hair is None else dataclasses.replace(scene, hair=hair)

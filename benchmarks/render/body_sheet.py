@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.labels import euler_to_matrix, rigid_transform
 from augment.rig.builtin import builtin_rig
 from augment.rig.ict import ict_rig
@@ -47,7 +47,7 @@ def sheet(ict: str, out: Path, size: int = 128) -> None:
             sc = dataclasses.replace(sc, cameras=(dataclasses.replace(sc.cameras[0], width=size, height=size),),
                                      spp=16, denoise=False)
             sc, _ = dress_scene(sc, rig, rig.canonical, BodyRanges(), np.random.default_rng(20 + i))
-            r = R.build_renderer(rig, sc, rng=np.random.default_rng(30 + i))
+            r = scene_renderer(rig, sc, rng=np.random.default_rng(30 + i))
             for yaw in (0.0, 30.0):
                 pose = rigid_transform(euler_to_matrix(yaw, 0.0, 0.0), None)
                 tiles.append(r.render_frame(rig.canonical, pose)[sc.cameras[0].name]["rgb8"][..., :3])
@@ -70,7 +70,7 @@ def check(ict: str, size: int = 64) -> None:
                 pitch0 = float(np.degrees(np.arcsin(d[1] / dist)))
                 cam = Camera.orbit(dist * 1.25, yaw0 + dyaw, pitch0 + dpitch, c.target, width=size, height=size,
                                    fov_deg=c.fov_deg * 1.2, name=c.name)
-                r = R.build_renderer(rig, dataclasses.replace(sc, cameras=(cam,), spp=1))
+                r = scene_renderer(rig, dataclasses.replace(sc, cameras=(cam,), spp=1))
                 seg = r.render_frame(rig.canonical, rgb=False)[cam.name]["seg"]
                 shares.append(float(np.isin(seg[-1, size // 3: 2 * size // 3], (19, 20)).mean()))
             print(f"{template:<10} {name:<8} " + " ".join(f"{s:>14.2f}" for s in shares))

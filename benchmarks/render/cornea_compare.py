@@ -31,6 +31,7 @@ def main() -> None:
     from augment.io.files import write_png
     from augment.io.paths import atomic_path
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.render.materials import LUMA
     from augment.rig.ict import ict_rig
     from augment.scene.model import Camera
@@ -46,7 +47,7 @@ def main() -> None:
         R.CORNEA = model
         views, secs = [], []
         for seed in (1, 2):
-            r = R.build_renderer(rig, dataclasses.replace(sc, seed=seed), rng=np.random.default_rng(0))
+            r = scene_renderer(rig, dataclasses.replace(sc, seed=seed), rng=np.random.default_rng(0))
             t0 = time.perf_counter()
             views.append(r.render_frame(rig.canonical)["cam0"])
             secs.append(time.perf_counter() - t0)

@@ -56,7 +56,7 @@ def main() -> None:
     ap.add_argument("config", choices=CONFIGS)
     ap.add_argument("yaw", type=float, help="head yaw in degrees (a posed head moves skinned vertices)")
     args = ap.parse_args()
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.render.labels import euler_to_matrix, rigid_transform
     from augment.rig.builtin import builtin_rig
     from augment.rig.ict import ict_rig
@@ -68,7 +68,7 @@ def main() -> None:
     sc = dataclasses.replace(sc, cameras=(dataclasses.replace(sc.cameras[0], width=256, height=256),), spp=64)
     t0 = time.perf_counter()
     sc = with_config(sc, rig, args.config)
-    r = R.build_renderer(rig, sc, rng=np.random.default_rng(4))
+    r = scene_renderer(rig, sc, rng=np.random.default_rng(4))
     build = time.perf_counter() - t0
     pose = rigid_transform(euler_to_matrix(args.yaw, 0.0, 0.0), None) if args.yaw else None
     r.render_frame(rig.canonical, pose, frame_index=0)

@@ -40,14 +40,14 @@ def _meshes(rig, looks) -> tuple[np.ndarray, np.ndarray]:
 
 def lid_cuts(rig) -> list[dict]:
     """Per ``CUT_LOOKS`` entry: eyeball pixels over the lids-only render's skin, and the eye opening."""
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.scene.model import Camera, Light, Scene
 
     lm = rig.canonical[rig.landmarks].astype(np.float64)
     eye = lm[42:48].mean(axis=0) - lm.mean(axis=0)
     cam = Camera.orbit(0.12, 0.0, 3.0, tuple(float(x) for x in eye), width=200, height=140, fov_deg=22.0)
-    r = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1),
-                         rng=np.random.default_rng(4))
+    r = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1),
+                       rng=np.random.default_rng(4))
     out = []
     for look, a, b in zip(CUT_LOOKS, *_meshes(rig, CUT_LOOKS)):
         ball = [np.isin(r.render_frame(m, rgb=False)["cam0"]["seg"], (3, 4)) for m in (a, b)]  # sclera, iris
@@ -63,7 +63,7 @@ def main() -> None:
     from PIL import Image
 
     from augment.io.paths import atomic_path
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.rig.ict import ict_rig
     from augment.scene.model import Camera
     from augment.scene.templates import load_scene
@@ -82,7 +82,7 @@ def main() -> None:
                        fov_deg=26.0)
     scene = dataclasses.replace(load_scene("studio"), cameras=(cam,), spp=args.spp)
     lids, turned = _meshes(rig, LOOKS)
-    r = R.build_renderer(rig, scene, rng=np.random.default_rng(4))
+    r = scene_renderer(rig, scene, rng=np.random.default_rng(4))
     rows = [np.concatenate([r.render_frame(m)["cam0"]["rgb8"] for m in meshes], axis=1) for meshes in (lids, turned)]
     with atomic_path(args.out) as tmp:
         Image.fromarray(np.concatenate(rows, axis=0)).save(tmp, format="PNG")

@@ -31,6 +31,7 @@ STYLES = {
 CHILD = r"""
 import dataclasses, json, resource, sys, time, numpy as np
 from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.rig.builtin import builtin_rig
 from augment.rig.ict import ict_rig
 from augment.scene.model import HairStyle
@@ -43,8 +44,8 @@ sc = randomize_scene(load_scene("studio"), np.random.default_rng(4))
 sc = dataclasses.replace(sc, cameras=(dataclasses.replace(sc.cameras[0], width=256, height=256),), spp=64)
 def build(st):
     t0 = time.perf_counter()
-    r = R.build_renderer(rig, dataclasses.replace(sc, hair=None if st is None else HairStyle(**st)),
-                         rng=np.random.default_rng(4))
+    r = scene_renderer(rig, dataclasses.replace(sc, hair=None if st is None else HairStyle(**st)),
+                       rng=np.random.default_rng(4))
     r.render_frame(rig.canonical, frame_index=0)
     return r, time.perf_counter() - t0
 def frame(r, f):

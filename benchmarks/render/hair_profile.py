@@ -33,6 +33,7 @@ DIFFUSE = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.1, 0.05
 def build(rig, scene, style: dict, config: str):
     """A renderer of ``style`` under ``config``, after one warm-up frame."""
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.scene.assets import hair as H
     from augment.scene.model import HairStyle
 
@@ -48,7 +49,7 @@ def build(rig, scene, style: dict, config: str):
         s = dataclasses.replace(scene, hair=None if config == "bare" else HairStyle(**style))
         if config.startswith("depth"):
             s = dataclasses.replace(s, max_depth=int(config[5:]))
-        r = R.build_renderer(rig, s, rng=np.random.default_rng(4))
+        r = scene_renderer(rig, s, rng=np.random.default_rng(4))
     finally:
         R._hair_ribbons = ribbons
         for name, value in caps.values():

@@ -25,7 +25,7 @@ def main() -> None:
     from PIL import Image
 
     from augment.io.paths import atomic_path
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.rig.builtin import builtin_rig
     from augment.rig.ict import ict_rig
     from augment.scene.model import HairStyle
@@ -46,7 +46,7 @@ def main() -> None:
         tiles = []
         for style in COLUMNS:
             scene = dataclasses.replace(sc, hair=None if style is None else HairStyle(**style))
-            r = R.build_renderer(rig, scene, rng=np.random.default_rng(4))
+            r = scene_renderer(rig, scene, rng=np.random.default_rng(4))
             tiles.append(r.render_frame(rig.canonical)["cam0"]["rgb8"])
         rows.append(np.concatenate(tiles, axis=1))
     with atomic_path(args.out) as tmp:

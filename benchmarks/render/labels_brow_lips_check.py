@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from augment.io.paths import atomic_path
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.structures import BROW, brow_centre_rows, lip_edge_points, opening_columns
 from augment.scene.model import Camera, HairStyle, Light, Scene
 
@@ -103,8 +103,8 @@ def main() -> None:
         rig = load(name)
         for yaw in (0.0, 30.0):
             cam = Camera.orbit(0.6, yaw, 5.0, width=args.size, height=args.size, fov_deg=30.0)
-            renderer = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1,
-                                                   hair=BROWS_ON))
+            renderer = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1,
+                                                 hair=BROWS_ON))
             for expr, weights in EXPRESSIONS.items():
                 e = np.zeros(rig.n_expressions, np.float32)
                 for n, w in weights.items():

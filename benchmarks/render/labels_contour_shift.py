@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.scene.model import Camera, Light, Scene
 
 YAWS = (0, 15, 30, 45, 60, 75)
@@ -41,7 +41,7 @@ def _rig(name: str):
 def shifts(rig, yaw: float, pitch: float) -> dict[str, float]:
     """Mean shift per group (in IOD) for one camera; 'far' is the side away from a positive yaw."""
     cam = Camera.orbit(0.6, yaw, pitch, width=128, height=128, fov_deg=30.0)
-    view = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1)).render_frame(
+    view = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1)).render_frame(
         rig.canonical, rgb=False)["cam0"]
     d = np.linalg.norm(view["landmarks_2d"] - view["landmarks_2d_fixed"], axis=1)
     iod_px = float(view["iod"]) * view["K"][0, 0] / float(view["landmarks_3d_camera"][:, 2].mean())

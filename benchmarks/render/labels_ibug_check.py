@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.scene.model import Camera, Light, Scene
 
 REAL = Path(__file__).resolve().parents[3] / "shared" / "real-faces" / "helen_train"
@@ -62,7 +62,7 @@ def rig_shapes(name: str) -> dict[str, np.ndarray]:
 
         rig = ict_rig(REAL.parents[1] / "ict-facekit" / "ICT-FaceKit-FaceXModel.tar.xz")
     cam = Camera.orbit(0.6, 0.0, 5.0, width=128, height=128, fov_deg=30.0)
-    view = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1)).render_frame(
+    view = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1)).render_frame(
         rig.canonical, rgb=False)["cam0"]
     return {"landmarks_2d": normalise(view["landmarks_2d"].astype(np.float64)),
             "landmarks_2d_fixed": normalise(view["landmarks_2d_fixed"].astype(np.float64))}

@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from augment.io.paths import atomic_path  # noqa: E402
-from augment.render import mitsuba as R  # noqa: E402
+from augment.run.scene_build import scene_renderer  # noqa: E402
 from augment.render.visibility import OCCLUDER  # noqa: E402
 from augment.scene.assets.headfit import HeadFit  # noqa: E402
 from augment.scene.assets.occluders import OCCLUDER_CLASS, OCCLUDER_KINDS, make_occluder  # noqa: E402
@@ -43,7 +43,7 @@ def coverage(rig, fit: HeadFit, seed: int, fraction: tuple[float, float], offset
     views = []
     for atts in ((), (prop,)):
         scene = Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0, attachments=atts)
-        views.append(R.build_renderer(rig, scene).render_frame(rig.canonical, None, rgb=False)["cam0"])
+        views.append(scene_renderer(rig, scene).render_frame(rig.canonical, None, rgb=False)["cam0"])
     bare, worn = views
     face = (bare["seg"] > 0) & (bare["seg"] != 19) & (bare["seg"] != 20)  # head pixels, no body
     points = float(np.mean(worn["landmarks_occluded_by_fixed"] == OCCLUDER))

@@ -99,6 +99,7 @@ def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict, 
     the kept frames are the same frames as in a full run."""
     from augment.io.files import write_png
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.render.labels import euler_to_matrix
     from augment.scene.randomize import SceneRanges
     from augment.scene.templates import template_names
@@ -119,7 +120,7 @@ def render_set(out: Path, size: int, spp: int, sequences: int, overrides: dict, 
                 ident = rng.normal(0, 0.8, rig.n_identity).astype(np.float32)
                 rest = rig.evaluate(ident, None)
                 scene, worn = _dress(scene, rig, rest, ranges, [23, t_i, s])
-                renderer = R.build_renderer(rig, scene, rest_vertices=rest, rng=np.random.default_rng([23, t_i, s, 1]))
+                renderer = scene_renderer(rig, scene, rest_vertices=rest, rng=np.random.default_rng([23, t_i, s, 1]))
                 for k, yaw in enumerate(YAWS):
                     if yaw > only.get("max_yaw", 90.0):
                         continue

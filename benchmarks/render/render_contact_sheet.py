@@ -34,7 +34,7 @@ def main() -> None:
     args = ap.parse_args()
     from augment.io.files import write_png
     from augment.perf.livelink import import_take
-    from augment.render.mitsuba import build_renderer
+    from augment.run.scene_build import scene_renderer
     from augment.rig.builtin import builtin_rig
     from augment.rig.ict import ict_rig
     from augment.scene.randomize import randomize_scene
@@ -52,7 +52,7 @@ def main() -> None:
                 sc = randomize_scene(sc, np.random.default_rng(100 + col))
             cams = tuple(dataclasses.replace(c, width=args.size, height=args.size) for c in sc.cameras[:1])
             sc = dataclasses.replace(sc, cameras=cams, spp=args.spp)
-            view = build_renderer(rig, sc).render_frame(rig.evaluate(None, take.weights[f]), frame_index=int(f))
+            view = scene_renderer(rig, sc).render_frame(rig.evaluate(None, take.weights[f]), frame_index=int(f))
             v = next(iter(view.values()))
             tile = v["rgb8"]
             if randomized:

@@ -31,6 +31,7 @@ def main() -> None:
     choose_variant()
     from augment.perf.livelink import import_take
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.rig.ict import ict_rig
     from augment.scene.templates import load_scene
 
@@ -40,7 +41,7 @@ def main() -> None:
     sc = load_scene("studio")
     sc = dataclasses.replace(sc, spp=args.spp, denoise=False,
                              cameras=tuple(dataclasses.replace(c, width=args.size, height=args.size) for c in sc.cameras))
-    renderer = R.build_renderer(rig, sc)
+    renderer = scene_renderer(rig, sc)
     renderer.render_frame(rig.evaluate(None, take.weights[100]), frame_index=0)
     scene = renderer.mi_scene
 

@@ -27,12 +27,13 @@ CONFIGS = ((256, 16), (512, 64))
 
 def bench(rig, take, size: int, spp: int, frames: int, denoise: bool) -> dict:
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
     cams = tuple(dataclasses.replace(c, width=size, height=size) for c in sc.cameras)
     sc = dataclasses.replace(sc, spp=spp, denoise=denoise, cameras=cams)
-    renderer = R.build_renderer(rig, sc)
+    renderer = scene_renderer(rig, sc)
     start = int(np.argmax(take.weights[:, take.names.index("jawOpen")])) - frames
     idx = list(range(max(0, start), max(0, start) + frames + 1))
     renderer.render_frame(rig.evaluate(None, take.weights[idx[0]]), frame_index=idx[0])  # compile

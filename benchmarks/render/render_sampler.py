@@ -20,10 +20,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def render(rig, verts, sc, sampler: str, spp: int, seed: int) -> tuple[np.ndarray, float]:
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
 
     scene = dataclasses.replace(sc, sampler=sampler, spp=spp, seed=seed)
-    renderer = R.build_renderer(rig, scene, rng=np.random.default_rng(0))  # same materials every time
+    renderer = scene_renderer(rig, scene, rng=np.random.default_rng(0))  # same materials every time
     renderer.render_frame(verts)  # compile
     t0 = time.perf_counter()
     rgb = renderer.render_frame(verts, frame_index=1)["cam0"]["rgb"]

@@ -34,13 +34,14 @@ def median_ms(fn, repeat: int) -> float:
 def renderer_parts(rig, neutral: np.ndarray, repeat: int) -> dict[str, float]:
     """The upload's parts in the project's renderer for ``neutral`` (V, 3), the rig's rest face."""
     from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.render.materials import vertex_normals
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
     sc = dataclasses.replace(sc, spp=16, denoise=False,
                              cameras=tuple(dataclasses.replace(c, width=256, height=256) for c in sc.cameras))
-    r = R.build_renderer(rig, sc)
+    r = scene_renderer(rig, sc)
     world = r.world_vertices(neutral, None)
     r.render_frame(neutral)
     normals = vertex_normals(world.astype(np.float32), rig.triangles)

@@ -10,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.labels import euler_to_matrix, rigid_transform
 from augment.render.visibility import ACCESSORY, LASHES, OCCLUDER, SELF, VISIBLE
 from augment.scene.assets.accessories import AccessoryRanges, sample_accessories
@@ -24,8 +25,8 @@ EYES = list(range(36, 48))
 
 
 def _view(rig, atts, cam: Camera, verts=None, pose=None, rgb=False, spp=1) -> dict[str, np.ndarray]:
-    renderer = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=spp, seed=0,
-                                           attachments=tuple(atts)))
+    renderer = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=spp, seed=0,
+                                         attachments=tuple(atts)))
     return renderer.render_frame(rig.canonical if verts is None else verts, pose, rgb=rgb)["cam0"]
 
 
@@ -130,8 +131,8 @@ def test_accessories_compile_no_kernel_after_the_first_frame(render_builtin):
     atts, _ = sample_accessories(rig, rig.canonical, np.array([0.0, 0.0, 0.5]), (0.5, 0.3, 0.2),
                                  AccessoryRanges(glasses=1.0, face_mask=1.0, occluder=1.0, headwear=0.0),
                                  np.random.default_rng(7))
-    renderer = R.build_renderer(rig, Scene(cameras=(Camera.orbit(0.5, 0.0, 0.0, width=32, height=32),),
-                                           lights=(Light(kind="constant"),), spp=2, attachments=atts))
+    renderer = scene_renderer(rig, Scene(cameras=(Camera.orbit(0.5, 0.0, 0.0, width=32, height=32),),
+                                         lights=(Light(kind="constant"),), spp=2, attachments=atts))
     R.enable_kernel_history()
     try:
         counts = []

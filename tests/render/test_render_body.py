@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.labels import euler_to_matrix, rigid_transform
 from augment.scene.assets.body import dress_scene
 from augment.scene.assets.garments import BodyRanges
@@ -21,7 +21,7 @@ def _renderer(rig, seed: int = 3, distance: float = 0.75, fov: float = 34.0):
     cam = Camera.orbit(distance, 0.0, 5.0, width=SIZE, height=SIZE, fov_deg=fov)
     scene, _ = dress_scene(Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=2, seed=0), rig,
                            rig.canonical, BodyRanges(), np.random.default_rng(seed))
-    return R.build_renderer(rig, scene)
+    return scene_renderer(rig, scene)
 
 
 def _project(view: dict, points: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from augment.render import labels as L
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.errors import InputError
 from augment.render.landmarks_dense import DENSE_PARTS, MAX_DENSE, dense_landmarks
 from augment.rig.model import PART_ID
@@ -36,8 +36,8 @@ def _posed(rig, seed: int) -> np.ndarray:
 
 def _view(rig, vertices: np.ndarray, yaw: float, size: int, pose: np.ndarray | None = None):
     cam = Camera.orbit(0.6, yaw, 5.0, width=size, height=size, fov_deg=30.0)
-    renderer = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0),
-                                rest_vertices=vertices, dense_landmarks=N)
+    renderer = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0),
+                              rest_vertices=vertices, dense_landmarks=N)
     return renderer, renderer.render_frame(vertices, pose, rgb=False)["cam0"]
 
 

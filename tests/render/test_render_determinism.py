@@ -14,12 +14,12 @@ import sys, numpy as np, dataclasses as dc
 from augment.rig.builtin import builtin_rig
 from augment.scene.templates import load_scene
 from augment.scene.randomize import randomize_scene
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 rig = builtin_rig()
 sc = randomize_scene(load_scene("studio"), np.random.default_rng(1))
 sc = dc.replace(sc, spp=4, denoise=False, cameras=(dc.replace(sc.cameras[0], width=40, height=40),))
-first = R.build_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]   # kernels compiled now
-second = R.build_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]  # kernels from the cache
+first = scene_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]   # kernels compiled now
+second = scene_renderer(rig, sc).render_frame(rig.canonical)["cam0"]["rgb"]  # kernels from the cache
 np.save(sys.argv[1], np.stack([first, second]))
 """
 
@@ -42,7 +42,7 @@ def test_scene_keeps_the_order_of_its_lights_and_parts(render_builtin):
     reorder shapes (2 orders in 16 builds); the renderer must keep the dict's order every time."""
     import dataclasses as dc
 
-    from augment.render import mitsuba as R
+    from augment.run.scene_build import scene_renderer
     from augment.scene.templates import load_scene
 
     sc = load_scene("studio")
@@ -50,7 +50,7 @@ def test_scene_keeps_the_order_of_its_lights_and_parts(render_builtin):
     expected_lights = [f"light_{i}" for i, light in enumerate(sc.lights) if light.kind == "area"]
     assert len(expected_lights) >= 2
     for _ in range(24):
-        r = R.build_renderer(render_builtin, sc)
+        r = scene_renderer(render_builtin, sc)
         shapes = [s.id() for s in r.mi_scene.shapes()]
         assert shapes == expected_lights + [m.key for m in r.meshes]
         area = [e.get_shape().id() for e in r.mi_scene.emitters() if e.get_shape() is not None]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.scene.model import Camera, Light, Scene
 
 XML = """<scene version="3.0.0">
@@ -29,10 +29,10 @@ def test_environment_xml_geometry_is_rendered_and_occludes(tmp_path, render_ict)
     path.write_text(XML)
     cam = Camera(position=(0.0, 0.0, 0.5), width=64, height=64, fov_deg=30.0)
     base = Scene(cameras=(cam,), lights=(Light(kind="constant", ev=-1.0),), spp=4)
-    plain = R.build_renderer(render_ict, base).render_frame(render_ict.canonical)["cam0"]
+    plain = scene_renderer(render_ict, base).render_frame(render_ict.canonical)["cam0"]
     import dataclasses
 
-    room = R.build_renderer(render_ict, dataclasses.replace(base, environment_xml=str(path)))
+    room = scene_renderer(render_ict, dataclasses.replace(base, environment_xml=str(path)))
     view = room.render_frame(render_ict.canonical)["cam0"]
     assert view["alpha"][plain["seg"] == 0].min() > 0.99  # the wall fills the background of the RGB image
     assert (plain["alpha"] < 0.01).mean() > 0.2
@@ -48,4 +48,4 @@ def test_environment_xml_geometry_is_rendered_and_occludes(tmp_path, render_ict)
 
 def test_missing_environment_xml_is_an_input_error(render_ict, tmp_path):
     with pytest.raises(InputError, match="environment_xml"):
-        R.build_renderer(render_ict, Scene(cameras=(Camera(width=16, height=16),), environment_xml=str(tmp_path / "x.xml")))
+        scene_renderer(render_ict, Scene(cameras=(Camera(width=16, height=16),), environment_xml=str(tmp_path / "x.xml")))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.exposure import FACE_KEY, METER_LIMIT_EV, METER_STEP_EV, MIN_SKIN_PIXELS, SKIN_CLASS, face_meter_ev
 from augment.render.materials import LUMA
 from augment.scene.templates import load_scene
@@ -61,8 +61,8 @@ def test_face_metering_lands_on_the_key_and_holds(render_builtin, exposure_ev):
     sc = load_scene("studio")
     cam = dataclasses.replace(sc.cameras[0], width=64, height=64)
     sc = dataclasses.replace(sc, cameras=(cam,), spp=16, denoise=False, exposure_ev=exposure_ev)
-    fixed = R.build_renderer(render_builtin, sc).render_frame(render_builtin.canonical)["cam0"]
-    renderer = R.build_renderer(render_builtin, dataclasses.replace(sc, metering="face"))
+    fixed = scene_renderer(render_builtin, sc).render_frame(render_builtin.canonical)["cam0"]
+    renderer = scene_renderer(render_builtin, dataclasses.replace(sc, metering="face"))
     metered = renderer.render_frame(render_builtin.canonical)["cam0"]
     tone = sc.material.skin_tone
     assert abs(np.log2(_light_on_skin(fixed, tone) / FACE_KEY)) > 1.5  # the fixed exposure is off

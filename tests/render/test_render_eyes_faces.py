@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.scene.model import Camera, Light, Scene
 
 SIZE = 128
@@ -18,7 +18,7 @@ def rig(request):
 
 def _view(rig, yaw: float = 0.0, **expressions: float) -> dict[str, np.ndarray]:
     cam = Camera.orbit(0.6, yaw, 0.0, width=SIZE, height=SIZE, fov_deg=30.0)
-    renderer = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0))
+    renderer = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0))
     e = np.zeros(rig.n_expressions, np.float32)
     for name, w in expressions.items():
         e[rig.expression_index(name)] = w

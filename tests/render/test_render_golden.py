@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from augment.io.files import read_image, read_json, write_json, write_png
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.rig.compat import compatibility_problem, rig_signature
 from augment.scene.templates import load_scene
 
@@ -55,7 +55,7 @@ def builtin_weights(perf_dir, render_builtin, talking_frames, apfel_take):
 def test_golden_render(rig_name, template, request, talking_frames):
     rig = request.getfixturevalue("render_ict" if rig_name == "ict" else "render_builtin")
     weights = talking_frames[1] if rig_name == "ict" else request.getfixturevalue("builtin_weights")
-    view = R.build_renderer(rig, _small(template)).render_frame(rig.evaluate(None, weights))["cam0"]
+    view = scene_renderer(rig, _small(template)).render_frame(rig.evaluate(None, weights))["cam0"]
     stem = GOLDEN / f"render_{rig_name}_{template}"
     rgb_path, seg_path, meta_path = stem.with_suffix(".png"), Path(f"{stem}_seg.png"), stem.with_suffix(".json")
     if os.environ.get("AUGMENT_UPDATE_GOLDEN") == "1" or not rgb_path.exists():
@@ -89,6 +89,6 @@ def test_golden_tolerance_catches_a_small_lighting_change(render_ict, talking_fr
     """The tolerance is not so loose that a real change passes: 0.3 EV more light on every lamp."""
     sc = _small("studio")
     brighter = dataclasses.replace(sc, lights=tuple(dataclasses.replace(x, ev=x.ev + 0.3) for x in sc.lights))
-    view = R.build_renderer(render_ict, brighter).render_frame(render_ict.evaluate(None, talking_frames[1]))["cam0"]
+    view = scene_renderer(render_ict, brighter).render_frame(render_ict.evaluate(None, talking_frames[1]))["cam0"]
     ref, _ = read_image(GOLDEN / "render_ict_studio.png")
     assert np.abs(_box4(view["rgb8"]) - _box4(ref)).mean() > 2 * MEAN_TOL

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.hair import posed_strands, ribbon_layout, ribbon_vertices
 from augment.render.visibility import HAIR, SELF, VISIBLE, occluded_by, visible
 from augment.scene.assets.hair import BROW_CLASS, HAIR_CLASS, grow_hair
@@ -27,7 +28,7 @@ def _scene(style: HairStyle | None, size: int = 80):
 
 def test_hair_pixels_carry_the_hair_classes_above_the_forehead(render_builtin):
     rig = render_builtin
-    view = R.build_renderer(rig, _scene(STYLE)).render_frame(rig.canonical)["cam0"]
+    view = scene_renderer(rig, _scene(STYLE)).render_frame(rig.canonical)["cam0"]
     seg = view["seg"]
     counts = {c: int((seg == c).sum()) for c in (HAIR_CLASS, BROW_CLASS, 14)}
     assert counts[HAIR_CLASS] > 200 and counts[BROW_CLASS] > 3 and counts[14] > 20, counts
@@ -37,7 +38,7 @@ def test_hair_pixels_carry_the_hair_classes_above_the_forehead(render_builtin):
     assert (rows < brow_row).mean() > 0.9
     beard_rows = np.nonzero(seg == 14)[0]
     assert np.median(beard_rows) > float(view["landmarks_2d"][33, 1])  # facial hair below the nose
-    bald = R.build_renderer(rig, _scene(None)).render_frame(rig.canonical, rgb=False)["cam0"]["seg"]
+    bald = scene_renderer(rig, _scene(None)).render_frame(rig.canonical, rgb=False)["cam0"]["seg"]
     assert not np.isin(bald, [12, 13, 14]).any()
     # hair pixels have a depth (the strand), bald ones where hair grew show the scalp behind it
     d = view["depth"][seg == HAIR_CLASS]
@@ -46,7 +47,7 @@ def test_hair_pixels_carry_the_hair_classes_above_the_forehead(render_builtin):
 
 def test_brows_follow_the_skin_through_an_expression(render_ict):
     rig = render_ict
-    renderer = R.build_renderer(rig, _scene(dataclasses.replace(STYLE, family="none", facial="none"), 96))
+    renderer = scene_renderer(rig, _scene(dataclasses.replace(STYLE, family="none", facial="none"), 96))
     names = list(rig.expression_names)
     w = np.zeros(len(names))
     for n in ("browInnerUp_L", "browInnerUp_R", "browOuterUp_L", "browOuterUp_R"):
@@ -80,7 +81,7 @@ def test_hair_labels_repeat_with_the_seed_and_across_thread_counts(render_builti
     try:
         for threads in (1, 2):
             R.set_render_threads(threads)
-            views.append(R.build_renderer(rig, _scene(STYLE, 64)).render_frame(rig.canonical, rgb=False)["cam0"])
+            views.append(scene_renderer(rig, _scene(STYLE, 64)).render_frame(rig.canonical, rgb=False)["cam0"])
     finally:
         R.set_render_threads(2)
     for key in ("seg", "depth", "landmarks_2d", "landmarks_occluded_by"):
@@ -137,7 +138,7 @@ def test_ribbons_face_the_eye_and_span_the_strand_radius():
 def test_hair_moves_with_the_head_through_a_motion_blurred_frame(render_builtin):
     rig = render_builtin
     scene = dataclasses.replace(_scene(STYLE, 64), shutter=0.5, blur_steps=3, spp=128)  # noise well under the smear
-    renderer = R.build_renderer(rig, scene)
+    renderer = scene_renderer(rig, scene)
     turn = np.radians(16.0)
     pose = np.eye(4)
     pose[:3, :3] = [[np.cos(turn), 0, np.sin(turn)], [0, 1, 0], [-np.sin(turn), 0, np.cos(turn)]]

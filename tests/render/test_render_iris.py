@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.materials import LUMA
 from augment.scene.model import Camera, Light, Material, Scene
 from augment.scene.templates import load_scene
@@ -41,7 +41,7 @@ def _render(rig, scene: Scene, weights: dict[str, float] | None = None, seed: in
     e = np.zeros(rig.n_expressions, np.float32)
     for name, w in (weights or {}).items():
         e[rig.expression_index(name)] = w
-    r = R.build_renderer(rig, dataclasses.replace(scene, seed=seed), rng=np.random.default_rng(7))
+    r = scene_renderer(rig, dataclasses.replace(scene, seed=seed), rng=np.random.default_rng(7))
     return r.render_frame(rig.evaluate(None, e), rgb=rgb)["cam0"]
 
 
@@ -155,7 +155,7 @@ def test_ict_eyes_turned_by_eye_look_move_the_rendered_iris_and_its_label(render
         for name, value in look.items():
             w[t, rig.expression_index(name)] = value
     meshes, _ = turn_eyes(rig, rig.evaluate(None, w), w, "test")
-    r = R.build_renderer(rig, sc, rng=np.random.default_rng(7))
+    r = scene_renderer(rig, sc, rng=np.random.default_rng(7))
     labels, rendered = [], []
     for t, (look, _) in enumerate(looks):
         v = r.render_frame(meshes[t], rgb=False)["cam0"]

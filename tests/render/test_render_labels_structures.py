@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.structures import brow_centre_rows, lip_edge_points, on_structures, opening_columns
 from augment.scene.model import Camera, HairStyle, Light, Scene
 
@@ -29,8 +30,8 @@ def render(rig, yaw: float, jaw: float) -> dict[str, np.ndarray]:
     key = (id(rig), yaw)
     if key not in _RENDERERS:
         cam = Camera.orbit(0.6, yaw, 5.0, width=SIZE, height=SIZE, fov_deg=30.0)
-        _RENDERERS[key] = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1,
-                                                      hair=BROWS_ON))
+        _RENDERERS[key] = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1,
+                                                    hair=BROWS_ON))
     renderer = _RENDERERS[key]
     e = np.zeros(rig.n_expressions, np.float32)
     e[rig.expression_index("jawOpen")] = jaw

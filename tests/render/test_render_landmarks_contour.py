@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.landmarks_contour import CONTOUR, contour_lines, march
 from augment.scene.model import Camera, Light, Scene
 
@@ -28,7 +28,7 @@ def outline_distance(seg: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def render_view(rig, yaw_deg: float) -> dict[str, np.ndarray]:
     cam = Camera.orbit(0.6, yaw_deg, 0.0, width=SIZE, height=SIZE, fov_deg=30.0)
-    renderer = R.build_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0))
+    renderer = scene_renderer(rig, Scene(cameras=(cam,), lights=(Light(kind="constant"),), spp=1, seed=0))
     return renderer.render_frame(rig.canonical, rgb=False)["cam0"]
 
 

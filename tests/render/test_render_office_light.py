@@ -6,14 +6,14 @@ import dataclasses
 
 import numpy as np
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.scene.model import Light
 from augment.scene.templates import load_scene
 
 
 def _edge_strength(rig, scene) -> float:
     """95th percentile of the luminance step between neighbouring skin pixels (linear RGB, 2**ev units)."""
-    view = R.build_renderer(rig, scene).render_frame(rig.canonical)["cam0"]
+    view = scene_renderer(rig, scene).render_frame(rig.canonical)["cam0"]
     lum = view["rgb"].mean(-1)
     skin = view["seg"] == 1
     both = skin[1:, :] & skin[:-1, :]

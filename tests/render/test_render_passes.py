@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.labels import CLASS_NAMES, euler_to_matrix, project, rigid_transform
 from augment.scene.model import Camera, Light, Scene
 
@@ -19,7 +20,7 @@ SCENE = Scene(cameras=(CAM, dataclasses.replace(Camera.orbit(0.6, -35.0, -5.0, w
 
 @pytest.fixture(scope="module")
 def renderer(render_ict):
-    return R.build_renderer(render_ict, SCENE)
+    return scene_renderer(render_ict, SCENE)
 
 
 @pytest.fixture(scope="module")
@@ -129,9 +130,9 @@ def test_labels_are_exact_and_rgb_alpha_agrees_with_coverage(frames):
 
 def test_rendering_is_deterministic_for_a_seed(render_ict):
     small = dataclasses.replace(SCENE, cameras=(dataclasses.replace(CAM, width=48, height=40),))
-    a = R.build_renderer(render_ict, small).render_frame(render_ict.canonical)["cam0"]["rgb"]
-    b = R.build_renderer(render_ict, small).render_frame(render_ict.canonical)["cam0"]["rgb"]
-    c = R.build_renderer(render_ict, dataclasses.replace(small, seed=4)).render_frame(render_ict.canonical)["cam0"]["rgb"]
+    a = scene_renderer(render_ict, small).render_frame(render_ict.canonical)["cam0"]["rgb"]
+    b = scene_renderer(render_ict, small).render_frame(render_ict.canonical)["cam0"]["rgb"]
+    c = scene_renderer(render_ict, dataclasses.replace(small, seed=4)).render_frame(render_ict.canonical)["cam0"]["rgb"]
     assert np.array_equal(a, b)
     assert np.abs(a - c).mean() > 1e-4
 
@@ -142,8 +143,8 @@ def test_motion_blur_changes_rgb_not_labels(render_ict, talking_frames):
     prev = render_ict.evaluate(None, np.zeros(render_ict.n_expressions))
     cur = render_ict.evaluate(None, talking_frames[1])
     pose = rigid_transform(euler_to_matrix(25.0, 0.0, 0.0), None)
-    sharp = R.build_renderer(render_ict, small).render_frame(cur, pose, prev_vertices=prev, prev_pose=np.eye(4))["cam0"]
-    blur = R.build_renderer(render_ict, blurred).render_frame(cur, pose, prev_vertices=prev, prev_pose=np.eye(4))["cam0"]
+    sharp = scene_renderer(render_ict, small).render_frame(cur, pose, prev_vertices=prev, prev_pose=np.eye(4))["cam0"]
+    blur = scene_renderer(render_ict, blurred).render_frame(cur, pose, prev_vertices=prev, prev_pose=np.eye(4))["cam0"]
     assert np.array_equal(sharp["seg"], blur["seg"]) and np.array_equal(sharp["depth"], blur["depth"])
     # the moving head smears: coverage (alpha) spreads over more pixels
     assert (blur["alpha"] > 0.05).sum() > (sharp["alpha"] > 0.05).sum() * 1.05
@@ -156,7 +157,7 @@ def test_per_frame_lights_change_the_image_without_recompiling(render_ict):
                                 lights=(Lt(kind="area", position=(0.4, 0.3, 0.6), size=0.4),
                                         Lt(kind="point", position=(-0.5, 0.2, 0.5), ev=-1.0),
                                         Lt(kind="constant", ev=-2.0)))
-    r = R.build_renderer(render_ict, small)
+    r = scene_renderer(render_ict, small)
     images, counts = [], []
     R.enable_kernel_history(True)
     R.take_kernel_history()

@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.io.files import read_linear_rgb
 from augment.render.backgrounds import panorama_crop, resolve_image
 from augment.scene.assets.panoramas import panorama_names
@@ -32,7 +32,7 @@ def test_render_shows_the_panorama_crop_behind_the_head(hdri_dir, render_builtin
     sc = randomize_scene(load_scene("office"), np.random.default_rng(5))
     sc = dataclasses.replace(sc, cameras=tuple(dataclasses.replace(c, width=48, height=48) for c in sc.cameras),
                              spp=4, denoise=False, exposure_ev=0.0, white_balance=0.0)
-    view = R.build_renderer(render_builtin, sc).render_frame(render_builtin.canonical)["cam0"]
+    view = scene_renderer(render_builtin, sc).render_frame(render_builtin.canonical)["cam0"]
     bg = view["alpha"] < 1e-6
     assert 0.2 < bg.mean() < 0.9
     pano = read_linear_rgb(resolve_image(sc.background.image, "panorama"), "panorama")

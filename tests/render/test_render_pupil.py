@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.arrays import surface_normals
 from augment.render.materials import LUMA
 from augment.scene.model import Camera, Light, Material, Scene
@@ -38,7 +38,7 @@ def _right_eye_camera(rig) -> Camera:
 
 
 def _render(rig, scene: Scene, rgb: bool = True):
-    r = R.build_renderer(rig, scene, rng=np.random.default_rng(7))
+    r = scene_renderer(rig, scene, rng=np.random.default_rng(7))
     return r.render_frame(rig.evaluate(None, np.zeros(rig.n_expressions, np.float32)), rgb=rgb)["cam0"]
 
 

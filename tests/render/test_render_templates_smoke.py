@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from augment.errors import InputError
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.backgrounds import resolve_image
 from augment.scene.templates import load_scene, template_names
 
@@ -30,8 +30,8 @@ def test_template_renders_a_lit_face(name, render_builtin):
     sc = load_scene(name)
     _skip_without_images(sc)
     cams = tuple(dataclasses.replace(c, width=40, height=40) for c in sc.cameras)
-    views = R.build_renderer(render_builtin, dataclasses.replace(sc, cameras=cams, spp=4)).render_frame(
-        render_builtin.canonical)
+    views = scene_renderer(render_builtin, dataclasses.replace(sc, cameras=cams, spp=4)).render_frame(
+      render_builtin.canonical)
     assert set(views) == {c.name for c in sc.cameras}
     for view in views.values():
         face = view["seg"] > 0

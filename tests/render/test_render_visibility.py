@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from augment.render import mitsuba as R
+from augment.run.scene_build import scene_renderer
 from augment.render.labels import euler_to_matrix, rigid_transform
 from augment.render.visibility import LASHES, OCCLUDED_BY_NAMES, OUT_OF_FRAME, SELF, SEE_THROUGH, VISIBLE
 from augment.scene.model import Camera, Light, Scene
@@ -14,7 +14,7 @@ EYE_CORNERS = [36, 39, 42, 45]
 
 
 def _view(rig, camera: Camera, pose=None, weights=None) -> dict[str, np.ndarray]:
-    renderer = R.build_renderer(rig, Scene(cameras=(camera,), lights=(Light(kind="constant"),), spp=1, seed=0))
+    renderer = scene_renderer(rig, Scene(cameras=(camera,), lights=(Light(kind="constant"),), spp=1, seed=0))
     verts = rig.canonical if weights is None else rig.evaluate(None, weights)
     return renderer.render_frame(verts, pose, rgb=False)["cam0"]
 

@@ -38,6 +38,7 @@ def test_every_template_loads_as_the_hand_written_loader_did():
     for name, text in expected.items():
         # fields added after those reprs were written, at their defaults in every template
         got = repr(load_scene(name)).replace(", attachments=(), hair=None)", ")").replace(" metering='fixed',", "")
+        got = got.replace(" noise_seed=0,", "")
         assert got == text, name
 
 

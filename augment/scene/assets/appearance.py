@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import portable
 from ...rig.model import PART_ID, FaceRig
 from ..model import HairStyle, Material
 from .eyes import IrisMap, cornea_weight, iris_frames, iris_map
@@ -44,12 +45,12 @@ def _eye_colors(rest: np.ndarray, rig: FaceRig, mat: Material, rng: np.random.Ge
     """((V, 3) eye albedo for sclera/iris vertices, (V,) cornea weight)."""
     theta, phi, iris_r = eye_angles(rest, rig)
     rel = theta / iris_r  # 0 at the pupil centre, 1 at the limbus
-    fibres = 0.5 + 0.5 * np.sin(23 * phi + 4 * rng.uniform() + 3 * np.sin(7 * phi))
+    fibres = 0.5 + 0.5 * portable.sin(23 * phi + 4 * rng.uniform() + 3 * portable.sin(7 * phi))
     iris_col = np.asarray(mat.iris_color)[None, :] * (
         1 + mat.iris_variation * (fibres[:, None] - 0.5) + 0.6 * mat.iris_variation * (0.6 - rel)[:, None])
     iris_col *= (1 - 0.6 * smoothstep(0.8, 1.0, rel))[:, None]  # limbal ring
     pupil = smoothstep(mat.pupil_fraction + 0.05, mat.pupil_fraction - 0.05, rel)
-    veins = mat.sclera_veins * smoothstep(1.6, 3.2, rel) * np.abs(np.cos(phi))
+    veins = mat.sclera_veins * smoothstep(1.6, 3.2, rel) * np.abs(portable.cos(phi))
     sclera_col = np.asarray(mat.sclera_color) * (1 - 0.15 * smoothstep(1.5, 3.0, rel))[:, None]
     sclera_col = sclera_col * (1 - veins[:, None] * np.array([0.0, 0.35, 0.35]))
     iris_mask = rel < 1.05

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ... import portable
 from ...rig.model import FaceRig
 from ..attached import AttachedMaterial, AttachedMesh, bind_points, triangle_frames
 from ..model import Material, Scene
@@ -59,11 +60,11 @@ class _Frame:
 def _tuck_points(rig: FaceRig, rest: np.ndarray, ring: NeckRing) -> np.ndarray:
     """(K, 3) points a little up the rig's surface from each ring point and just under it."""
     _, _, _, n = triangle_frames(rest, rig.triangles, ring.triangle)
-    radial = np.stack([np.sin(ring.theta), np.zeros_like(ring.theta), np.cos(ring.theta)], axis=1)
+    radial = np.stack([portable.sin(ring.theta), np.zeros_like(ring.theta), portable.cos(ring.theta)], axis=1)
     n = n * np.where(np.sum(n * (radial + [0.0, 1.0, 0.0]), axis=1) < 0, -1.0, 1.0)[:, None]
     up = 0.5 * np.array([0.0, 1.0, 0.0]) - radial
     up -= np.sum(up * n, axis=1, keepdims=True) * n
-    up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-12)
+    up /= np.maximum(portable.norm(up, axis=1), 1e-12)[:, None]
     return ring.points + TUCK[0] * up - TUCK[1] * n
 
 
@@ -71,21 +72,21 @@ def _frame(rig: FaceRig, rest: np.ndarray, anchor_y: float, ranges: BodyRanges, 
     """Draw this identity's proportions (scaled to its jaw width) and lay out the columns."""
     ring = neck_ring(rig, rest, COLUMNS)
     lm = rest[rig.landmarks]
-    jaw = float(np.linalg.norm(lm[16] - lm[0]))
+    jaw = float(portable.norm(lm[16] - lm[0]))
     half_w = 0.5 * jaw * rng.uniform(*ranges.shoulder_width)
     depth_f, depth_b = jaw * rng.uniform(0.6, 0.78), jaw * rng.uniform(0.5, 0.66)
     neck_len = jaw * rng.uniform(*ranges.neck_length)
     drop = jaw * rng.uniform(0.22, 0.4)
     flare = rng.uniform(1.06, 1.16)
     th = ring.theta
-    s, c = np.sin(th), np.cos(th)
+    s, c = portable.sin(th), portable.cos(th)
     rel = ring.points - ring.centre
     r_ring = rel[:, 0] * s + rel[:, 2] * c
     r_col = flare * r_ring
     y_col = np.minimum(ring.points[:, 1] - 0.012, lm[8, 1] - neck_len - 0.015 * c)
     depth = np.where(c > 0, depth_f, depth_b)
     n = 2.6  # a rounded box: flat chest and back, round shoulders
-    r_torso = (np.abs(s / half_w) ** n + np.abs(c / depth) ** n) ** (-1 / n)
+    r_torso = portable.power(portable.power(np.abs(s / half_w), n) + portable.power(np.abs(c / depth), n), -1 / n)
     r_torso = np.maximum(r_torso, r_col + 0.01)
     y_sh = y_col - (0.02 + drop * s * s)
     return _Frame(ring, _tuck_points(rig, rest, ring), r_ring, r_col, y_col, r_torso, y_sh,
@@ -99,15 +100,15 @@ def _surface(f: _Frame, s: np.ndarray, cols: np.ndarray) -> np.ndarray:
     r_neck = g(f.r_ring) + (g(f.r_col) - g(f.r_ring)) * a * a
     y_neck = g(f.ring.points[:, 1]) + (g(f.y_col) - g(f.ring.points[:, 1])) * a
     phi = np.clip(s, 0.0, 1.0) * (np.pi / 2)
-    r_sh = g(f.r_col) + (g(f.r_torso) - g(f.r_col)) * np.sin(phi)
-    y_sh = g(f.y_shoulder) + (g(f.y_col) - g(f.y_shoulder)) * np.cos(phi)
+    r_sh = g(f.r_col) + (g(f.r_torso) - g(f.r_col)) * portable.sin(phi)
+    y_sh = g(f.y_shoulder) + (g(f.y_col) - g(f.y_shoulder)) * portable.cos(phi)
     b = np.clip(s - 1.0, 0.0, 1.0)
     r_dn = g(f.r_torso) * (1 - 0.04 * b)
     y_dn = g(f.y_shoulder) + (f.y_bottom - g(f.y_shoulder)) * b
     r = np.where(s < 0, r_neck, np.where(s < 1, r_sh, r_dn))
     y = np.where(s < 0, y_neck, np.where(s < 1, y_sh, y_dn))
     th = f.ring.theta[cols][:, None]
-    p = np.stack([f.ring.centre[0] + r * np.sin(th), y, f.ring.centre[2] + r * np.cos(th)], axis=-1)
+    p = np.stack([f.ring.centre[0] + r * portable.sin(th), y, f.ring.centre[2] + r * portable.cos(th)], axis=-1)
     return np.where((s < -1.0)[..., None], f.tuck[cols][:, None], p)
 
 
@@ -125,7 +126,7 @@ def _normals(p: np.ndarray) -> np.ndarray:
     d_th = np.roll(core, -1, axis=0) - np.roll(core, 1, axis=0)
     d_s = np.gradient(core, axis=1)
     n = np.cross(d_s, d_th)
-    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    n /= np.maximum(portable.norm(n, axis=-1), 1e-12)[..., None]
     return np.concatenate([n, n[:1]])
 
 
@@ -161,7 +162,7 @@ def _garment(f: _Frame, family: str, rig: FaceRig, rest: np.ndarray, ranges: Bod
     texture = fabric_texture(pattern, c1, c2, rng)
     period = rng.uniform(0.02, 0.08)
     p = _surface(f, s, cols)
-    arc = np.concatenate([np.zeros((len(cols), 1)), np.cumsum(np.linalg.norm(np.diff(p, axis=1), axis=-1), axis=1)], 1)
+    arc = np.concatenate([np.zeros((len(cols), 1)), np.cumsum(portable.norm(np.diff(p, axis=1), axis=-1), axis=1)], 1)
     around = max(1, round(float(2 * np.pi * f.r_torso.mean() / period)))
     uv = np.stack([np.broadcast_to((np.arange(len(cols)) / COLUMNS * around)[:, None], s.shape), arc / period], -1)
     mat = AttachedMaterial(color=tuple(float(x) for x in c1), roughness=float(rng.uniform(0.7, 0.95)),

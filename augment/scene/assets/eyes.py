@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import portable
 from ...rig.ict_parts import eye_axis, uv_islands
 from ...rig.model import PART_ID, FaceRig
 from ..model import Material
@@ -43,8 +44,8 @@ def sample_iris(rng: np.random.Generator) -> tuple[str, np.ndarray, np.ndarray]:
     shares = np.array([IRIS_POPULATION[n][0] for n in names])
     name = names[int(rng.choice(len(names), p=shares / shares.sum()))]
     _, outer, inner = IRIS_POPULATION[name]
-    light = float(np.exp(rng.normal(0.0, 0.25)))
-    hue = np.exp(rng.normal(0.0, 0.06, 3))
+    light = float(portable.exp(rng.normal(0.0, 0.25)))
+    hue = portable.exp(rng.normal(0.0, 0.06, 3))
     return name, np.clip(np.multiply(outer, light * hue), 0, 1), np.clip(np.multiply(inner, light * hue), 0, 1)
 
 
@@ -72,11 +73,11 @@ def iris_coordinates(points: np.ndarray, frames: list) -> tuple[np.ndarray, np.n
         mine = np.sign(points[:, 0]) == side
         d = points[mine] - centre
         e1 = np.cross([0.0, 1.0, 0.0], axis)
-        e1 /= np.linalg.norm(e1)
+        e1 /= portable.norm(e1)
         e2 = np.cross(axis, e1)
-        x, y = d @ e1, d @ e2
-        rel[mine] = np.hypot(x, y) / r_out
-        phi[mine] = np.arctan2(y, side * x)
+        x, y = portable.matmul(d, e1), portable.matmul(d, e2)
+        rel[mine] = np.sqrt(x * x + y * y) / r_out
+        phi[mine] = portable.atan2(y, side * x)
     return rel, phi
 
 
@@ -87,7 +88,7 @@ def cornea_weight(points: np.ndarray, frames: list) -> np.ndarray:
     front = np.zeros(len(points), bool)
     for side, centre, axis, _ in frames:
         mine = np.sign(points[:, 0]) == side
-        front[mine] = (points[mine] - centre) @ axis > -5e-4
+        front[mine] = portable.matmul(points[mine] - centre, axis) > -5e-4
     return np.where(front, smoothstep(1.02, 0.92, rel), 0.0)
 
 
@@ -96,8 +97,8 @@ def _fibres(rel: np.ndarray, phi: np.ndarray, rng: np.random.Generator, count: i
     out = np.zeros(len(rel))
     for _ in range(count):
         k = int(rng.integers(30, 90))
-        warp = rng.uniform(0.5, 2.0) * np.sin(rng.integers(2, 6) * phi + 6 * rel + rng.uniform(0, 6.3))
-        out += np.sin(k * phi + warp + rng.uniform(0, 2 * np.pi))
+        warp = rng.uniform(0.5, 2.0) * portable.sin_approx(rng.integers(2, 6) * phi + 6 * rel + rng.uniform(0, 6.3))
+        out += portable.sin_approx(k * phi + warp + rng.uniform(0, 2 * np.pi))
     return out / np.sqrt(count)
 
 
@@ -107,8 +108,8 @@ def _crypts(rel: np.ndarray, phi: np.ndarray, rng: np.random.Generator, r0: floa
     for _ in range(int(rng.integers(6, 16))):
         c_rel, c_phi = rng.uniform(r0, r1), rng.uniform(-np.pi, np.pi)
         size = rng.uniform(0.03, 0.07)
-        dphi = np.angle(np.exp(1j * (phi - c_phi))) * np.maximum(rel, 0.2)
-        d = np.hypot((rel - c_rel) / (2.2 * size), dphi / size)
+        dphi = (np.mod(phi - c_phi + np.pi, 2 * np.pi) - np.pi) * np.maximum(rel, 0.2)  # wrapped to [-pi, pi)
+        d = np.sqrt(((rel - c_rel) / (2.2 * size)) ** 2 + (dphi / size) ** 2)
         out = np.maximum(out, smoothstep(1.0, 0.4, d))
     return out
 
@@ -117,12 +118,13 @@ def iris_albedo(rel: np.ndarray, phi: np.ndarray, mat: Material, rng: np.random.
     """(N, 3) linear iris albedo at iris coordinates (``iris_coordinates``)."""
     pupil = mat.pupil_fraction
     span = 1.0 - pupil
-    collar = pupil + span * (rng.uniform(0.28, 0.42) + 0.04 * np.sin(rng.integers(5, 11) * phi + rng.uniform(0, 6.3)))
+    collar = pupil + span * (rng.uniform(0.28, 0.42) + 0.04 * portable.sin(rng.integers(5, 11) * phi + rng.uniform(0, 6.3)))
     inner_w = smoothstep(collar + 0.03, collar - 0.03, rel)[:, None]
     base = np.asarray(mat.iris_color) * (1 - inner_w) + np.asarray(mat.iris_collarette) * inner_w
     fib = _fibres(rel, phi, rng)
     tex = base * (1 + mat.iris_variation * 0.55 * fib)[:, None]
-    tex *= (1 + 0.5 * mat.iris_variation * np.exp(-((rel - collar) / (0.03 * span + 1e-6)) ** 2))[:, None]  # ridge
+    ridge = portable.exp(np.maximum(-((rel - collar) / (0.03 * span + 1e-6)) ** 2, -700.0))
+    tex *= (1 + 0.5 * mat.iris_variation * ridge)[:, None]
     tex *= (1 - 0.55 * _crypts(rel, phi, rng, collar + 0.02, collar + 0.45 * span))[:, None]
     limbal = rng.uniform(0.45, 0.8)
     tex *= (1 - limbal * smoothstep(0.82, 1.0, rel))[:, None]

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ... import portable
 from ..model import RGB, Real
 
 GARMENTS = ("crew", "v_neck", "scoop", "collar", "turtleneck", "hoodie")
@@ -98,7 +99,7 @@ def neckline(family: str, theta: np.ndarray) -> np.ndarray:
     if v_half > 0:
         front = np.clip(1.0 - np.abs(_wrap(theta)) / v_half, 0.0, 1.0)
     else:
-        front = np.clip(np.cos(theta), 0.0, 1.0) ** 2
+        front = np.clip(portable.cos(theta), 0.0, 1.0) ** 2
     return base + depth * front
 
 
@@ -107,8 +108,8 @@ def thickness(family: str, theta: np.ndarray, s: np.ndarray) -> np.ndarray:
     ``s`` (K, R); a hoodie's hood lies bunched on the upper back."""
     t = np.full(s.shape, _FAMILY[family][3])
     if family == "hoodie":
-        back = np.exp(-(_wrap(theta - np.pi) / 0.9) ** 2)[:, None]
-        t = t + 0.035 * back * np.exp(-((s - 0.3) / 0.35) ** 2)
+        back = portable.exp(-np.minimum((_wrap(theta - np.pi) / 0.9) ** 2, 700.0))[:, None]
+        t = t + 0.035 * back * portable.exp(-np.minimum(((s - 0.3) / 0.35) ** 2, 700.0))
     return t
 
 
@@ -117,7 +118,7 @@ def _periodic_noise(rng: np.random.Generator, x: np.ndarray, y: np.ndarray, wave
     out = np.zeros_like(x)
     for _ in range(waves):
         fx, fy = rng.integers(-4, 5, size=2)
-        out += np.sin(2 * np.pi * (fx * x + fy * y) + rng.uniform(0, 2 * np.pi))
+        out += portable.sin_approx(2 * np.pi * (fx * x + fy * y) + rng.uniform(0, 2 * np.pi))
     return out / np.sqrt(waves / 2)
 
 
@@ -126,18 +127,18 @@ def fabric_texture(pattern: str, color: np.ndarray, color2: np.ndarray, rng: np.
     """(texels, texels, 3) float32 linear-RGB tile of a fabric ``pattern`` in ``color`` (3,) and ``color2`` (3,)."""
     y, x = (np.mgrid[0:texels, 0:texels] + 0.5) / texels
     if pattern == "stripes":
-        m = (np.sin(2 * np.pi * (y * int(rng.integers(1, 4)))) > rng.uniform(-0.6, 0.6)).astype(np.float64)
+        m = (portable.sin(2 * np.pi * (y * int(rng.integers(1, 4)))) > rng.uniform(-0.6, 0.6)).astype(np.float64)
     elif pattern == "checks":
-        m = 0.5 * ((np.sin(2 * np.pi * 2 * x) > 0).astype(np.float64) + (np.sin(2 * np.pi * 2 * y) > 0))
+        m = 0.5 * ((portable.sin(2 * np.pi * 2 * x) > 0).astype(np.float64) + (portable.sin(2 * np.pi * 2 * y) > 0))
     elif pattern == "dots":
         n = int(rng.integers(3, 7))
-        d = np.hypot((x * n) % 1 - 0.5, (y * n) % 1 - 0.5)
+        d = np.sqrt(((x * n) % 1 - 0.5) ** 2 + ((y * n) % 1 - 0.5) ** 2)
         m = (d < rng.uniform(0.12, 0.3)).astype(np.float64)
     elif pattern == "heather":
         m = np.clip(0.5 + 0.35 * _periodic_noise(rng, x, y), 0, 1) * 0.6
     else:
         m = np.zeros_like(x)
-    weave = 1.0 + 0.05 * np.sin(2 * np.pi * texels / 2 * x) * np.sin(2 * np.pi * texels / 2 * y) \
+    weave = 1.0 + 0.05 * portable.sin_approx(2 * np.pi * texels / 2 * x) * portable.sin_approx(2 * np.pi * texels / 2 * y) \
         + rng.normal(0, 0.03, x.shape)
     img = (color[None, None] * (1 - m[..., None]) + color2[None, None] * m[..., None]) * weave[..., None]
     return np.clip(img, 0.0, 1.0).astype(np.float32)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import portable
 from ...rig.model import PART_ID, FaceRig
 from ..model import HairStyle
 from .hair import FACIAL_CLASS, HAIR_CLASS, beard_weight, head_frame, scalp_weight
@@ -40,7 +41,7 @@ PAINT_SEED = 4
 def hair_albedo(style: HairStyle) -> np.ndarray:
     """(3,) float32 linear diffuse albedo of the style's strands, grey strands mixed in."""
     sigma = style.eumelanin * EUMELANIN_SIGMA_A + style.pheomelanin * PHEOMELANIN_SIGMA_A
-    pigmented = np.exp(-1.6 * sigma)
+    pigmented = portable.exp(-1.6 * np.asarray(sigma))
     return ((1 - style.grey_fraction) * pigmented + style.grey_fraction * GREY_ALBEDO).astype(np.float32)
 
 

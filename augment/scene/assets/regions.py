@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.path import Path as PolyPath
 
+from ... import portable
 from ...rig.model import PART_ID, FaceRig
 
 IRIS_RADIUS_M = 0.0058  # human iris radius (~11.6 mm diameter)
@@ -23,22 +24,29 @@ def smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
 
 def value_noise(points: np.ndarray, rng: np.random.Generator, scale_m: float, octaves: int = 3,
                 waves: int = 6) -> np.ndarray:
-    """(N,) smooth noise in about [-1, 1]: sums of random 3D sinusoids with wavelength ~``scale_m``."""
-    out = np.zeros(len(points), np.float32)
+    """(N,) float32 smooth noise in about [-1, 1]: sums of random 3D sinusoids with wavelength ~``scale_m``.
+
+    Elementwise float32 arithmetic in a fixed order and ``portable.sin_approx``: no BLAS product or
+    SIMD sine, whose last bits differ between CPUs, so textures are the same bits on every machine."""
+    p = np.asarray(points, np.float32)
+    out = np.zeros(len(p), np.float32)
     amp, total = 1.0, 0.0
     for o in range(octaves):
         k = rng.normal(size=(waves, 3))
-        k *= (2 * np.pi / (scale_m / 2**o)) / np.linalg.norm(k, axis=1, keepdims=True)
-        phase = rng.uniform(0, 2 * np.pi, size=waves)
-        out += (amp * np.sqrt(2) * np.sin(points @ k.T.astype(np.float32) + phase.astype(np.float32)).mean(axis=1))
+        k = (k * ((2 * np.pi / (scale_m / 2**o)) / portable.norm(k, axis=1)[:, None])).astype(np.float32)
+        phase = rng.uniform(0, 2 * np.pi, size=waves).astype(np.float32)
+        octave = np.zeros(len(p), np.float32)
+        for w in range(waves):
+            octave += portable.sin_approx(p[:, 0] * k[w, 0] + p[:, 1] * k[w, 1] + p[:, 2] * k[w, 2] + phase[w])
+        out += np.float32(amp * np.sqrt(2) / waves) * octave
         total += amp
         amp *= 0.5
-    return out / total
+    return out / np.float32(total)
 
 
 def interocular(lm: np.ndarray) -> float:
     """Distance between the eye centres (m), 0.06 when degenerate."""
-    return float(np.linalg.norm(lm[36:42].mean(0) - lm[42:48].mean(0))) or 0.06
+    return float(portable.norm(lm[36:42].mean(0) - lm[42:48].mean(0))) or 0.06
 
 
 def eye_frames(rest: np.ndarray, rig: FaceRig) -> list[tuple[np.ndarray, float, np.ndarray]]:
@@ -51,7 +59,7 @@ def eye_frames(rest: np.ndarray, rig: FaceRig) -> list[tuple[np.ndarray, float, 
         if shell.sum() < 4:
             continue
         centre = 0.5 * (rest[shell].min(axis=0) + rest[shell].max(axis=0))
-        radius = float(np.median(np.linalg.norm(rest[shell] - centre, axis=1)))
+        radius = float(np.median(portable.norm(rest[shell] - centre, axis=1)))
         frames.append((centre, radius, eye_parts & (np.sign(rest[:, 0]) == side)))
     return frames
 
@@ -64,11 +72,12 @@ def eye_angles(rest: np.ndarray, rig: FaceRig) -> tuple[np.ndarray, np.ndarray, 
     phi = np.zeros(len(rest))
     iris = np.full(len(rest), 0.4)
     for centre, radius, mask in eye_frames(rest, rig):
-        d = rest[mask] - centre
-        r = np.linalg.norm(d, axis=1) + 1e-12
-        theta[mask] = np.arccos(np.clip(d[:, 2] / r, -1, 1))
-        phi[mask] = np.arctan2(d[:, 1], d[:, 0])
-        iris[mask] = np.arcsin(min(1.0, IRIS_RADIUS_M / radius))
+        d = rest[mask].astype(np.float64) - centre
+        r = portable.norm(d, axis=1) + 1e-12
+        cos_t = np.clip(d[:, 2] / r, -1, 1)  # arccos as atan2: the same bits on every CPU (portable)
+        theta[mask] = portable.atan2(np.sqrt((1.0 - cos_t) * (1.0 + cos_t)), cos_t)
+        phi[mask] = portable.atan2(d[:, 1], d[:, 0])
+        iris[mask] = portable.asin(np.array(min(1.0, IRIS_RADIUS_M / radius)))
     return theta, phi, iris
 
 
@@ -93,8 +102,8 @@ def polyline_distance(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray,
     best = np.full(len(points), np.inf)
     pos = np.zeros(len(points))
     for i in range(len(ab)):  # one segment at a time keeps memory at O(N) for texel-sized inputs
-        t = np.clip(((points - a[i]) @ ab[i]) / max(float(ab[i] @ ab[i]), 1e-12), 0, 1)
-        d = np.linalg.norm(points - (a[i] + t[:, None] * ab[i]), axis=1)
+        t = np.clip(portable.matmul(points - a[i], ab[i]) / max(float(portable.matmul(ab[i], ab[i])), 1e-12), 0, 1)
+        d = portable.norm(points - (a[i] + t[:, None] * ab[i]), axis=1)
         better = d < best
         best[better], pos[better] = d[better], (i + t[better]) / len(ab)
     return best, pos
@@ -121,8 +130,10 @@ def brow_weight(points: np.ndarray, lm: np.ndarray) -> tuple[np.ndarray, np.ndar
 def gaussian_blobs(points: np.ndarray, centres: np.ndarray, sigma: float) -> np.ndarray:
     """(N,) sum of isotropic Gaussians of ``sigma`` metres at (K, 3) ``centres``."""
     out = np.zeros(len(points), np.float32)
+    p = np.asarray(points, np.float64)
     for c in centres:
-        out += np.exp(-np.sum((points - c) ** 2, axis=1) / (2 * sigma**2)).astype(np.float32)
+        d2 = (p[:, 0] - c[0]) ** 2 + (p[:, 1] - c[1]) ** 2 + (p[:, 2] - c[2]) ** 2
+        out += portable.exp(np.maximum(-d2 / (2 * sigma**2), -700.0)).astype(np.float32)
     return out
 
 

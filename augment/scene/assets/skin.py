@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import portable
 from ...rig.model import PART_ID, FaceRig
 from ..model import HairStyle, Material
 from .hair_paint import hair_paint
@@ -71,7 +72,7 @@ def _melanin(p: np.ndarray, lm: np.ndarray, mat: Material, rng: np.random.Genera
     centres = p[rng.integers(len(p), size=n_moles)] if len(p) and n_moles else np.zeros((0, 3))
     radii = rng.uniform(0.0008, 0.002, size=n_moles)
     for c, r in zip(centres, radii):
-        dm += 1.6 * smoothstep(r, 0.6 * r, np.linalg.norm(p - c, axis=1))
+        dm += 1.6 * smoothstep(r, 0.6 * r, portable.norm(p - c, axis=1))
     return dm.astype(np.float32)
 
 
@@ -109,7 +110,7 @@ def skin_maps(rig: FaceRig, rest: np.ndarray, mat: Material, rng: np.random.Gene
     part = rig.triangle_parts[tris][atlas.triangle[m]]
     tone = np.asarray(mat.skin_tone, np.float32)
     dens = _melanin(p, lm, mat, rng)[:, None] * MELANIN + _haemoglobin(p, lm, mat, rng)[:, None] * HAEMOGLOBIN
-    albedo = tone * np.exp(-(dens - np.median(dens, axis=0)))  # the median texel keeps the drawn tone
+    albedo = tone * portable.exp(-(dens - np.median(dens, axis=0))).astype(np.float32)  # the median texel keeps the tone
     has_lips = bool((part == PART_ID["lips"]).any())
     # the lip contour's smooth weight rounds off a coarse lips part's triangle edges
     lips = np.maximum((part == PART_ID["lips"]).astype(np.float32), lip_weight(p, lm)) if has_lips else lip_weight(p, lm)
@@ -145,7 +146,10 @@ def texels_for(image_side: int) -> int:
     Finer maps add nothing to such images (Mitsuba's bitmap has no mipmaps: they only alias into
     noise) and cost scene-build time in proportion to their texel count."""
     need = TEXELS_PER_PIXEL * int(image_side)
-    return int(min(SKIN_TEXELS, max(MIN_TEXELS, 2 ** int(np.ceil(np.log2(max(need, 1.0)))))))
+    side = MIN_TEXELS
+    while side < min(need, SKIN_TEXELS):
+        side *= 2
+    return side
 
 
 def downsample(maps: SkinMaps, levels: int) -> SkinMaps:
@@ -170,11 +174,11 @@ FITZPATRICK_ITA = (55.0, 41.0, 28.0, 10.0, -30.0)  # ITA degrees bounding types 
 def ita_degrees(albedo: np.ndarray) -> np.ndarray:
     """(N,) individual typology angle atan((L* - 50) / b*) in degrees of (N, 3) linear-sRGB albedos (D65)."""
     rgb = np.atleast_2d(np.asarray(albedo, np.float64))
-    xyz = rgb @ np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]).T
+    xyz = portable.matmul(rgb, np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]).T)
     xyz /= np.array([0.95047, 1.0, 1.08883])
-    f = np.where(xyz > (6 / 29) ** 3, np.cbrt(xyz), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
+    f = np.where(xyz > (6 / 29) ** 3, portable.exp(portable.log(np.maximum(xyz, 1e-300)) / 3), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
     lightness, b = 116 * f[:, 1] - 16, 200 * (f[:, 1] - f[:, 2])
-    return np.degrees(np.arctan2(lightness - 50, b))
+    return np.degrees(portable.atan2(lightness - 50, b))
 
 
 def fitzpatrick_type(albedo: np.ndarray) -> np.ndarray:

@@ -31,7 +31,8 @@ class UVAtlas:
     def interpolate(self, corner_values: np.ndarray) -> np.ndarray:
         """(n_covered, C) per-corner values (T, 3, C) interpolated at the covered texels (row-major order)."""
         m = self.covered
-        return np.einsum("nk,nkc->nc", self.bary[m], corner_values[self.triangle[m]])
+        b, v = self.bary[m], corner_values[self.triangle[m]]  # (N, 3), (N, 3, C): summed in a fixed order
+        return b[:, 0:1] * v[:, 0] + b[:, 1:2] * v[:, 1] + b[:, 2:3] * v[:, 2]
 
 
 def atlas_bounds(uvs: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
