@@ -100,8 +100,8 @@ def neck_ring(rig: FaceRig, rest: np.ndarray, columns: int = 48) -> NeckRing:
         segs = _segments_on_plane(rig, rest, low + CAP_HEIGHT * (chin_y - low))
     tri, ba, bb = segs
     c = rest[np.asarray(rig.triangles)[tri]]                               # (S, 3, 3)
-    pa = ba[:, 0:1] * c[:, 0] + ba[:, 1:2] * c[:, 1] + ba[:, 2:3] * c[:, 2]  # barycentric, in a fixed order
-    pb = bb[:, 0:1] * c[:, 0] + bb[:, 1:2] * c[:, 1] + bb[:, 2:3] * c[:, 2]
+    pa = portable.sum_axis(ba[..., None] * c, axis=1)  # barycentric, summed in a fixed order
+    pb = portable.sum_axis(bb[..., None] * c, axis=1)
     centre = np.array([0.5 * (pa[:, 0].min() + pa[:, 0].max()), pa[:, 1].mean(), 0.5 * (pa[:, 2].min() + pa[:, 2].max())])
     theta = np.arange(columns) * (2 * np.pi / columns)
     d = np.stack([portable.sin(theta), portable.cos(theta)], axis=1)      # (K, 2) x, z
@@ -117,6 +117,5 @@ def neck_ring(rig: FaceRig, rest: np.ndarray, columns: int = 48) -> NeckRing:
     pick = np.argmax(np.where(ok, t, -np.inf), axis=1)
     uk = u[np.arange(columns), pick][:, None]
     bary = (1 - uk) * ba[pick] + uk * bb[pick]
-    cp = c[pick]
-    points = bary[:, 0:1] * cp[:, 0] + bary[:, 1:2] * cp[:, 1] + bary[:, 2:3] * cp[:, 2]
+    points = portable.sum_axis(bary[..., None] * c[pick], axis=1)
     return NeckRing(points, tri[pick].astype(np.int64), bary, theta, centre)

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import portable
+
 
 @dataclass(frozen=True)
 class UVAtlas:
@@ -31,8 +33,7 @@ class UVAtlas:
     def interpolate(self, corner_values: np.ndarray) -> np.ndarray:
         """(n_covered, C) per-corner values (T, 3, C) interpolated at the covered texels (row-major order)."""
         m = self.covered
-        b, v = self.bary[m], corner_values[self.triangle[m]]  # (N, 3), (N, 3, C): summed in a fixed order
-        return b[:, 0:1] * v[:, 0] + b[:, 1:2] * v[:, 1] + b[:, 2:3] * v[:, 2]
+        return portable.sum_axis(self.bary[m][..., None] * corner_values[self.triangle[m]], axis=1)  # fixed order
 
 
 def atlas_bounds(uvs: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
